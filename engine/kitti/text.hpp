@@ -1,0 +1,20 @@
+// Small text helpers shared by the KITTI readers and writers.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace snvc::kitti::detail {
+
+// Whitespace-separated tokens of one line (spaces, tabs, a trailing '\r').
+std::vector<std::string> split_ws(const std::string& line);
+
+// Strict number parse: the whole token must be a finite number, else InputError(file, line, what).
+double parse_number(const std::string& token, const std::string& file, int line, const std::string& what);
+
+// All lines of a file (throws InputError naming the file when it cannot be opened).
+std::vector<std::string> read_lines(const std::string& path);
+
+// Writes `text` to path via a temporary file in the same folder and a rename.
+void write_atomically(const std::string& path, const std::string& text);
+
+}  // namespace snvc::kitti::detail

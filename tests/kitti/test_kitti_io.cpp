@@ -1,0 +1,114 @@
+// KITTI label and calib I/O: round trips, tolerated real-file quirks, and errors that name file and line.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <functional>
+#include <fstream>
+
+#include "snvc/error.hpp"
+#include "snvc/kitti/calib.hpp"
+#include "snvc/kitti/label.hpp"
+
+namespace fs = std::filesystem;
+using namespace snvc::kitti;
+
+namespace {
+
+fs::path temp_file(const std::string& name, const std::string& text) {
+  fs::path p = fs::temp_directory_path() / ("snvc_kitti_" + std::to_string(::getpid()) + "_" + name);
+  std::ofstream(p, std::ios::binary) << text;
+  return p;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const snvc::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(KittiLabel, ParsesFifteenAndSixteenFields) {
+  auto o = parse_label_line("Car 0.81 0 -2.08 812.76 184.44 1241.00 374.00 1.46 1.56 4.11 2.54 1.55 4.31 -1.58", "f", 1);
+  EXPECT_EQ(o.type, "Car");
+  EXPECT_DOUBLE_EQ(o.truncated, 0.81);
+  EXPECT_DOUBLE_EQ(o.box2d[2], 1241.0);
+  EXPECT_DOUBLE_EQ(o.l, 4.11);
+  EXPECT_DOUBLE_EQ(o.z, 4.31);
+  EXPECT_FALSE(o.score.has_value());
+  auto d = parse_label_line("Car 0 0 0 1 2 3 4 1.5 1.6 3.9 1 2 30 0.1 0.875\r", "f", 1);
+  ASSERT_TRUE(d.score.has_value());
+  EXPECT_DOUBLE_EQ(*d.score, 0.875);
+}
+
+TEST(KittiLabel, FileToleratesBlankLinesCrlfAndSpaces) {
+  auto p = temp_file("ok.txt",
+                     "Car 0.00 1 -1.85 733.06 182.54 934.34 317.95 1.45 1.49 3.79 2.73 1.60 9.79 -1.58  \r\n"
+                     "\r\n  DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10\n\n\n");
+  auto objs = read_label_file(p.string());
+  ASSERT_EQ(objs.size(), 2u);
+  EXPECT_EQ(objs[1].type, "DontCare");
+  EXPECT_EQ(objs[1].occluded, -1);
+  fs::remove(p);
+}
+
+TEST(KittiLabel, ErrorsNameFileAndLine) {
+  auto p = temp_file("bad.txt",
+                     "Car 0 0 0 1 2 3 4 1.5 1.6 3.9 1 2 30 0.1\n"
+                     "Car 0 0 0 1 2 3 4 1.5 1.6 3.9 1 2 nan 0.1\n");
+  const std::string msg = error_of([&] { read_label_file(p.string()); });
+  EXPECT_NE(msg.find(p.string() + ":2:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("z"), std::string::npos) << msg;
+  fs::remove(p);
+  EXPECT_NE(error_of([] { parse_label_line("Car 0 0 0 1 2 3", "x.txt", 7); }).find("x.txt:7: a KITTI label line has 15"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { read_label_file("/nonexistent/000001.txt"); }).find("cannot open"), std::string::npos);
+}
+
+TEST(KittiLabel, FormatRoundTrips) {
+  Object o{"Car", 0.25, 2, -1.5, {10.5, 20.25, 100, 80}, 1.53, 1.63, 3.88, -2.5, 1.7, 25.3, 1.57, 0.93};
+  auto back = parse_label_line(format_label_line(o), "f", 1);
+  EXPECT_EQ(back.type, o.type);
+  EXPECT_NEAR(back.box2d[1], 20.25, 0.006);
+  EXPECT_NEAR(back.z, 25.3, 0.006);
+  ASSERT_TRUE(back.score.has_value());
+  EXPECT_NEAR(*back.score, 0.93, 1e-4);
+}
+
+TEST(KittiCalib, ReadsRealLayoutAndRoundTrips) {
+  const std::string text =
+      "P0: 7.215377e+02 0 6.095593e+02 0 0 7.215377e+02 1.728540e+02 0 0 0 1 0\n"
+      "P1: 7.215377e+02 0 6.095593e+02 -3.875744e+02 0 7.215377e+02 1.728540e+02 0 0 0 1 0\n"
+      "P2: 7.215377e+02 0 6.095593e+02 4.485728e+01 0 7.215377e+02 1.728540e+02 2.163791e-01 0 0 1 2.745884e-03\n"
+      "P3: 7.215377e+02 0 6.095593e+02 -3.395242e+02 0 7.215377e+02 1.728540e+02 2.199936e+00 0 0 1 2.729905e-03\n"
+      "R0_rect: 9.999239e-01 9.837760e-03 -7.445048e-03 -9.869795e-03 9.999421e-01 -4.278459e-03 "
+      "7.402527e-03 4.351614e-03 9.999631e-01\n"
+      "Tr_velo_to_cam: 7.533745e-03 -9.999714e-01 -6.166020e-04 -4.069766e-03 1.480249e-02 7.280733e-04 "
+      "-9.998902e-01 -7.631618e-02 9.998621e-01 7.523790e-03 1.480755e-02 -2.717806e-01\r\n\n";
+  auto p = temp_file("calib.txt", text);
+  Calib c = read_calib_file(p.string());
+  EXPECT_DOUBLE_EQ(c.P[2](0, 0), 721.5377);
+  EXPECT_DOUBLE_EQ(c.P[3](0, 3), -339.5242);
+  EXPECT_NEAR(c.baseline(), (44.85728 + 339.5242) / 721.5377, 1e-12);
+  EXPECT_TRUE(c.has_velo);
+  EXPECT_FALSE(c.has_imu);
+  write_calib_file(p.string(), c);
+  Calib d = read_calib_file(p.string());
+  EXPECT_NEAR((d.P[3] - c.P[3]).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((d.R0_rect - c.R0_rect).norm(), 0.0, 1e-12);
+  fs::remove(p);
+}
+
+TEST(KittiCalib, MissingKeyAndShortLineAreErrors) {
+  auto p = temp_file("short.txt", "P0: 1 2 3\n");
+  EXPECT_NE(error_of([&] { read_calib_file(p.string()); }).find(":1: P0 needs 12 numbers, found 3"), std::string::npos);
+  auto q = temp_file("missing.txt", "P0: 1 0 0 0 0 1 0 0 0 0 1 0\n");
+  EXPECT_NE(error_of([&] { read_calib_file(q.string()); }).find("missing P1"), std::string::npos);
+  fs::remove(p);
+  fs::remove(q);
+}
