@@ -1,0 +1,217 @@
+#include "snvc/ops/conv.hpp"
+
+#include <algorithm>
+
+#include "snvc/error.hpp"
+
+namespace snvc::ops {
+
+namespace {
+
+constexpr uint32_t kTileRows = 8;  // TM in conv_igemm.glsl
+
+struct PackPush {
+  uint32_t C, Ca, C4, Di, Hi, Wi, Dp, Hp, Wp, pad_d, pad_h, pad_w, up_d, up_h, up_w;
+};
+struct ConvPush {
+  uint32_t Wo, Ho, Do, tiles_w, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
+};
+
+uint32_t round_up(uint32_t v, uint32_t m) { return (v + m - 1) / m * m; }
+
+int axis_first(int dims) { return dims == 3 ? 0 : 1; }
+
+}  // namespace
+
+std::array<int64_t, 3> spatial_extent(const vk::Shape& s, int dims) {
+  if (dims == 2) return {1, s[2], s[3]};
+  return {s[2], s[3], s[4]};
+}
+
+void ConvParams::validate() const {
+  if (dims != 2 && dims != 3) throw Error("conv: dims must be 2 or 3, got " + std::to_string(dims));
+  if (cin <= 0 || cout <= 0) throw Error("conv: channel counts must be positive");
+  for (int a = axis_first(dims); a < 3; ++a) {
+    if (kernel[a] < 1) throw Error("conv: kernel size must be >= 1");
+    if (stride[a] < 1 || dilation[a] < 1) throw Error("conv: stride and dilation must be >= 1");
+    if (pad[a] < 0 || output_padding[a] < 0) throw Error("conv: padding must be >= 0");
+    if (transposed && pad[a] > dilation[a] * (kernel[a] - 1))
+      throw Error("conv: transposed padding above dilation*(kernel-1) is not supported");
+    if (transposed && output_padding[a] >= std::max(stride[a], dilation[a]))
+      throw Error("conv: output_padding must be smaller than stride or dilation");
+  }
+}
+
+std::array<int64_t, 3> ConvParams::output_extent(const std::array<int64_t, 3>& in) const {
+  std::array<int64_t, 3> out{1, 1, 1};
+  for (int a = axis_first(dims); a < 3; ++a) {
+    const int64_t k = kernel[a], s = stride[a], p = pad[a], d = dilation[a];
+    out[a] = transposed ? (in[a] - 1) * s - 2 * p + d * (k - 1) + output_padding[a] + 1
+                        : (in[a] + 2 * p - d * (k - 1) - 1) / s + 1;
+    if (out[a] <= 0 || (!transposed && in[a] + 2 * p - d * (k - 1) - 1 < 0))
+      throw Error("conv: input extent " + std::to_string(in[a]) + " too small for kernel " + std::to_string(k));
+  }
+  return out;
+}
+
+double conv_macs(const ConvParams& p, const vk::Shape& in) {
+  const auto ei = spatial_extent(in, p.dims);
+  const auto eo = p.output_extent(ei);
+  double taps = 1;
+  for (int a = axis_first(p.dims); a < 3; ++a) taps *= p.kernel[a];
+  const auto& e = p.transposed ? ei : eo;  // a transposed conv scatters every input voxel through every tap
+  return static_cast<double>(in[0]) * p.cin * p.cout * taps * static_cast<double>(e[0] * e[1] * e[2]);
+}
+
+Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const std::string& name)
+    : ctx_(ctx), p_(p), name_(name) {
+  p.validate();
+  if (p.dims == 2) p_.kernel[0] = 1, p_.stride[0] = 1, p_.pad[0] = 0, p_.dilation[0] = 1, p_.output_padding[0] = 0;
+  const int kd = p_.kernel[0], kh = p_.kernel[1], kw = p_.kernel[2];
+  taps_ = kd * kh * kw;
+  const size_t expect = static_cast<size_t>(p.cin) * p.cout * taps_;
+  if (w.weight.size() != expect)
+    throw Error(name + ": weight has " + std::to_string(w.weight.size()) + " values, expected " + std::to_string(expect));
+  for (const auto* v : {&w.bias, &w.scale, &w.shift})
+    if (!v->empty() && v->size() != static_cast<size_t>(p.cout))
+      throw Error(name + ": bias/scale/shift must have " + std::to_string(p.cout) + " values");
+  sg_ = shuffle_subgroup_size(ctx);
+  const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;
+  const uint32_t k4p = round_up(static_cast<uint32_t>(taps_) * c4, sg_);
+  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, sg_);
+  // W as GEMM operand: row k = (tap*C4 + ci/4)*4 + ci%4, column co; rows past K and columns past Cout are zero.
+  std::vector<float> packed(static_cast<size_t>(k4p) * 4 * co4p_ * 4, 0.0f);
+  for (int co = 0; co < p.cout; ++co)
+    for (int ci = 0; ci < p.cin; ++ci)
+      for (int t = 0; t < taps_; ++t) {
+        // A transposed conv runs as a conv with the kernel flipped and the channel axes swapped.
+        const float v = p.transposed ? w.weight[(static_cast<size_t>(ci) * p.cout + co) * taps_ + (taps_ - 1 - t)]
+                                     : w.weight[(static_cast<size_t>(co) * p.cin + ci) * taps_ + t];
+        const size_t k = (static_cast<size_t>(t) * c4 + ci / 4) * 4 + ci % 4;
+        packed[(k * co4p_ + co / 4) * 4 + co % 4] = v;
+      }
+  weights_ = vk::Tensor::create(ctx, {static_cast<int64_t>(packed.size())}, name + ".weight", vk::PoolKind::kWeights);
+  weights_.upload(ctx, packed);
+  std::vector<float> ss(static_cast<size_t>(co4p_) * 8, 0.0f);
+  for (int co = 0; co < p.cout; ++co) {
+    const float scale = w.scale.empty() ? 1.0f : w.scale[co];
+    const float bias = w.bias.empty() ? 0.0f : w.bias[co];
+    const float shift = w.shift.empty() ? 0.0f : w.shift[co];
+    ss[co] = scale;
+    ss[co4p_ * 4 + co] = bias * scale + shift;
+  }
+  scale_shift_ = vk::Tensor::create(ctx, {static_cast<int64_t>(ss.size())}, name + ".scale_shift", vk::PoolKind::kWeights);
+  scale_shift_.upload(ctx, ss);
+}
+
+vk::Shape Conv::output_shape(const vk::Shape& in) const {
+  if (static_cast<int>(in.size()) != p_.dims + 2)
+    throw Error(name_ + ": expected a rank-" + std::to_string(p_.dims + 2) + " input, got " + vk::shape_str(in));
+  const auto eo = p_.output_extent(spatial_extent(in, p_.dims));
+  if (p_.dims == 2) return {in[0], p_.cout, eo[1], eo[2]};
+  return {in[0], p_.cout, eo[0], eo[1], eo[2]};
+}
+
+void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual,
+                  const vk::Tensor* in2) const {
+  const int rank = p_.dims + 2;
+  if (in.rank() != rank) throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()));
+  const int64_t N = in.dim(0);
+  const int64_t ca = in.dim(1), cb = in2 ? in2->dim(1) : 0;
+  if (ca + cb != p_.cin)
+    throw Error(name_ + ": input has " + std::to_string(ca + cb) + " channels, the layer expects " + std::to_string(p_.cin));
+  if (in2) {
+    vk::Shape s2 = in.shape();
+    s2[1] = cb;
+    expect_shape(*in2, s2, name_ + " second input");
+  }
+  const auto ei = spatial_extent(in.shape(), p_.dims);
+  const auto eo = p_.output_extent(ei);
+  expect_shape(out, output_shape(in.shape()), name_ + " output");
+  if ((p_.residual != Residual::kNone) != (residual != nullptr))
+    throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
+  if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
+
+  // Packed-input geometry per axis (d, h, w).
+  uint32_t up[3], pad_lo[3], ext[3], cs[3];
+  for (int a = 0; a < 3; ++a) {
+    const int64_t k = p_.kernel[a], d = p_.dilation[a];
+    up[a] = p_.transposed ? p_.stride[a] : 1;
+    cs[a] = p_.transposed ? 1 : p_.stride[a];
+    pad_lo[a] = static_cast<uint32_t>(p_.transposed ? d * (k - 1) - p_.pad[a] : p_.pad[a]);
+    const int64_t need = (eo[a] - 1) * cs[a] + d * (k - 1) + 1;
+    const int64_t have = pad_lo[a] + (ei[a] - 1) * up[a] + 1;
+    ext[a] = static_cast<uint32_t>(std::max(need, have));
+  }
+  const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
+  const uint64_t texels_per_n = static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2];
+  vk::Tensor packed = vk::Tensor::create(ctx_, {N, static_cast<int64_t>(texels_per_n * 4)}, name_ + ".packed_input");
+  rec.keep(packed.allocation());
+
+  // K-block offsets (texels from the row base), padded with block 0 (its weights are zero).
+  const uint32_t k4 = static_cast<uint32_t>(taps_) * c4, k4p = round_up(k4, sg_);
+  std::vector<uint32_t> koff(k4p, 0);
+  const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
+  for (uint32_t kb = 0; kb < k4; ++kb) {
+    const uint32_t tap = kb / c4, cb4 = kb % c4;
+    const uint32_t tz = tap / (p_.kernel[1] * p_.kernel[2]), ty = (tap / p_.kernel[2]) % p_.kernel[1],
+                   tx = tap % p_.kernel[2];
+    koff[kb] = cb4 * plane + tz * p_.dilation[0] * hw + ty * p_.dilation[1] * ext[2] + tx * p_.dilation[2];
+  }
+  vk::Tensor koff_t = vk::Tensor::create(ctx_, {static_cast<int64_t>(k4p)}, name_ + ".koff");
+  koff_t.upload_words(ctx_, koff);
+  rec.keep(koff_t.allocation());
+
+  // Samples per dispatch so that no binding exceeds the device's texel-buffer limits.
+  const int64_t in_n = in.numel() / N, out_n = out.numel() / N;
+  const uint64_t lim1 = ctx_.max_texels(4), lim4 = ctx_.max_texels(16);
+  const uint64_t worst1 = static_cast<uint64_t>(std::max(in_n, out_n));
+  if (worst1 > lim1 || texels_per_n > lim4)
+    throw Error(name_ + ": one sample exceeds the device's texel-buffer limit; use a smaller grid");
+  const int64_t per = static_cast<int64_t>(std::min(lim1 / worst1, lim4 / texels_per_n));
+
+  const auto& pack = ctx_.pipelines().get({"conv_pack",
+                                           {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+                                            vk::BindKind::kStorageTexel},
+                                           sizeof(PackPush), {}, 0});
+  const std::string conv_shader = "conv_igemm_sg" + std::to_string(sg_);
+  const auto& conv = ctx_.pipelines().get(
+      {conv_shader,
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+        vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+       sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
+
+  const uint32_t tiles_w = (static_cast<uint32_t>(eo[2]) + kTileRows - 1) / kTileRows;
+  const uint32_t tiles = static_cast<uint32_t>(eo[0] * eo[1]) * tiles_w;
+  const uint32_t ly = 128 / sg_;
+  for (int64_t n0 = 0; n0 < N; n0 += per) {
+    const int64_t cnt = std::min(per, N - n0);
+    const int64_t in2_n = in2 ? in2->numel() / N : 0;
+    PackPush pp{static_cast<uint32_t>(p_.cin), static_cast<uint32_t>(ca), c4,
+                static_cast<uint32_t>(ei[0]), static_cast<uint32_t>(ei[1]), static_cast<uint32_t>(ei[2]),
+                ext[0], ext[1], ext[2], pad_lo[0], pad_lo[1], pad_lo[2], up[0], up[1], up[2]};
+    const vk::Region a = in.region(n0 * in_n, cnt * in_n);
+    const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
+    const vk::Region xp = packed.region(n0 * static_cast<int64_t>(texels_per_n) * 4, cnt * static_cast<int64_t>(texels_per_n) * 4);
+    rec.dispatch(pack, {read_texels(a), read_texels(b), write_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT)}, &pp,
+                 sizeof pp, groups(hw, 64), ext[0], static_cast<uint32_t>(cnt * c4), name_ + ".pack");
+    const vk::Region o = out.region(n0 * out_n, cnt * out_n);
+    const vk::Region r = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
+    const uint32_t max_gy = 65535;
+    for (uint32_t t0 = 0; t0 < tiles; t0 += max_gy * ly) {
+      const uint32_t nt = std::min(tiles - t0, max_gy * ly);
+      ConvPush cp{static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
+                  tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, k4p, ext[2], hw,
+                  static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0]};
+      // With no residual the Res binding aliases the output; the shader never reads it then.
+      rec.dispatch(conv,
+                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT),
+                    read_texels(weights_, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(koff_t, VK_FORMAT_R32_SINT),
+                    read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                    residual ? read_texels(r) : read_texels(koff_t), write_texels(o)},
+                   &cp, sizeof cp, co4p_ / sg_, groups(nt, ly), static_cast<uint32_t>(cnt), name_);
+    }
+  }
+}
+
+}  // namespace snvc::ops

@@ -1,0 +1,33 @@
+// Shared op vocabulary: activations, residual placement, and helpers to bind tensors to shaders.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "snvc/vk/context.hpp"
+#include "snvc/vk/recorder.hpp"
+#include "snvc/vk/tensor.hpp"
+
+namespace snvc::ops {
+
+enum class Activation : uint32_t { kNone = 0, kRelu = 1, kSigmoid = 2 };
+// Where a residual tensor is added in a fused epilogue: y = act(x + r) or y = act(x) + r.
+enum class Residual : uint32_t { kNone = 0, kBeforeAct = 1, kAfterAct = 2 };
+
+// Reads through a uniform texel buffer (R32F by default), the fast load path on lavapipe.
+vk::Binding read_texels(const vk::Tensor& t, VkFormat f = VK_FORMAT_R32_SFLOAT);
+vk::Binding read_texels(const vk::Region& r, VkFormat f = VK_FORMAT_R32_SFLOAT);
+// Writes through a storage texel buffer (R32F by default).
+vk::Binding write_texels(const vk::Tensor& t, VkFormat f = VK_FORMAT_R32_SFLOAT);
+vk::Binding write_texels(const vk::Region& r, VkFormat f = VK_FORMAT_R32_SFLOAT);
+
+// Number of workgroups of `size` needed to cover n items.
+inline uint32_t groups(uint64_t n, uint32_t size) { return static_cast<uint32_t>((n + size - 1) / size); }
+
+// Throws unless the tensor has exactly this shape; `what` names the op and the operand.
+void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& what);
+
+// The subgroup-size variant (8, 16 or 32) of subgroup-shuffle kernels this device runs, and whether it must be
+// requested through subgroup size control.
+uint32_t shuffle_subgroup_size(const vk::Context& ctx);
+
+}  // namespace snvc::ops

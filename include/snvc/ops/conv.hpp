@@ -1,0 +1,66 @@
+// Convolution and transposed convolution, 2D (NCHW) and 3D (NCDHW), fp32, with a fused epilogue:
+//   y = act((conv(x) + bias) * scale + shift [+ r]) [+ r]   (scale/shift: folded BatchNorm; r: residual)
+// Weight layouts as PyTorch: conv [Cout, Cin, (kd,) kh, kw]; transposed [Cin, Cout, (kd,) kh, kw].
+// Per-axis arrays are (d, h, w); for 2D only h and w are used.
+#pragma once
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "snvc/ops/common.hpp"
+
+namespace snvc::ops {
+
+struct ConvParams {
+  int dims = 2;  // 2 or 3
+  int cin = 0, cout = 0;
+  std::array<int, 3> kernel{1, 1, 1}, stride{1, 1, 1}, pad{0, 0, 0}, dilation{1, 1, 1};
+  bool transposed = false;
+  std::array<int, 3> output_padding{0, 0, 0};  // transposed only
+  Activation act = Activation::kNone;
+  Residual residual = Residual::kNone;
+
+  // Output spatial extent for an input extent (d, h, w); throws if non-positive.
+  std::array<int64_t, 3> output_extent(const std::array<int64_t, 3>& in) const;
+  void validate() const;  // throws snvc::Error naming the bad field
+};
+
+struct ConvWeights {
+  std::vector<float> weight;       // layout above
+  std::vector<float> bias;         // empty or cout
+  std::vector<float> scale, shift; // empty or cout each
+};
+
+// Spatial extent (d, h, w) of an NCHW / NCDHW shape (d = 1 for 2D).
+std::array<int64_t, 3> spatial_extent(const vk::Shape& s, int dims);
+
+// Multiply-accumulates of one run (zeros inserted by a transposed conv's stride not counted).
+double conv_macs(const ConvParams& p, const vk::Shape& in);
+
+class Conv {
+ public:
+  Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const std::string& name);
+  const ConvParams& params() const { return p_; }
+  const std::string& name() const { return name_; }
+  vk::Shape output_shape(const vk::Shape& in) const;
+  // Records the convolution of `in` (or of channels-concatenated `in` ++ `in2`) into `out`.
+  void record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual = nullptr,
+              const vk::Tensor* in2 = nullptr) const;
+
+ private:
+  vk::Context& ctx_;
+  ConvParams p_;
+  ConvParams fwd_;  // the forward convolution actually run (a transposed conv becomes one over a zero-inserted input)
+  std::string name_;
+  uint32_t sg_ = 8;
+  uint32_t co4p_ = 0;
+  vk::Tensor weights_, scale_shift_;
+  int taps_ = 0;
+};
+
+// CPU reference (plain loops, double accumulation) with the same semantics.
+std::vector<float> conv_reference(const ConvParams& p, const ConvWeights& w, const std::vector<float>& in,
+                                  const vk::Shape& in_shape, const std::vector<float>* residual = nullptr);
+
+}  // namespace snvc::ops

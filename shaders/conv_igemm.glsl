@@ -1,0 +1,97 @@
+// Implicit-GEMM convolution, lavapipe/CPU family (see ../shared/perf/LAVAPIPE.md for why it looks like this).
+//   out[n, co, od, oh, ox] = act(epilogue(sum_k W[k, co] * Xp[n, k-block(k), tap(k) + position]))
+// Xp is the input re-laid by conv_pack.comp: zero-padded, channels in blocks of 4 (one RGBA32F texel holds
+// channels 4*c4 .. 4*c4+3 of one voxel): texel index ((n*C4 + c4)*Dp + z)*Hp*Wp + y*Wp + x.
+// K is walked in blocks of 4 channels (kb = tap*C4 + c4); koff[kb] is that block's texel offset from a row base.
+// Tile: a subgroup (SG lanes) computes TM consecutive output x positions (shared rows) x SG*4 output channels
+// (each lane owns 4 channels, one vec4 column of W). Each lane fetches one input texel per row per K step and
+// the lanes exchange them with constant-index subgroupShuffle (one shufflevector on llvmpipe).
+// Requires: SG (subgroup size, uint), SG_INT (the same for #if) and LY (subgroups per workgroup) defined by the including file.
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_shuffle : require
+#extension GL_EXT_control_flow_attributes : enable
+
+#define TM 8
+
+layout(local_size_x = SG, local_size_y = LY) in;
+layout(constant_id = 0) const uint RESIDUAL = 0;  // 0 none, 1 added before the activation, 2 after
+layout(constant_id = 1) const uint ACT = 0;       // 0 none, 1 ReLU, 2 sigmoid
+
+layout(push_constant) uniform PC {
+  uint Wo, Ho, Do;      // output extent
+  uint tiles_w;         // ceil(Wo / TM)
+  uint tiles;           // Do * Ho * tiles_w
+  uint tile0;           // first tile of this dispatch
+  uint Co, Co4p;        // output channels; texels per W row (padded to whole channel tiles)
+  uint K4p;             // K blocks, padded to a multiple of SG
+  uint Wp, HpWp;        // packed input strides (texels)
+  uint n_in;            // texels per sample of the packed input
+  uint sx, sy, sz;      // stride (input step per output step)
+} pc;
+// Every binding starts at the first sample of this dispatch (large batches are split by samples).
+
+layout(binding = 0) uniform samplerBuffer Xp;       // RGBA32F packed input
+layout(binding = 1) uniform samplerBuffer Wt;       // RGBA32F weights [K][Co4p]
+layout(binding = 2) uniform isamplerBuffer Koff;    // R32I per-K-block texel offsets
+layout(binding = 3) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
+layout(binding = 4) uniform samplerBuffer Res;      // R32F residual, NCDHW (same shape as the output)
+layout(binding = 5, r32f) uniform writeonly imageBuffer Out;  // R32F output, NCDHW
+
+vec4 acc[TM];
+vec4 av[TM];
+
+#define STEP(l, c) { \
+  vec4 b = texelFetch(Wt, int(((kb0 + l) * 4u + c) * pc.Co4p + co4)); \
+  [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += vec4(subgroupShuffle(av[i][c], l)) * b; }
+#define STEPL(l) STEP(l, 0u) STEP(l, 1u) STEP(l, 2u) STEP(l, 3u)
+#define STEP8(o) STEPL(o + 0u) STEPL(o + 1u) STEPL(o + 2u) STEPL(o + 3u) \
+                 STEPL(o + 4u) STEPL(o + 5u) STEPL(o + 6u) STEPL(o + 7u)
+
+void main() {
+  const uint lane = gl_SubgroupInvocationID;
+  const uint co4 = gl_WorkGroupID.x * SG + lane;
+  const uint tile = pc.tile0 + gl_WorkGroupID.y * LY + gl_LocalInvocationID.y;
+  if (tile >= pc.tiles) return;  // uniform across the subgroup
+  const uint n = gl_WorkGroupID.z;
+  const uint tw = tile % pc.tiles_w;
+  const uint t2 = tile / pc.tiles_w;
+  const uint oh = t2 % pc.Ho;
+  const uint od = t2 / pc.Ho;
+  const uint ox0 = tw * TM;
+  const int rowbase = int(n * pc.n_in + od * pc.sz * pc.HpWp + oh * pc.sy * pc.Wp);
+  int base[TM];
+  [[unroll]] for (uint i = 0u; i < TM; i++) {
+    base[i] = rowbase + int(min(ox0 + i, pc.Wo - 1u) * pc.sx);
+    acc[i] = vec4(0.0);
+  }
+  for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += SG) {
+    const int off = texelFetch(Koff, int(kb0 + lane)).x;
+    [[unroll]] for (uint i = 0u; i < TM; i++) av[i] = texelFetch(Xp, base[i] + off);
+    STEP8(0u)
+#if SG_INT >= 16
+    STEP8(8u)
+#endif
+#if SG_INT >= 32
+    STEP8(16u) STEP8(24u)
+#endif
+  }
+  const vec4 scale = texelFetch(ScaleShift, int(co4));
+  const vec4 shift = texelFetch(ScaleShift, int(pc.Co4p + co4));
+  const uint plane = pc.Do * pc.Ho * pc.Wo;
+  const uint row = (od * pc.Ho + oh) * pc.Wo;
+  [[unroll]] for (uint j = 0u; j < 4u; j++) {
+    const uint co = co4 * 4u + j;
+    if (co >= pc.Co) break;
+    const uint obase = (n * pc.Co + co) * plane + row;
+    [[unroll]] for (uint i = 0u; i < TM; i++) {
+      const uint ox = ox0 + i;
+      if (ox >= pc.Wo) break;
+      float v = acc[i][j] * scale[j] + shift[j];
+      if (RESIDUAL == 1u) v += texelFetch(Res, int(obase + ox)).x;
+      if (ACT == 1u) v = max(v, 0.0);
+      else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
+      if (RESIDUAL == 2u) v += texelFetch(Res, int(obase + ox)).x;
+      imageStore(Out, int(obase + ox), vec4(v));
+    }
+  }
+}
