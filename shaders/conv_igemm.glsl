@@ -1,5 +1,7 @@
 // Implicit-GEMM convolution, lavapipe/CPU family (see ../shared/perf/LAVAPIPE.md for why it looks like this).
-//   out[n, co, od, oh, ox] = act(epilogue(sum_k W[k, co] * Xp[n, k-block(k), tap(k) + position]))
+//   out[n, co, j*os + oa] = act(epilogue(sum_k W[k, co] * Xp[n, k-block(k), tap(k) + j*s]))   per axis
+// j runs over the iteration extent (Dj, Hj, Wj). A forward conv has os = 1, oa = 0; a transposed conv runs as
+// one dispatch per output phase oa in [0, stride) with os = stride and that phase's taps (sub-pixel form).
 // Xp is the input re-laid by conv_pack.comp: zero-padded, channels in blocks of 4 (one RGBA32F texel holds
 // channels 4*c4 .. 4*c4+3 of one voxel): texel index ((n*C4 + c4)*Dp + z)*Hp*Wp + y*Wp + x.
 // K is walked in blocks of 4 channels (kb = tap*C4 + c4); koff[kb] is that block's texel offset from a row base.
@@ -18,15 +20,18 @@ layout(constant_id = 0) const uint RESIDUAL = 0;  // 0 none, 1 added before the 
 layout(constant_id = 1) const uint ACT = 0;       // 0 none, 1 ReLU, 2 sigmoid
 
 layout(push_constant) uniform PC {
-  uint Wo, Ho, Do;      // output extent
-  uint tiles_w;         // ceil(Wo / TM)
-  uint tiles;           // Do * Ho * tiles_w
+  uint Wj, Hj, Dj;      // iteration extent
+  uint tiles_w;         // ceil(Wj / TM)
+  uint tiles;           // Dj * Hj * tiles_w
   uint tile0;           // first tile of this dispatch
   uint Co, Co4p;        // output channels; texels per W row (padded to whole channel tiles)
   uint K4p;             // K blocks, padded to a multiple of SG
   uint Wp, HpWp;        // packed input strides (texels)
   uint n_in;            // texels per sample of the packed input
-  uint sx, sy, sz;      // stride (input step per output step)
+  uint sx, sy, sz;      // input step per iteration step
+  uint Wo, Ho, Do;      // extent of the output tensor
+  uint osx, osy, osz;   // output step per iteration step
+  uint ax, ay, az;      // output offset (phase)
 } pc;
 // Every binding starts at the first sample of this dispatch (large batches are split by samples).
 
@@ -55,13 +60,13 @@ void main() {
   const uint n = gl_WorkGroupID.z;
   const uint tw = tile % pc.tiles_w;
   const uint t2 = tile / pc.tiles_w;
-  const uint oh = t2 % pc.Ho;
-  const uint od = t2 / pc.Ho;
+  const uint oh = t2 % pc.Hj;
+  const uint od = t2 / pc.Hj;
   const uint ox0 = tw * TM;
   const int rowbase = int(n * pc.n_in + od * pc.sz * pc.HpWp + oh * pc.sy * pc.Wp);
   int base[TM];
   [[unroll]] for (uint i = 0u; i < TM; i++) {
-    base[i] = rowbase + int(min(ox0 + i, pc.Wo - 1u) * pc.sx);
+    base[i] = rowbase + int(min(ox0 + i, pc.Wj - 1u) * pc.sx);
     acc[i] = vec4(0.0);
   }
   for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += SG) {
@@ -78,14 +83,14 @@ void main() {
   const vec4 scale = texelFetch(ScaleShift, int(co4));
   const vec4 shift = texelFetch(ScaleShift, int(pc.Co4p + co4));
   const uint plane = pc.Do * pc.Ho * pc.Wo;
-  const uint row = (od * pc.Ho + oh) * pc.Wo;
+  const uint row = ((od * pc.osz + pc.az) * pc.Ho + oh * pc.osy + pc.ay) * pc.Wo + pc.ax;
   [[unroll]] for (uint j = 0u; j < 4u; j++) {
     const uint co = co4 * 4u + j;
     if (co >= pc.Co) break;
     const uint obase = (n * pc.Co + co) * plane + row;
     [[unroll]] for (uint i = 0u; i < TM; i++) {
-      const uint ox = ox0 + i;
-      if (ox >= pc.Wo) break;
+      if (ox0 + i >= pc.Wj) break;
+      const uint ox = (ox0 + i) * pc.osx;
       float v = acc[i][j] * scale[j] + shift[j];
       if (RESIDUAL == 1u) v += texelFetch(Res, int(obase + ox)).x;
       if (ACT == 1u) v = max(v, 0.0);

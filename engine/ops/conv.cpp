@@ -14,7 +14,8 @@ struct PackPush {
   uint32_t C, Ca, C4, Di, Hi, Wi, Dp, Hp, Wp, pad_d, pad_h, pad_w, up_d, up_h, up_w;
 };
 struct ConvPush {
-  uint32_t Wo, Ho, Do, tiles_w, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
+  uint32_t Wj, Hj, Dj, tiles_w, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
+  uint32_t Wo, Ho, Do, osx, osy, osz, ax, ay, az;
 };
 
 uint32_t round_up(uint32_t v, uint32_t m) { return (v + m - 1) / m * m; }
@@ -67,31 +68,73 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
     : ctx_(ctx), p_(p), name_(name) {
   p.validate();
   if (p.dims == 2) p_.kernel[0] = 1, p_.stride[0] = 1, p_.pad[0] = 0, p_.dilation[0] = 1, p_.output_padding[0] = 0;
-  const int kd = p_.kernel[0], kh = p_.kernel[1], kw = p_.kernel[2];
-  taps_ = kd * kh * kw;
-  const size_t expect = static_cast<size_t>(p.cin) * p.cout * taps_;
+  const auto& K = p_.kernel;
+  const int taps = K[0] * K[1] * K[2];
+  const size_t expect = static_cast<size_t>(p.cin) * p.cout * taps;
   if (w.weight.size() != expect)
     throw Error(name + ": weight has " + std::to_string(w.weight.size()) + " values, expected " + std::to_string(expect));
   for (const auto* v : {&w.bias, &w.scale, &w.shift})
     if (!v->empty() && v->size() != static_cast<size_t>(p.cout))
       throw Error(name + ": bias/scale/shift must have " + std::to_string(p.cout) + " values");
   sg_ = shuffle_subgroup_size(ctx);
-  const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;
-  const uint32_t k4p = round_up(static_cast<uint32_t>(taps_) * c4, sg_);
   co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, sg_);
-  // W as GEMM operand: row k = (tap*C4 + ci/4)*4 + ci%4, column co; rows past K and columns past Cout are zero.
-  std::vector<float> packed(static_cast<size_t>(k4p) * 4 * co4p_ * 4, 0.0f);
-  for (int co = 0; co < p.cout; ++co)
-    for (int ci = 0; ci < p.cin; ++ci)
-      for (int t = 0; t < taps_; ++t) {
-        // A transposed conv runs as a conv with the kernel flipped and the channel axes swapped.
-        const float v = p.transposed ? w.weight[(static_cast<size_t>(ci) * p.cout + co) * taps_ + (taps_ - 1 - t)]
-                                     : w.weight[(static_cast<size_t>(co) * p.cin + ci) * taps_ + t];
-        const size_t k = (static_cast<size_t>(t) * c4 + ci / 4) * 4 + ci % 4;
-        packed[(k * co4p_ + co / 4) * 4 + co % 4] = v;
+  const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;
+
+  // Tap t = (td, th, tw) reads input offset t*dilation - pad (forward, relative to j*stride) or, for a transposed
+  // conv's phase a, (a + pad - t*dilation) / stride where that divides exactly (relative to j).
+  std::vector<std::array<int, 3>> phases;
+  if (!p_.transposed) {
+    phases.push_back({0, 0, 0});
+  } else {
+    for (int a0 = 0; a0 < p_.stride[0]; ++a0)
+      for (int a1 = 0; a1 < p_.stride[1]; ++a1)
+        for (int a2 = 0; a2 < p_.stride[2]; ++a2) phases.push_back({a0, a1, a2});
+  }
+  bool first = true;
+  for (const auto& ph : phases) {
+    Part part;
+    part.phase = ph;
+    std::vector<int> tap_index;
+    for (int t = 0; t < taps; ++t) {
+      const int tt[3] = {t / (K[1] * K[2]), (t / K[2]) % K[1], t % K[2]};
+      std::array<int, 3> off{};
+      bool hit = true;
+      for (int a = 0; a < 3; ++a) {
+        if (!p_.transposed) {
+          off[a] = tt[a] * p_.dilation[a] - p_.pad[a];
+        } else {
+          const int num = ph[a] + p_.pad[a] - tt[a] * p_.dilation[a];
+          const int s = p_.stride[a];
+          if (((num % s) + s) % s != 0) { hit = false; break; }
+          off[a] = (num - ((num % s) + s) % s) / s;
+        }
       }
-  weights_ = vk::Tensor::create(ctx, {static_cast<int64_t>(packed.size())}, name + ".weight", vk::PoolKind::kWeights);
-  weights_.upload(ctx, packed);
+      if (!hit) continue;
+      part.taps.push_back(off);
+      tap_index.push_back(t);
+      for (int a = 0; a < 3; ++a) {
+        min_off_[a] = first ? off[a] : std::min(min_off_[a], off[a]);
+        max_off_[a] = first ? off[a] : std::max(max_off_[a], off[a]);
+      }
+      first = false;
+    }
+    // A phase that no tap reaches still gets its epilogue (bias, shift): one all-zero K block.
+    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), sg_);
+    // W as GEMM operand: row k = (tap*C4 + ci/4)*4 + ci%4, column co; rows past K and columns past Cout are zero.
+    std::vector<float> packed(static_cast<size_t>(part.k4p) * 4 * co4p_ * 4, 0.0f);
+    for (size_t ti = 0; ti < tap_index.size(); ++ti)
+      for (int co = 0; co < p.cout; ++co)
+        for (int ci = 0; ci < p.cin; ++ci) {
+          const int t = tap_index[ti];
+          const float v = p_.transposed ? w.weight[(static_cast<size_t>(ci) * p.cout + co) * taps + t]
+                                        : w.weight[(static_cast<size_t>(co) * p.cin + ci) * taps + t];
+          const size_t k = (ti * c4 + ci / 4) * 4 + ci % 4;
+          packed[(k * co4p_ + co / 4) * 4 + co % 4] = v;
+        }
+    part.weights = vk::Tensor::create(ctx, {static_cast<int64_t>(packed.size())}, name + ".weight", vk::PoolKind::kWeights);
+    part.weights.upload(ctx, packed);
+    parts_.push_back(std::move(part));
+  }
   std::vector<float> ss(static_cast<size_t>(co4p_) * 8, 0.0f);
   for (int co = 0; co < p.cout; ++co) {
     const float scale = w.scale.empty() ? 1.0f : w.scale[co];
@@ -132,35 +175,21 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
     throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
   if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
 
-  // Packed-input geometry per axis (d, h, w).
-  uint32_t up[3], pad_lo[3], ext[3], cs[3];
+  // Per axis: iteration step of the input (cs) and of the output (os); iteration extent of each phase.
+  uint32_t cs[3], os[3], pad_lo[3], ext[3];
   for (int a = 0; a < 3; ++a) {
-    const int64_t k = p_.kernel[a], d = p_.dilation[a];
-    up[a] = p_.transposed ? p_.stride[a] : 1;
     cs[a] = p_.transposed ? 1 : p_.stride[a];
-    pad_lo[a] = static_cast<uint32_t>(p_.transposed ? d * (k - 1) - p_.pad[a] : p_.pad[a]);
-    const int64_t need = (eo[a] - 1) * cs[a] + d * (k - 1) + 1;
-    const int64_t have = pad_lo[a] + (ei[a] - 1) * up[a] + 1;
-    ext[a] = static_cast<uint32_t>(std::max(need, have));
+    os[a] = p_.transposed ? p_.stride[a] : 1;
+    pad_lo[a] = static_cast<uint32_t>(std::max(0, -min_off_[a]));
+    const int64_t jmax = (eo[a] + os[a] - 1) / os[a];  // the largest phase's iteration extent
+    const int64_t need = pad_lo[a] + (jmax - 1) * cs[a] + max_off_[a] + 1;
+    ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, pad_lo[a] + ei[a]));
   }
   const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
   const uint64_t texels_per_n = static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2];
   vk::Tensor packed = vk::Tensor::create(ctx_, {N, static_cast<int64_t>(texels_per_n * 4)}, name_ + ".packed_input");
   rec.keep(packed.allocation());
-
-  // K-block offsets (texels from the row base), padded with block 0 (its weights are zero).
-  const uint32_t k4 = static_cast<uint32_t>(taps_) * c4, k4p = round_up(k4, sg_);
-  std::vector<uint32_t> koff(k4p, 0);
   const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
-  for (uint32_t kb = 0; kb < k4; ++kb) {
-    const uint32_t tap = kb / c4, cb4 = kb % c4;
-    const uint32_t tz = tap / (p_.kernel[1] * p_.kernel[2]), ty = (tap / p_.kernel[2]) % p_.kernel[1],
-                   tx = tap % p_.kernel[2];
-    koff[kb] = cb4 * plane + tz * p_.dilation[0] * hw + ty * p_.dilation[1] * ext[2] + tx * p_.dilation[2];
-  }
-  vk::Tensor koff_t = vk::Tensor::create(ctx_, {static_cast<int64_t>(k4p)}, name_ + ".koff");
-  koff_t.upload_words(ctx_, koff);
-  rec.keep(koff_t.allocation());
 
   // Samples per dispatch so that no binding exceeds the device's texel-buffer limits.
   const int64_t in_n = in.numel() / N, out_n = out.numel() / N;
@@ -174,42 +203,65 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
                                            sizeof(PackPush), {}, 0});
-  const std::string conv_shader = "conv_igemm_sg" + std::to_string(sg_);
   const auto& conv = ctx_.pipelines().get(
-      {conv_shader,
+      {"conv_igemm_sg" + std::to_string(sg_),
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
         vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
        sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
 
-  const uint32_t tiles_w = (static_cast<uint32_t>(eo[2]) + kTileRows - 1) / kTileRows;
-  const uint32_t tiles = static_cast<uint32_t>(eo[0] * eo[1]) * tiles_w;
+  // K-block texel offsets of each part from a row base, padded with block 0 (its weights are zero).
+  std::vector<vk::Tensor> koffs;
+  for (const auto& part : parts_) {
+    std::vector<uint32_t> koff(part.k4p, 0);
+    for (uint32_t kb = 0; kb < part.taps.size() * c4; ++kb) {
+      const auto& o = part.taps[kb / c4];
+      koff[kb] = (kb % c4) * plane + (o[0] + pad_lo[0]) * hw + (o[1] + pad_lo[1]) * ext[2] + (o[2] + pad_lo[2]);
+    }
+    koffs.push_back(vk::Tensor::create(ctx_, {static_cast<int64_t>(part.k4p)}, name_ + ".koff"));
+    koffs.back().upload_words(ctx_, koff);
+    rec.keep(koffs.back().allocation());
+  }
+
   const uint32_t ly = 128 / sg_;
+  const uint32_t max_gy = 65535;
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
     const int64_t in2_n = in2 ? in2->numel() / N : 0;
     PackPush pp{static_cast<uint32_t>(p_.cin), static_cast<uint32_t>(ca), c4,
                 static_cast<uint32_t>(ei[0]), static_cast<uint32_t>(ei[1]), static_cast<uint32_t>(ei[2]),
-                ext[0], ext[1], ext[2], pad_lo[0], pad_lo[1], pad_lo[2], up[0], up[1], up[2]};
+                ext[0], ext[1], ext[2], pad_lo[0], pad_lo[1], pad_lo[2], 1, 1, 1};
     const vk::Region a = in.region(n0 * in_n, cnt * in_n);
     const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
-    const vk::Region xp = packed.region(n0 * static_cast<int64_t>(texels_per_n) * 4, cnt * static_cast<int64_t>(texels_per_n) * 4);
+    const int64_t tpn = static_cast<int64_t>(texels_per_n) * 4;
+    const vk::Region xp = packed.region(n0 * tpn, cnt * tpn);
     rec.dispatch(pack, {read_texels(a), read_texels(b), write_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT)}, &pp,
                  sizeof pp, groups(hw, 64), ext[0], static_cast<uint32_t>(cnt * c4), name_ + ".pack");
     const vk::Region o = out.region(n0 * out_n, cnt * out_n);
     const vk::Region r = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
-    const uint32_t max_gy = 65535;
-    for (uint32_t t0 = 0; t0 < tiles; t0 += max_gy * ly) {
-      const uint32_t nt = std::min(tiles - t0, max_gy * ly);
-      ConvPush cp{static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
-                  tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, k4p, ext[2], hw,
-                  static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0]};
-      // With no residual the Res binding aliases the output; the shader never reads it then.
-      rec.dispatch(conv,
-                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT),
-                    read_texels(weights_, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(koff_t, VK_FORMAT_R32_SINT),
-                    read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
-                    residual ? read_texels(r) : read_texels(koff_t), write_texels(o)},
-                   &cp, sizeof cp, co4p_ / sg_, groups(nt, ly), static_cast<uint32_t>(cnt), name_);
+    for (size_t pi = 0; pi < parts_.size(); ++pi) {
+      const auto& part = parts_[pi];
+      uint32_t J[3];
+      for (int ax = 0; ax < 3; ++ax)
+        J[ax] = static_cast<uint32_t>(std::max<int64_t>(0, (eo[ax] - part.phase[ax] + os[ax] - 1) / os[ax]));
+      if (J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
+      const uint32_t tiles_w = (J[2] + kTileRows - 1) / kTileRows;
+      const uint32_t tiles = J[0] * J[1] * tiles_w;
+      for (uint32_t t0 = 0; t0 < tiles; t0 += max_gy * ly) {
+        const uint32_t nt = std::min(tiles - t0, max_gy * ly);
+        ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, ext[2], hw,
+                    static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0],
+                    static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
+                    os[2], os[1], os[0], static_cast<uint32_t>(part.phase[2]), static_cast<uint32_t>(part.phase[1]),
+                    static_cast<uint32_t>(part.phase[0])};
+        // With no residual the Res binding is a dummy (the koff table); the shader never reads it then.
+        rec.dispatch(conv,
+                     {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT),
+                      read_texels(part.weights, VK_FORMAT_R32G32B32A32_SFLOAT),
+                      read_texels(koffs[pi], VK_FORMAT_R32_SINT),
+                      read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                      residual ? read_texels(r) : read_texels(koffs[pi]), write_texels(o)},
+                     &cp, sizeof cp, co4p_ / sg_, groups(nt, ly), static_cast<uint32_t>(cnt), name_);
+      }
     }
   }
 }

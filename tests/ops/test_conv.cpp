@@ -167,6 +167,17 @@ TEST(Conv, Transposed) {
       {"deconv2d_k4_s2_p1", deconv(2, 5, 7), {1, 5, 6, 9}, true},
   };
   cases[3].p.kernel = {1, 4, 4}, cases[3].p.output_padding = {0, 0, 0};
+  // Kernel 1, stride 2: odd output positions get no tap at all (only bias and shift).
+  Case k1{"deconv2d_k1_s2_nohit", deconv(2, 6, 5), {1, 6, 5, 7}, true, true};
+  k1.p.kernel = {1, 1, 1}, k1.p.pad = {0, 0, 0};
+  cases.push_back(k1);
+  Case k2{"deconv3d_k2_s2_p0", deconv(3, 9, 10), {1, 9, 3, 4, 5}, true};
+  k2.p.kernel = {2, 2, 2}, k2.p.pad = {0, 0, 0}, k2.p.output_padding = {0, 0, 0};
+  cases.push_back(k2);
+  Case s3{"deconv2d_k5_s3_p2_op2", deconv(2, 4, 12), {2, 4, 5, 6}, false, true};
+  s3.p.kernel = {1, 5, 5}, s3.p.stride = {1, 3, 3}, s3.p.pad = {0, 2, 2}, s3.p.output_padding = {0, 2, 1};
+  s3.p.act = Activation::kRelu;
+  cases.push_back(s3);
   cases[0].p.residual = Residual::kBeforeAct;  // the hourglass adds a skip after the deconv
   for (auto& c : cases) run_case(c);
 }

@@ -49,14 +49,22 @@ class Conv {
               const vk::Tensor* in2 = nullptr) const;
 
  private:
+  // One implicit-GEMM dispatch: a forward conv is one part; a transposed conv has one part per output phase
+  // (sub-pixel decomposition: output j*stride + phase gathers only the taps that land on it, no zero MACs).
+  struct Part {
+    std::array<int, 3> phase{0, 0, 0};
+    std::vector<std::array<int, 3>> taps;  // input offset per axis of each tap, before padding
+    uint32_t k4p = 0;
+    vk::Tensor weights;
+  };
   vk::Context& ctx_;
   ConvParams p_;
-  ConvParams fwd_;  // the forward convolution actually run (a transposed conv becomes one over a zero-inserted input)
   std::string name_;
   uint32_t sg_ = 8;
   uint32_t co4p_ = 0;
-  vk::Tensor weights_, scale_shift_;
-  int taps_ = 0;
+  vk::Tensor scale_shift_;
+  std::vector<Part> parts_;
+  std::array<int, 3> min_off_{0, 0, 0}, max_off_{0, 0, 0};  // tap offsets over all parts
 };
 
 // CPU reference (plain loops, double accumulation) with the same semantics.
