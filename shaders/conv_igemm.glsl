@@ -8,12 +8,14 @@
 // Tile: a subgroup (SG lanes) computes TM consecutive output x positions (shared rows) x SG*4 output channels
 // (each lane owns 4 channels, one vec4 column of W). Each lane fetches one input texel per row per K step and
 // the lanes exchange them with constant-index subgroupShuffle (one shufflevector on llvmpipe).
-// Requires: SG (subgroup size, uint), SG_INT (the same for #if) and LY (subgroups per workgroup) defined by the including file.
+// Requires: SG (subgroup size, uint), SG_INT (the same for #if), LY, and optionally TM (rows per tile, default 8) (subgroups per workgroup) defined by the including file.
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
 #extension GL_EXT_control_flow_attributes : enable
 
+#ifndef TM
 #define TM 8
+#endif
 
 layout(local_size_x = SG, local_size_y = LY) in;
 layout(constant_id = 0) const uint RESIDUAL = 0;  // 0 none, 1 added before the activation, 2 after

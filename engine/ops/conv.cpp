@@ -8,7 +8,12 @@ namespace snvc::ops {
 
 namespace {
 
-constexpr uint32_t kTileRows = 8;  // TM in conv_igemm.glsl
+// Output positions per tile (TM in conv_igemm.glsl): 12 is ~10% faster per position than 8 on lavapipe
+// (`snvc bench ops`), 8 wastes less on short rows.
+uint32_t tile_rows(uint32_t row_len) {
+  const uint32_t pad8 = (row_len + 7) / 8 * 8, pad12 = (row_len + 11) / 12 * 12;
+  return pad12 * 9 < pad8 * 10 ? 12 : 8;
+}
 
 struct PackPush {
   uint32_t C, Ca, C4, Di, Hi, Wi, Dp, Hp, Wp, pad_d, pad_h, pad_w, up_d, up_h, up_w;
@@ -203,11 +208,13 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
                                            sizeof(PackPush), {}, 0});
-  const auto& conv = ctx_.pipelines().get(
-      {"conv_igemm_sg" + std::to_string(sg_),
-       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-        vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
-       sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
+  auto conv_pipeline = [&](uint32_t tm) -> const vk::Pipeline& {
+    return ctx_.pipelines().get(
+        {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm),
+         {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+          vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+         sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
+  };
 
   // K-block texel offsets of each part from a row base, padded with block 0 (its weights are zero).
   std::vector<vk::Tensor> koffs;
@@ -244,7 +251,9 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
       for (int ax = 0; ax < 3; ++ax)
         J[ax] = static_cast<uint32_t>(std::max<int64_t>(0, (eo[ax] - part.phase[ax] + os[ax] - 1) / os[ax]));
       if (J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
-      const uint32_t tiles_w = (J[2] + kTileRows - 1) / kTileRows;
+      const uint32_t tm = tile_rows(J[2]);
+      const auto& conv = conv_pipeline(tm);
+      const uint32_t tiles_w = (J[2] + tm - 1) / tm;
       const uint32_t tiles = J[0] * J[1] * tiles_w;
       for (uint32_t t0 = 0; t0 < tiles; t0 += max_gy * ly) {
         const uint32_t nt = std::min(tiles - t0, max_gy * ly);

@@ -1,7 +1,8 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Implicit-GEMM convolution for devices running 16-lane subgroups (body: conv_igemm.glsl).
+// Implicit-GEMM convolution, 16-lane subgroups, 8 output positions per tile (body: conv_igemm.glsl).
 #define SG_INT 16
 #define SG 16u
 #define LY 8
+#define TM 8
 #include "conv_igemm.glsl"

@@ -1,0 +1,8 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Implicit-GEMM convolution, 8-lane subgroups, 8 output positions per tile (body: conv_igemm.glsl).
+#define SG_INT 8
+#define SG 8u
+#define LY 16
+#define TM 8
+#include "conv_igemm.glsl"
