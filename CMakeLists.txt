@@ -69,3 +69,15 @@ foreach(area_dir ${SNVC_TEST_AREAS})
     endif()
   endif()
 endforeach()
+
+# Python tests (tools/ reference model, converter, fixtures): every tests/python/test_*.py, run with Debian's
+# /usr/bin/python3 (python3-torch, python3-numpy); label "python".
+find_program(SNVC_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+file(GLOB SNVC_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/python/test_*.py)
+foreach(py ${SNVC_PY_TESTS})
+  get_filename_component(stem ${py} NAME_WE)
+  add_test(NAME python.${stem} COMMAND ${SNVC_PYTHON} -m unittest -v ${stem}
+           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/tests/python)
+  set_tests_properties(python.${stem} PROPERTIES LABELS python ENVIRONMENT
+                       "PYTHONPATH=${CMAKE_SOURCE_DIR}/tools;SNVC_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endforeach()

@@ -67,7 +67,12 @@ uint32_t Pools::new_block(PoolKind kind, uint64_t bytes, const std::string& what
     bi.usage |= VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
                 VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT;
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-  SNVC_VK(vkCreateBuffer(ctx_.device(), &bi, nullptr, &b.buffer));
+  if (VkResult r = vkCreateBuffer(ctx_.device(), &bi, nullptr, &b.buffer); r != VK_SUCCESS)
+    throw Error(std::string(r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY
+                                ? "out of device memory"
+                                : "vkCreateBuffer failed (" + std::string(result_name(r)) + ")") +
+                " creating a " + std::to_string(b.size >> 20) + " MiB block of the " + pool_name(kind) +
+                " pool for " + what);
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx_.device(), b.buffer, &req);
   const uint32_t type = staging ? staging_type_index_ : device_type_index_;

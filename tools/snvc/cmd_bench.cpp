@@ -59,7 +59,8 @@ int bench_ops(const std::vector<std::string>& args) {
   snvc::vk::ContextOptions o;
   snvc::vk::Context ctx(o);
   std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
-  std::printf("%-42s %10s %10s %10s %9s\n", "op", "median ms", "min ms", "GFLOP", "GFLOP/s");
+  std::printf("%-42s %10s %10s %10s %9s %10s\n", "op", "median ms", "min ms", "GFLOP", "GFLOP/s", "startup ms");
+  double first_total = 0;
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(-1, 1);
   for (const auto& c : heavy_cases()) {
@@ -76,8 +77,11 @@ int bench_ops(const std::vector<std::string>& args) {
     in.upload(ctx, data);
     auto out = snvc::vk::Tensor::create(ctx, op.output_shape(c.in), "output");
     snvc::vk::Recorder rec(ctx);
+    const auto t_first = std::chrono::steady_clock::now();
     op.record(rec, in, out);
-    rec.submit_and_wait();  // warm-up: includes the JIT of both shaders
+    rec.submit_and_wait();  // warm-up: pipeline creation and the driver's JIT at first dispatch
+    const double first_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_first).count();
     std::vector<double> ms;
     for (int r = 0; r < reps; ++r) {
       const auto t0 = std::chrono::steady_clock::now();
@@ -86,12 +90,17 @@ int bench_ops(const std::vector<std::string>& args) {
     }
     const double gflop = 2.0 * snvc::ops::conv_macs(c.p, c.in) * 1e-9;
     const double med = median(ms);
-    std::printf("%-42s %10.1f %10.1f %10.2f %9.1f\n", c.name.c_str(), med, *std::min_element(ms.begin(), ms.end()),
-                gflop, gflop / (med * 1e-3));
+    first_total += first_ms - med;
+    std::printf("%-42s %10.1f %10.1f %10.2f %9.1f %10.1f\n", c.name.c_str(), med,
+                *std::min_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), first_ms - med);
     std::fflush(stdout);
   }
   std::printf("(time = submit + wait of one recorded command buffer incl. the input re-layout; median of %d runs "
               "after a warm-up)\n", reps);
+  std::printf("startup: %zu pipelines created in %.1f ms; first-run overhead (creation + JIT) %.1f ms in total; "
+              "pipeline cache %s (%zu bytes loaded)\n",
+              ctx.pipelines().size(), ctx.pipelines().total_create_ms(), first_total,
+              ctx.pipelines().cache_file().c_str(), ctx.pipelines().loaded_bytes());
   return 0;
 }
 
