@@ -5,6 +5,7 @@
 
 #include "kitti/text.hpp"
 #include "snvc/error.hpp"
+#include "util/file_io.hpp"
 
 namespace snvc::kitti {
 
@@ -73,7 +74,7 @@ void write_calib_file(const std::string& path, const Calib& c) {
   put("R0_rect", c.R0_rect);
   put("Tr_velo_to_cam", c.Tr_velo_to_cam);
   put("Tr_imu_to_velo", c.Tr_imu_to_velo);
-  detail::write_atomically(path, text);
+  util::write_atomically(path, text);
 }
 
 }  // namespace snvc::kitti

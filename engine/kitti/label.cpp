@@ -5,6 +5,7 @@
 
 #include "kitti/text.hpp"
 #include "snvc/error.hpp"
+#include "util/file_io.hpp"
 
 namespace snvc::kitti {
 
@@ -60,7 +61,7 @@ std::string format_label_line(const Object& o) {
 void write_label_file(const std::string& path, const std::vector<Object>& objects) {
   std::string text;
   for (const auto& o : objects) text += format_label_line(o) + "\n";
-  detail::write_atomically(path, text);
+  util::write_atomically(path, text);
 }
 
 }  // namespace snvc::kitti

@@ -14,7 +14,4 @@ double parse_number(const std::string& token, const std::string& file, int line,
 // All lines of a file (throws InputError naming the file when it cannot be opened).
 std::vector<std::string> read_lines(const std::string& path);
 
-// Writes `text` to path via a temporary file in the same folder and a rename.
-void write_atomically(const std::string& path, const std::string& text);
-
 }  // namespace snvc::kitti::detail
