@@ -1,0 +1,20 @@
+// Average pooling along one axis with kernel = stride = k (no padding; a remainder of the axis is dropped, as
+// PyTorch's floor mode does), e.g. the trunk's AvgPool3d((4, 1, 1)) over H of [N, C, H, W, L]; and the BEV
+// reshape [N, C, H, W, L] -> [N, C*H, W, L] with channel = c*H + h, which is a free view of the same memory.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "snvc/ops/common.hpp"
+
+namespace snvc::ops {
+
+// The output shape: in with dim(axis) replaced by dim(axis) / k.
+vk::Shape avg_pool_axis_shape(const vk::Shape& in, int axis, int k);
+void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int axis, int k);
+std::vector<float> avg_pool_axis_reference(const std::vector<float>& in, const vk::Shape& in_shape, int axis, int k);
+
+// [N, C, H, W, L] viewed as [N, C*H, W, L] (bird's-eye view: channel c*H + h). No copy, no dispatch.
+vk::Tensor bev_view(const vk::Tensor& t);
+
+}  // namespace snvc::ops

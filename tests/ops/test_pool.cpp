@@ -1,0 +1,106 @@
+// ops/pool: average pooling along one axis against avg_pool_axis_reference (and the reference against
+// hand-computed values); the BEV view's channel order.
+#include <gtest/gtest.h>
+
+#include "ops/ops_test.hpp"
+#include "snvc/error.hpp"
+#include "snvc/ops/pool.hpp"
+
+using namespace snvc;
+
+namespace {
+
+// Sums of k <= 8 fp32 values divided by k: rounding only.
+constexpr double kTol = 1e-6;
+
+size_t run_case(vk::Context& ctx, const vk::Shape& s, int axis, int k, const std::string& name) {
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(name + " " + vk::shape_str(s) + " axis " + std::to_string(axis) + " k " + std::to_string(k) + ", " +
+               test::seed_note(seed));
+  std::mt19937 rng(seed);
+  auto x = test::random_vector(rng, vk::numel(s));
+  auto tx = test::upload(ctx, s, x);
+  auto out = test::poisoned(ctx, ops::avg_pool_axis_shape(s, axis, k));
+  vk::Recorder rec(ctx);
+  ops::avg_pool_axis(ctx, rec, tx, out, axis, k);
+  rec.submit_and_wait();
+  EXPECT_LE(test::rel_err(out.download(ctx), ops::avg_pool_axis_reference(x, s, axis, k)), kTol);
+  test::expect_no_validation_messages(ctx);
+  return rec.dispatches();
+}
+
+}  // namespace
+
+TEST(PoolReference, HandComputed) {
+  // [1, 1, 4, 2] pooled by 2 along H: rows (1 2), (3 4), (5 6), (7 8) -> (2 3), (6 7).
+  EXPECT_EQ(ops::avg_pool_axis_reference({1, 2, 3, 4, 5, 6, 7, 8}, {1, 1, 4, 2}, 2, 2),
+            (std::vector<float>{2, 3, 6, 7}));
+  // Along the last axis by 3 with a remainder dropped: (1 2 3) (4 5 6) [7] -> 2, 5.
+  EXPECT_EQ(ops::avg_pool_axis_reference({1, 2, 3, 4, 5, 6, 7}, {1, 1, 7}, -1, 3), (std::vector<float>{2, 5}));
+  EXPECT_EQ(ops::avg_pool_axis_shape({1, 32, 32, 128, 192}, 2, 4), (vk::Shape{1, 32, 8, 128, 192}));
+}
+
+TEST(Pool, AvgAlongOneAxis) {
+  auto& ctx = test::context();
+  run_case(ctx, {2, 3, 16, 5, 7}, 2, 4, "trunk_pool_odd");
+  run_case(ctx, {1, 32, 32, 16, 24}, 2, 4, "trunk_pool");
+  run_case(ctx, {2, 3, 10, 9, 300}, 2, 3, "remainder_dropped");
+  run_case(ctx, {3, 7, 5, 13}, -1, 2, "last_axis");
+  run_case(ctx, {9, 4, 6}, 0, 4, "first_axis");
+}
+
+TEST(Pool, SplitUnderLowBindLimit) {
+  auto& ctx = test::small_bind_context();
+  EXPECT_GT(run_case(ctx, {6, 4, 16, 7, 9}, 2, 4, "outer_slabs"), 1u);      // 4032 per outer index
+  EXPECT_GT(run_case(ctx, {1, 2, 16, 40, 50}, 2, 4, "row_boxes"), 1u);      // 32000 per channel
+  EXPECT_GT(run_case(ctx, {1, 1, 4, 100, 100}, 2, 2, "element_pieces"), 1u); // 2 rows of 10000 per output row
+}
+
+TEST(Pool, BevViewChannelOrder) {
+  // [N, C, H, W, L] -> [N, C*H, W, L]: BEV channel c*H + h holds (c, h). Fill element (n, c, h, w, l) with a code
+  // naming it, pool nothing, and read the view back through a device op (pool with k = 1) so the view is what the
+  // device sees.
+  auto& ctx = test::context();
+  const int64_t N = 2, C = 3, H = 4, W = 5, L = 6;
+  std::vector<float> x(static_cast<size_t>(N * C * H * W * L));
+  for (int64_t n = 0, i = 0; n < N; ++n)
+    for (int64_t c = 0; c < C; ++c)
+      for (int64_t h = 0; h < H; ++h)
+        for (int64_t w = 0; w < W; ++w)
+          for (int64_t l = 0; l < L; ++l) x[i++] = static_cast<float>(n * 10000 + c * 1000 + h * 100 + w * 10 + l);
+  auto t = test::upload(ctx, {N, C, H, W, L}, x, "pooled");
+  auto bev = ops::bev_view(t);
+  EXPECT_EQ(bev.shape(), (vk::Shape{N, C * H, W, L}));
+  auto copy = test::poisoned(ctx, bev.shape(), "bev_copy");
+  vk::Recorder rec(ctx);
+  ops::avg_pool_axis(ctx, rec, bev, copy, 1, 1);
+  rec.submit_and_wait();
+  const auto got = copy.download(ctx);
+  for (int64_t n = 0; n < N; ++n)
+    for (int64_t ch = 0; ch < C * H; ++ch)
+      for (int64_t w = 0; w < W; ++w)
+        for (int64_t l = 0; l < L; ++l) {
+          const int64_t c = ch / H, h = ch % H;
+          ASSERT_EQ(got[((n * C * H + ch) * W + w) * L + l], n * 10000 + c * 1000 + h * 100 + w * 10 + l)
+              << "BEV channel " << ch;
+        }
+  EXPECT_THROW(ops::bev_view(bev), Error);
+  test::expect_no_validation_messages(ctx);
+}
+
+TEST(Pool, RejectsBadShapes) {
+  auto& ctx = test::context();
+  auto in = vk::Tensor::create(ctx, {1, 2, 8, 3}, "in"), out = vk::Tensor::create(ctx, {1, 2, 3, 3}, "out");
+  vk::Recorder rec(ctx);
+  EXPECT_THROW(ops::avg_pool_axis(ctx, rec, in, out, 2, 4), Error);
+  EXPECT_THROW(ops::avg_pool_axis_shape({1, 2, 3}, 3, 1), Error);
+  EXPECT_THROW(ops::avg_pool_axis_shape({1, 2, 3}, 2, 4), Error);
+}
+
+TEST(Pool, WindowLargerThanOneBindingIsAnError) {
+  // One output element reads (k - 1) * inner + 1 = 21001 input elements apart: no binding of 16384 holds that.
+  auto& ctx = test::small_bind_context();
+  auto in = vk::Tensor::create(ctx, {1, 1, 4, 70, 100}, "in"), out = vk::Tensor::create(ctx, {1, 1, 1, 70, 100}, "out");
+  vk::Recorder rec(ctx);
+  EXPECT_THROW(ops::avg_pool_axis(ctx, rec, in, out, 2, 4), Error);
+}
