@@ -30,6 +30,18 @@ Tensor Tensor::create(Context& ctx, const Shape& shape, const std::string& name,
   return t;
 }
 
+Tensor Tensor::in_allocation(std::shared_ptr<Allocation> a, uint64_t offset, const Shape& shape,
+                             const std::string& name) {
+  Tensor t;
+  t.shape_ = shape;
+  t.name_ = name;
+  if (!a || offset + (t.bytes() + 15) / 16 * 16 > a->region().size)
+    throw Error("tensor " + name + ": placement outside its allocation");
+  t.alloc_ = std::move(a);
+  t.offset_ = offset;
+  return t;
+}
+
 Region Tensor::region() const { return alloc_->region().sub(offset_, (bytes() + 15) / 16 * 16); }
 
 Region Tensor::region(int64_t first, int64_t count) const {

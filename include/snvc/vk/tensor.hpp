@@ -22,7 +22,9 @@ class Tensor {
   Tensor() = default;
   static Tensor create(Context& ctx, const Shape& shape, const std::string& name = "",
                        PoolKind pool = PoolKind::kActivations);
-  // A tensor of raw 32-bit words (for index tables), same storage rules.
+  // A tensor placed at a byte offset (multiple of the pool alignment) of an existing allocation (an arena).
+  static Tensor in_allocation(std::shared_ptr<Allocation> a, uint64_t offset, const Shape& shape,
+                              const std::string& name);
   bool valid() const { return alloc_ != nullptr; }
   const Shape& shape() const { return shape_; }
   int64_t dim(int i) const { return shape_.at(static_cast<size_t>(i < 0 ? i + static_cast<int>(shape_.size()) : i)); }

@@ -1,0 +1,105 @@
+#include "snvc/model/graph.hpp"
+
+#include <algorithm>
+
+#include "snvc/error.hpp"
+#include "snvc/vk/context.hpp"
+
+namespace snvc::model {
+
+Graph::Id Graph::value(const vk::Shape& shape, const std::string& name) {
+  Value v;
+  v.shape = shape;
+  v.name = name;
+  v.bytes = (static_cast<uint64_t>(vk::numel(shape)) * 4 + 255) / 256 * 256;
+  values_.push_back(std::move(v));
+  return static_cast<Id>(values_.size() - 1);
+}
+
+Graph::Id Graph::external(const vk::Tensor& t) {
+  Value v;
+  v.shape = t.shape();
+  v.name = t.name();
+  v.external = true;
+  v.tensor = t;
+  values_.push_back(std::move(v));
+  return static_cast<Id>(values_.size() - 1);
+}
+
+void Graph::pin(Id v) { values_.at(static_cast<size_t>(v)).pinned = true; }
+
+void Graph::step(std::vector<Id> reads, std::vector<Id> writes, std::function<void(vk::Recorder&)> record) {
+  if (built_) throw Error("Graph::step after build");
+  const int s = static_cast<int>(steps_.size());
+  for (Id id : reads) {
+    auto& v = values_.at(static_cast<size_t>(id));
+    if (!v.external && v.first < 0) throw Error("graph: value '" + v.name + "' is read before it is written");
+    v.last = s;
+  }
+  for (Id id : writes) {
+    auto& v = values_.at(static_cast<size_t>(id));
+    if (v.first < 0) v.first = s;
+    v.last = std::max(v.last, s);
+  }
+  steps_.push_back({std::move(reads), std::move(writes), std::move(record)});
+}
+
+uint64_t Graph::unshared_bytes() const {
+  uint64_t b = 0;
+  for (const auto& v : values_)
+    if (!v.external) b += v.bytes;
+  return b;
+}
+
+void Graph::build(vk::Recorder& rec) {
+  if (built_) throw Error("Graph::build called twice");
+  built_ = true;
+  const int end = static_cast<int>(steps_.size());
+  // Greedy placement, largest first: the lowest offset that overlaps no placed value alive at the same time.
+  std::vector<size_t> order;
+  for (size_t i = 0; i < values_.size(); ++i) {
+    auto& v = values_[i];
+    if (v.external) continue;
+    if (v.first < 0) throw Error("graph: value '" + v.name + "' is never written");
+    if (v.pinned) v.last = end;
+    order.push_back(i);
+  }
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return values_[a].bytes != values_[b].bytes ? values_[a].bytes > values_[b].bytes : a < b;
+  });
+  std::vector<size_t> placed;
+  for (size_t i : order) {
+    auto& v = values_[i];
+    std::vector<std::pair<uint64_t, uint64_t>> busy;
+    for (size_t j : placed) {
+      const auto& u = values_[j];
+      if (u.first <= v.last && v.first <= u.last) busy.push_back({u.offset, u.offset + u.bytes});
+    }
+    std::sort(busy.begin(), busy.end());
+    uint64_t off = 0;
+    for (const auto& [b, e] : busy) {
+      if (off + v.bytes <= b) break;
+      off = std::max(off, e);
+    }
+    v.offset = off;
+    arena_bytes_ = std::max(arena_bytes_, off + v.bytes);
+    placed.push_back(i);
+  }
+  if (arena_bytes_ > 0) {
+    arena_ = ctx_.pools().allocate(vk::PoolKind::kActivations, arena_bytes_, "activation arena");
+    rec.keep(arena_);
+  }
+  for (size_t i : order) {
+    auto& v = values_[i];
+    v.tensor = vk::Tensor::in_allocation(arena_, v.offset, v.shape, v.name);
+  }
+  for (auto& s : steps_) s.record(rec);
+}
+
+const vk::Tensor& Graph::t(Id v) const {
+  const auto& val = values_.at(static_cast<size_t>(v));
+  if (!val.tensor.valid()) throw Error("graph: tensor '" + val.name + "' requested before build");
+  return val.tensor;
+}
+
+}  // namespace snvc::model

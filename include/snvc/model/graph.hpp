@@ -1,0 +1,62 @@
+// The scheduler: a network is a list of steps over named values. After the whole list is known, every
+// activation gets an offset in one arena by lifetime (first write .. last read; values whose lifetimes do not
+// overlap share memory), then all steps are recorded into one command buffer, once, and replayed per batch.
+// The recorder's hazard tracking puts a barrier wherever reused memory could race.
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "snvc/vk/recorder.hpp"
+#include "snvc/vk/tensor.hpp"
+
+namespace snvc::model {
+
+class Graph {
+ public:
+  using Id = int;
+  explicit Graph(vk::Context& ctx) : ctx_(ctx) {}
+
+  // An activation living in the arena.
+  Id value(const vk::Shape& shape, const std::string& name);
+  // A tensor owned outside the arena (inputs, outputs, constants): always live.
+  Id external(const vk::Tensor& t);
+  // Keeps an arena value alive to the end (so it can be read after the run).
+  void pin(Id v);
+  const vk::Shape& shape(Id v) const { return values_.at(static_cast<size_t>(v)).shape; }
+  const std::string& name(Id v) const { return values_.at(static_cast<size_t>(v)).name; }
+
+  // A step: reads and writes name the values it touches; `record` runs after planning with t(id) available.
+  void step(std::vector<Id> reads, std::vector<Id> writes, std::function<void(vk::Recorder&)> record);
+
+  // Assigns arena offsets and records every step. Call once.
+  void build(vk::Recorder& rec);
+  // The tensor of a value (valid after build()).
+  const vk::Tensor& t(Id v) const;
+  uint64_t arena_bytes() const { return arena_bytes_; }
+  // Sum of all activation sizes: what the arena would need without reuse.
+  uint64_t unshared_bytes() const;
+
+ private:
+  struct Value {
+    vk::Shape shape;
+    std::string name;
+    bool external = false, pinned = false;
+    int first = -1, last = -1;
+    uint64_t offset = 0, bytes = 0;
+    vk::Tensor tensor;
+  };
+  struct Step {
+    std::vector<Id> reads, writes;
+    std::function<void(vk::Recorder&)> record;
+  };
+  vk::Context& ctx_;
+  std::vector<Value> values_;
+  std::vector<Step> steps_;
+  std::shared_ptr<vk::Allocation> arena_;
+  uint64_t arena_bytes_ = 0;
+  bool built_ = false;
+};
+
+}  // namespace snvc::model
