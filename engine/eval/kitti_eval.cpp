@@ -116,7 +116,7 @@ void clean(const FrameCache& c, int diff, std::vector<int8_t>& ig_gt, std::vecto
   ig_gt.resize(c.n_gt());
   for (size_t g = 0; g < c.n_gt(); ++g) {
     const bool ignore = c.gt_occlusion[g] > kMaxOcclusion[diff] || c.gt_truncation[g] > kMaxTruncation[diff] ||
-                        c.gt_height[g] < kMinHeight[diff];
+                        c.gt_height[g] <= kMinHeight[diff];
     if (c.gt_class[g] == 1 && !ignore) {
       ig_gt[g] = 0;
       ++n_gt;
