@@ -8,7 +8,8 @@ and truncation. Detections: noisy copies of most objects (sometimes with the wro
 positives, some small (below 25 / 40 px) and some inside DontCare areas; exactly --dets per frame.
 Numbers are written with KITTI's 2 decimals (scores with 4), so ties and exact-threshold cases occur.
 
-usage: make_synthetic_kitti.py OUT [--frames 3769] [--dets 20] [--seed 1] [--drop-det-files 5]
+usage: make_synthetic_kitti.py OUT [--frames 3769] [--dets 20] [--seed 1] [--random-fp N] [--noise 1]
+       [--drop-det-files 5]
 """
 import argparse
 import math
@@ -70,6 +71,9 @@ def main():
     ap.add_argument("--frames", type=int, default=3769)
     ap.add_argument("--dets", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--random-fp", type=int, default=-1,
+                    help="random false positives per frame (default: as many as fill --dets)")
+    ap.add_argument("--noise", type=float, default=1.0, help="scale of the detection noise")
     ap.add_argument("--drop-det-files", type=int, default=5, help="frames left without a detection file")
     a = ap.parse_args()
     rng = random.Random(a.seed)
@@ -113,7 +117,7 @@ def main():
             elif rng.random() < 0.05:
                 cls = rng.choice(["Car", "Pedestrian", "Cyclist"])
             h, w, l, x, y, z, ry = g[5]
-            sig = rng.choice([0.02, 0.05, 0.1, 0.3])
+            sig = rng.choice([0.02, 0.05, 0.1, 0.3]) * a.noise
             box = [h * (1 + rng.gauss(0, sig / 2)), w * (1 + rng.gauss(0, sig / 2)), l * (1 + rng.gauss(0, sig / 2)),
                    x + rng.gauss(0, sig * 2), y + rng.gauss(0, sig), z + rng.gauss(0, sig * 3),
                    ry + rng.gauss(0, sig * 2) + (math.pi if rng.random() < 0.05 else 0)]
@@ -127,7 +131,9 @@ def main():
                 cls = rng.choice(["Car", "Pedestrian", "Cyclist"])
                 dets.append(line(cls, 0, 0, 0.5, (b[0] + 1, b[1] + 1, b[2] - 1, b[3] + 30), *random_object(rng, cls),
                                  score=rng.random()))
-        while len(dets) < a.dets:
+        n_fp = 0
+        while len(dets) < a.dets and (a.random_fp < 0 or n_fp < a.random_fp):
+            n_fp += 1
             cls = rng.choice(["Car"] * 4 + ["Pedestrian", "Cyclist", "Van"])
             box = random_object(rng, cls)
             p = project_box(*box)
