@@ -177,6 +177,16 @@ TEST(KittiAp, OverlapExactlyAtTheThresholdIsNoMatch) {
   r = evaluate({f}, {"Car"});
   EXPECT_DOUBLE_EQ(ap_r11(curve(r, 0, 0).precision), kOneSample);
 
+  // The same rule in the precision pass: car A detected exactly (score 0.5) gives the only threshold; car B's
+  // detection (score 0.9) has IoU exactly 0.7 -> a false positive (and B a false negative): precision 1/2 ->
+  // R11 = 50/11 (it would be 100/11 if IoU 0.7 matched).
+  Frame two{"0", {gt_car(0), gt_car(1)}, {}};
+  two.det = {det_of(two.gt[0], 0.5), det_of(two.gt[1], 0.9)};
+  two.det[1].box2d[2] = two.det[1].box2d[0] + 70;
+  r = evaluate({two}, {"Car"});
+  EXPECT_EQ(curve(r, 0, 0).n_thresholds, 1);
+  EXPECT_DOUBLE_EQ(ap_r11(curve(r, 0, 0).precision), kOneSample / 2);
+
   // BEV / 3D for a Pedestrian (overlap > 0.5): ground truth footprint 1 x 1 m, detection 0.5 m long inside
   // it, same height 2 m: BEV IoU = 0.5 / 1 and 3D IoU = 1 / (2 + 1 - 1) = 0.5, exactly (binary fractions) ->
   // no match; 0.52 m long -> IoU 0.52 -> a match.
@@ -192,6 +202,30 @@ TEST(KittiAp, OverlapExactlyAtTheThresholdIsNoMatch) {
   r = evaluate({p}, {"Pedestrian"});
   EXPECT_DOUBLE_EQ(ap_r11(curve(r, 1, 0).precision), kOneSample);
   EXPECT_DOUBLE_EQ(ap_r11(curve(r, 2, 0).precision), kOneSample);
+}
+
+TEST(KittiAp, EqualScoresGoToTheFirstDetection) {
+  // 2D boxes (x ranges, all 100 px tall): car 1 [100, 200], car 2 [130, 230]; detection a = car 1 exactly,
+  // detection b [115, 215] overlaps both cars by 85/115 = 0.74; a overlaps car 2 by 7000/13000 = 0.54 only.
+  // Both scores are 0.9. Threshold pass, det order (a, b): car 1 takes the first highest-scoring candidate, a;
+  // car 2 takes b -> two true positive scores -> thresholds at samples 0 and 1 (n = 2) -> with precision 1
+  // (the precision pass pairs car 1 with its best overlap, a, and car 2 with b): R11 = 100/11, R40 = 1/40.
+  // Order (b, a): car 1 takes b, car 2 has no candidate left -> one threshold -> R40 = 0.
+  Frame f{"0", {gt_car(0), gt_car(0)}, {}};
+  f.gt[0].box2d = {100, 100, 200, 200};
+  f.gt[1].box2d = {130, 100, 230, 200};
+  Object a = det_of(f.gt[0], 0.9), b = det_of(f.gt[0], 0.9);
+  b.box2d = {115, 100, 215, 200};
+  f.det = {a, b};
+  auto r = evaluate({f}, {"Car"});
+  EXPECT_EQ(curve(r, 0, 0).n_thresholds, 2);
+  EXPECT_DOUBLE_EQ(ap_r11(curve(r, 0, 0).precision), kOneSample);
+  EXPECT_DOUBLE_EQ(ap_r40(curve(r, 0, 0).precision), 2.5);
+  f.det = {b, a};
+  r = evaluate({f}, {"Car"});
+  EXPECT_EQ(curve(r, 0, 0).n_thresholds, 1);
+  EXPECT_DOUBLE_EQ(ap_r11(curve(r, 0, 0).precision), kOneSample);
+  EXPECT_EQ(ap_r40(curve(r, 0, 0).precision), 0.0);
 }
 
 TEST(KittiAp, DetectionInDontCareAreaIsNoFalsePositive) {
