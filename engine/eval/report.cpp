@@ -202,7 +202,7 @@ std::vector<std::string> write_plots(const EvalResult& r, const std::string& dir
       written.push_back(base + ".txt");
 
       // The picture: axes [0,1] x [0,1], grid every 0.1, one polyline per difficulty over recall i/40.
-      const int W = 640, H = 480, L = 70, R = 20, T = 40, B = 60;
+      const int W = 700, H = 520, L = 70, R = 20, T = 40, B = 100;
       cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
       auto px = [&](double x, double y) {
         return cv::Point(static_cast<int>(std::lround(L + x * (W - L - R))),
@@ -219,7 +219,7 @@ std::vector<std::string> write_plots(const EvalResult& r, const std::string& dir
                     cv::LINE_AA);
       }
       cv::rectangle(img, px(0, 1), px(1, 0), cv::Scalar(0, 0, 0), 1);
-      cv::putText(img, "Recall", cv::Point(W / 2 - 25, H - 15), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+      cv::putText(img, "Recall", cv::Point(W / 2 - 25, H - B + 42), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
                   cv::LINE_AA);
       cv::putText(img, row.aos ? "Orientation similarity" : "Precision", cv::Point(5, T - 15),
                   cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
@@ -232,10 +232,10 @@ std::vector<std::string> write_plots(const EvalResult& r, const std::string& dir
         for (int i = 0; i < kSamplePoints; ++i)
           pts.push_back(px(i / (kSamplePoints - 1.0), std::isfinite(cv_[i]) ? std::clamp(cv_[i], 0.0, 1.0) : 0.0));
         cv::polylines(img, pts, false, kColours[d], 2, cv::LINE_AA);
-        std::snprintf(buf, sizeof buf, "%s  R11 %.2f  R40 %.2f", difficulty_name(d), ap_r11(cv_), ap_r40(cv_));
-        const cv::Point at = px(0.04, 0.28 - 0.08 * d);
+        std::snprintf(buf, sizeof buf, "%s R11 %.2f R40 %.2f", difficulty_name(d), ap_r11(cv_), ap_r40(cv_));
+        const cv::Point at(15 + 225 * d + (d == 2 ? 30 : 0), H - 18);  // legend row under the plot
         cv::line(img, at + cv::Point(0, -4), at + cv::Point(20, -4), kColours[d], 2, cv::LINE_AA);
-        cv::putText(img, buf, at + cv::Point(26, 0), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+        cv::putText(img, buf, at + cv::Point(24, 0), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
                     cv::LINE_AA);
       }
       if (!cv::imwrite(base + ".png", img)) throw InputError(base + ".png", 0, "cannot write PNG");
