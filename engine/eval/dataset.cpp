@@ -46,16 +46,20 @@ std::vector<kitti::Object> read_labels(const std::string& path, bool detections)
   return out;
 }
 
-std::string join(const std::string& dir, const std::string& id) { return (fs::path(dir) / (id + ".txt")).string(); }
+std::string join(const std::string& dir, const std::string& id) {
+  return (fs::path(dir) / (id + ".txt")).string();
+}
 
 }  // namespace
 
-std::vector<Frame> load_frames(const std::string& gt_dir, const std::string& det_dir, const std::string& split_file) {
+std::vector<Frame> load_frames(const std::string& gt_dir, const std::string& det_dir,
+                               const std::string& split_file) {
   const std::set<std::string> gt_ids = label_ids(gt_dir, "ground truth");
   const std::set<std::string> det_ids = label_ids(det_dir, "detection");
   for (const auto& id : det_ids)
     if (!gt_ids.count(id))
-      throw InputError(join(det_dir, id), 0, "detection file without a ground truth file (" + join(gt_dir, id) + ")");
+      throw InputError(join(det_dir, id), 0,
+                       "detection file without a ground truth file (" + join(gt_dir, id) + ")");
 
   std::vector<std::string> ids;
   if (split_file.empty()) {
@@ -70,8 +74,10 @@ std::vector<Frame> load_frames(const std::string& gt_dir, const std::string& det
       const int line = static_cast<int>(i + 1);
       if (tok.size() != 1) throw InputError(split_file, line, "expected one frame id per line");
       if (!gt_ids.count(tok[0]))
-        throw InputError(split_file, line, "frame '" + tok[0] + "' has no ground truth file " + join(gt_dir, tok[0]));
-      if (!seen.insert(tok[0]).second) throw InputError(split_file, line, "frame '" + tok[0] + "' listed twice");
+        throw InputError(split_file, line,
+                         "frame '" + tok[0] + "' has no ground truth file " + join(gt_dir, tok[0]));
+      if (!seen.insert(tok[0]).second)
+        throw InputError(split_file, line, "frame '" + tok[0] + "' listed twice");
       ids.push_back(tok[0]);
     }
     if (ids.empty()) throw InputError(split_file, 0, "the split lists no frames");

@@ -1,15 +1,16 @@
 // The KITTI object metrics. The algorithm is the devkit's (see kitti_eval.hpp); what differs is only how the
 // work is organised: overlaps are computed once per frame, class and metric (not once per difficulty and
 // score threshold), and only for the objects that can take part (ground truth of the class or its neighbour,
-// detections of the class or below the minimum height). Every decision the devkit makes is kept, in its order,
-// so the counts and curves are the devkit's.
+// detections of the class or below the minimum height). Every decision the devkit makes is kept, in its
+// order, so the counts and curves are the devkit's.
 #include "snvc/eval/kitti_eval.hpp"
+
+#include <strings.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <functional>
-#include <strings.h>
 
 #include "snvc/error.hpp"
 #include "snvc/eval/box_overlap.hpp"
@@ -107,16 +108,19 @@ FrameCache build_cache(const Frame& f, const ClassSpec& spec, Metric metric) {
   }
   c.overlap.resize(gts.size() * dets.size());
   for (size_t g = 0; g < gts.size(); ++g)
-    for (size_t d = 0; d < dets.size(); ++d) c.overlap[g * dets.size() + d] = fn(*dets[d], *gts[g], Overlap::kUnion);
+    for (size_t d = 0; d < dets.size(); ++d)
+      c.overlap[g * dets.size() + d] = fn(*dets[d], *gts[g], Overlap::kUnion);
   return c;
 }
 
-// Per-difficulty flags of the devkit's cleanData: ignored_gt 0 (counts) / 1 (ignored), ignored_det 0 / 1 / -1.
-void clean(const FrameCache& c, int diff, std::vector<int8_t>& ig_gt, std::vector<int8_t>& ig_det, int& n_gt) {
+// Per-difficulty flags of the devkit's cleanData: ignored_gt 0 (counts) / 1 (ignored), ignored_det 0 / 1 /
+// -1.
+void clean(const FrameCache& c, int diff, std::vector<int8_t>& ig_gt, std::vector<int8_t>& ig_det,
+           int& n_gt) {
   ig_gt.resize(c.n_gt());
   for (size_t g = 0; g < c.n_gt(); ++g) {
-    const bool ignore = c.gt_occlusion[g] > kMaxOcclusion[diff] || c.gt_truncation[g] > kMaxTruncation[diff] ||
-                        c.gt_height[g] <= kMinHeight[diff];
+    const bool ignore = c.gt_occlusion[g] > kMaxOcclusion[diff] ||
+                        c.gt_truncation[g] > kMaxTruncation[diff] || c.gt_height[g] <= kMinHeight[diff];
     if (c.gt_class[g] == 1 && !ignore) {
       ig_gt[g] = 0;
       ++n_gt;
@@ -202,7 +206,8 @@ Stat pr_pass(const FrameCache& c, const std::vector<int8_t>& ig_gt, const std::v
   return s;
 }
 
-CurveResult eval_curve(const std::vector<FrameCache>& caches, const ClassSpec& spec, int diff, bool compute_aos) {
+CurveResult eval_curve(const std::vector<FrameCache>& caches, const ClassSpec& spec, int diff,
+                       bool compute_aos) {
   CurveResult r;
   std::vector<std::vector<int8_t>> ig_gt(caches.size()), ig_det(caches.size());
   std::vector<double> v;
@@ -218,7 +223,8 @@ CurveResult eval_curve(const std::vector<FrameCache>& caches, const ClassSpec& s
   for (size_t i = 0; i < caches.size(); ++i) {
     if (caches[i].n_gt() == 0 && caches[i].n_det() == 0) continue;  // contributes nothing
     for (size_t t = 0; t < nt; ++t) {
-      const Stat s = pr_pass(caches[i], ig_gt[i], ig_det[i], spec.min_overlap, r.thresholds[t], compute_aos, assigned);
+      const Stat s =
+          pr_pass(caches[i], ig_gt[i], ig_det[i], spec.min_overlap, r.thresholds[t], compute_aos, assigned);
       pr[t].tp += s.tp;
       pr[t].fp += s.fp;
       pr[t].fn += s.fn;
@@ -314,7 +320,8 @@ EvalResult evaluate(const std::vector<Frame>& frames, const std::vector<std::str
         if (!iequals(d.type, cr.spec.name.c_str())) continue;
         if (d.box2d[0] >= 0) cr.evaluated[0] = true;
         if (d.x != -1000 && d.z != -1000 && d.w > 0 && d.l > 0) cr.evaluated[1] = true;
-        if (d.x != -1000 && d.y != -1000 && d.z != -1000 && d.h > 0 && d.w > 0 && d.l > 0) cr.evaluated[2] = true;
+        if (d.x != -1000 && d.y != -1000 && d.z != -1000 && d.h > 0 && d.w > 0 && d.l > 0)
+          cr.evaluated[2] = true;
       }
     cr.aos_evaluated = cr.evaluated[0] && res.aos_valid;
     for (int m = 0; m < kNumMetrics; ++m) {

@@ -22,9 +22,9 @@ namespace {
 struct Row {
   Metric metric;
   bool aos;
-  const char* label;     // table row
-  const char* key;       // JSON key
-  const char* plot;      // devkit plot file suffix
+  const char* label;  // table row
+  const char* key;    // JSON key
+  const char* plot;   // devkit plot file suffix
   const char* plot_title;
 };
 constexpr Row kRows[] = {
@@ -82,13 +82,14 @@ std::string format_table(const EvalResult& r) {
       out += c.spec.name + ": not evaluated (no " + c.spec.name + " detections)\n";
       continue;
     }
-    std::snprintf(buf, sizeof buf, "%s (match: overlap > %.2f; valid ground truth: easy %d, moderate %d, hard %d)\n",
+    std::snprintf(buf, sizeof buf,
+                  "%s (match: overlap > %.2f; valid ground truth: easy %d, moderate %d, hard %d)\n",
                   c.spec.name.c_str(), c.spec.min_overlap, valid_gt(c, 0), valid_gt(c, 1), valid_gt(c, 2));
     out += buf;
-    std::snprintf(buf, sizeof buf, "  %-8s | %-26s | %-26s\n", "", "       AP R11 (%)", "       AP R40 (%)");
+    std::snprintf(buf, sizeof buf, "  %-8s | %-26s | %s\n", "", "        AP R11 (%)", "        AP R40 (%)");
     out += buf;
-    std::snprintf(buf, sizeof buf, "  %-8s | %8s %8s %8s | %8s %8s %8s\n", "metric", "easy", "moderate", "hard", "easy",
-                  "moderate", "hard");
+    std::snprintf(buf, sizeof buf, "  %-8s | %8s %8s %8s | %8s %8s %8s\n", "metric", "easy", "moderate",
+                  "hard", "easy", "moderate", "hard");
     out += buf;
     std::vector<std::string> notes;
     for (const auto& row : kRows) {
@@ -175,8 +176,8 @@ std::string format_json(const EvalResult& r, const std::string& gt_dir, const st
   return j.dump(2) + "\n";
 }
 
-void write_json(const EvalResult& r, const std::string& path, const std::string& gt_dir, const std::string& det_dir,
-                const std::string& split_file) {
+void write_json(const EvalResult& r, const std::string& path, const std::string& gt_dir,
+                const std::string& det_dir, const std::string& split_file) {
   kitti::detail::write_atomically(path, format_json(r, gt_dir, det_dir, split_file));
 }
 
@@ -213,24 +214,25 @@ std::vector<std::string> write_plots(const EvalResult& r, const std::string& dir
         cv::line(img, px(v, 0), px(v, 1), cv::Scalar(225, 225, 225), 1);
         cv::line(img, px(0, v), px(1, v), cv::Scalar(225, 225, 225), 1);
         std::snprintf(buf, sizeof buf, "%.1f", v);
-        cv::putText(img, buf, px(v, 0) + cv::Point(-12, 20), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
-                    cv::LINE_AA);
-        cv::putText(img, buf, px(0, v) + cv::Point(-32, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1,
-                    cv::LINE_AA);
+        cv::putText(img, buf, px(v, 0) + cv::Point(-12, 20), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        cv::putText(img, buf, px(0, v) + cv::Point(-32, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       }
       cv::rectangle(img, px(0, 1), px(1, 0), cv::Scalar(0, 0, 0), 1);
-      cv::putText(img, "Recall", cv::Point(W / 2 - 25, H - B + 42), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
-                  cv::LINE_AA);
+      cv::putText(img, "Recall", cv::Point(W / 2 - 25, H - B + 42), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                  cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       cv::putText(img, row.aos ? "Orientation similarity" : "Precision", cv::Point(5, T - 15),
                   cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       const std::string title = c.spec.name + ": " + row.plot_title;
-      cv::putText(img, title, cv::Point(W / 2 - 4 * static_cast<int>(title.size()), 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                  cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      cv::putText(img, title, cv::Point(W / 2 - 4 * static_cast<int>(title.size()), 22),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       for (int d = 0; d < kNumDifficulties; ++d) {
         const Curve& cv_ = row_curve(c, row, d);
         std::vector<cv::Point> pts;
         for (int i = 0; i < kSamplePoints; ++i)
-          pts.push_back(px(i / (kSamplePoints - 1.0), std::isfinite(cv_[i]) ? std::clamp(cv_[i], 0.0, 1.0) : 0.0));
+          pts.push_back(
+              px(i / (kSamplePoints - 1.0), std::isfinite(cv_[i]) ? std::clamp(cv_[i], 0.0, 1.0) : 0.0));
         cv::polylines(img, pts, false, kColours[d], 2, cv::LINE_AA);
         std::snprintf(buf, sizeof buf, "%s R11 %.2f R40 %.2f", difficulty_name(d), ap_r11(cv_), ap_r40(cv_));
         const cv::Point at(15 + 225 * d + (d == 2 ? 30 : 0), H - 18);  // legend row under the plot

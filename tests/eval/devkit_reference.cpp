@@ -1,8 +1,9 @@
 #include "eval/devkit_reference.hpp"
 
+#include <strings.h>
+
 #include <algorithm>
 #include <cmath>
-#include <strings.h>
 
 #include "snvc/eval/box_overlap.hpp"
 

@@ -1,6 +1,6 @@
-// Box overlaps: closed-form cases (worked out in the comments), and the rotated-rectangle intersection against
-// two independent computations on random boxes: a vertex-collection algorithm written here (points of each
-// box inside the other + edge crossings, sorted by angle) and OpenCV's rotatedRectangleIntersection.
+// Box overlaps: closed-form cases (worked out in the comments), and the rotated-rectangle intersection
+// against two independent computations on random boxes: a vertex-collection algorithm written here (points of
+// each box inside the other + edge crossings, sorted by angle) and OpenCV's rotatedRectangleIntersection.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -78,12 +78,14 @@ double vertex_collection_area(const Quad& a, const Quad& b) {
 
 // OpenCV: a RotatedRect's width axis points along (cos angle, sin angle); the devkit's length axis along
 // (cos ry, -sin ry) in the (x, z) plane, so angle = -ry.
-double opencv_area(double x, double z, double l, double w, double ry, double x2, double z2, double l2, double w2,
-                   double ry2) {
+double opencv_area(double x, double z, double l, double w, double ry, double x2, double z2, double l2,
+                   double w2, double ry2) {
   const cv::RotatedRect a({static_cast<float>(x), static_cast<float>(z)},
-                          {static_cast<float>(l), static_cast<float>(w)}, static_cast<float>(-ry * 180 / M_PI));
+                          {static_cast<float>(l), static_cast<float>(w)},
+                          static_cast<float>(-ry * 180 / M_PI));
   const cv::RotatedRect b({static_cast<float>(x2), static_cast<float>(z2)},
-                          {static_cast<float>(l2), static_cast<float>(w2)}, static_cast<float>(-ry2 * 180 / M_PI));
+                          {static_cast<float>(l2), static_cast<float>(w2)},
+                          static_cast<float>(-ry2 * 180 / M_PI));
   std::vector<cv::Point2f> pts;
   if (cv::rotatedRectangleIntersection(a, b, pts) == cv::INTERSECT_NONE || pts.size() < 3) return 0;
   std::vector<cv::Point2f> hull;
@@ -107,7 +109,8 @@ TEST(ImageOverlap, ClosedForm) {
 }
 
 TEST(BevCorners, DevkitConvention) {
-  // ry = pi/2: rotation [[c, s], [-s, c]] = [[0, 1], [-1, 0]]; corner (l/2, w/2) = (2, 1) -> (1, -2) + (x, z).
+  // ry = pi/2: rotation [[c, s], [-s, c]] = [[0, 1], [-1, 0]]; corner (l/2, w/2) = (2, 1) -> (1, -2) + (x,
+  // z).
   const Quad q = bev_corners(10, 20, 4, 2, M_PI / 2);
   EXPECT_NEAR(q[0][0], 11, 1e-12);
   EXPECT_NEAR(q[0][1], 18, 1e-12);
@@ -122,16 +125,19 @@ TEST(BevCorners, DevkitConvention) {
 
 TEST(BevOverlap, ClosedForm) {
   // Identical boxes -> 1.
-  EXPECT_NEAR(bev_overlap(box3d(1, 1.6, 20, 1.5, 1.6, 3.9, 0.7), box3d(1, 1.6, 20, 1.5, 1.6, 3.9, 0.7)), 1.0, 1e-12);
+  EXPECT_NEAR(bev_overlap(box3d(1, 1.6, 20, 1.5, 1.6, 3.9, 0.7), box3d(1, 1.6, 20, 1.5, 1.6, 3.9, 0.7)), 1.0,
+              1e-12);
   // A 4 x 2 box and the same box turned by 90 degrees: intersection 2 x 2 = 4, union 8 + 8 - 4 = 12 -> 1/3.
-  EXPECT_NEAR(bev_overlap(box3d(0, 0, 10, 1, 2, 4, 0.3), box3d(0, 0, 10, 1, 2, 4, 0.3 + M_PI / 2)), 1.0 / 3, 1e-12);
+  EXPECT_NEAR(bev_overlap(box3d(0, 0, 10, 1, 2, 4, 0.3), box3d(0, 0, 10, 1, 2, 4, 0.3 + M_PI / 2)), 1.0 / 3,
+              1e-12);
   // Unit square and the same square turned by 45 degrees: the intersection is a regular octagon, the square
   // minus four right isosceles corner triangles of area ((sqrt2 - 1) / 2)^2 each: 1 - (3 - 2 sqrt2) =
   // 2 (sqrt2 - 1); IoU = 2 (sqrt2 - 1) / (2 - 2 (sqrt2 - 1)) = 1 / sqrt2.
-  EXPECT_NEAR(bev_overlap(box3d(3, 0, 7, 1, 1, 1, 0.2), box3d(3, 0, 7, 1, 1, 1, 0.2 + M_PI / 4)), 1 / std::sqrt(2.0),
-              1e-12);
-  EXPECT_NEAR(convex_quad_intersection_area(bev_corners(3, 7, 1, 1, 0.2), bev_corners(3, 7, 1, 1, 0.2 + M_PI / 4)),
-              2 * (std::sqrt(2.0) - 1), 1e-12);
+  EXPECT_NEAR(bev_overlap(box3d(3, 0, 7, 1, 1, 1, 0.2), box3d(3, 0, 7, 1, 1, 1, 0.2 + M_PI / 4)),
+              1 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(
+      convex_quad_intersection_area(bev_corners(3, 7, 1, 1, 0.2), bev_corners(3, 7, 1, 1, 0.2 + M_PI / 4)),
+      2 * (std::sqrt(2.0) - 1), 1e-12);
   // A box l x w moved by d along its own heading (cos ry, -sin ry) in (x, z): IoU = (l - d) / (l + d) for any
   // ry. Moving along (cos ry, +sin ry) instead (the other rotation sense) would give a different overlap
   // unless ry is a multiple of pi/2, so this also pins the devkit's rotation convention.
@@ -147,7 +153,8 @@ TEST(BevOverlap, ClosedForm) {
   }
   // Far apart -> 0; criterion "first box": a 1 x 1 box fully inside a 4 x 4 box -> 1.
   EXPECT_EQ(bev_overlap(box3d(0, 0, 10, 1, 2, 4, 0), box3d(50, 0, 10, 1, 2, 4, 0)), 0.0);
-  EXPECT_NEAR(bev_overlap(box3d(0, 0, 10, 1, 1, 1, 0.5), box3d(0, 0, 10, 1, 4, 4, 0), Overlap::kFirstBox), 1.0, 1e-12);
+  EXPECT_NEAR(bev_overlap(box3d(0, 0, 10, 1, 1, 1, 0.5), box3d(0, 0, 10, 1, 4, 4, 0), Overlap::kFirstBox),
+              1.0, 1e-12);
 }
 
 TEST(Box3dOverlap, BottomCentreYDown) {
@@ -174,8 +181,8 @@ TEST(BevOverlap, MatchesIndependentIntersectionsOnRandomBoxes) {
   for (int k = 0; k < 3000; ++k) {
     const double x = pos(rng), z = pos(rng), l = dim(rng), w = dim(rng), ry = ang(rng);
     double x2 = x + pos(rng) * 0.7, z2 = z + pos(rng) * 0.7, l2 = dim(rng), w2 = dim(rng), ry2 = ang(rng);
-    if (u(rng) < 0.15) ry2 = ry + (u(rng) < 0.5 ? 0 : M_PI / 2);           // parallel edges
-    if (u(rng) < 0.05) x2 = x, z2 = z, l2 = l, w2 = w;                        // identical footprints
+    if (u(rng) < 0.15) ry2 = ry + (u(rng) < 0.5 ? 0 : M_PI / 2);  // parallel edges
+    if (u(rng) < 0.05) x2 = x, z2 = z, l2 = l, w2 = w;            // identical footprints
     const Quad a = bev_corners(x, z, l, w, ry), b = bev_corners(x2, z2, l2, w2, ry2);
     const double mine = convex_quad_intersection_area(a, b);
     EXPECT_NEAR(mine, vertex_collection_area(a, b), 1e-9 * (1 + l * w)) << "box " << k;

@@ -79,7 +79,8 @@ TEST(DevkitFixture, CurvesAreBitwiseTheDevkits) {
           ASSERT_EQ(evaluated, expected.count(key) == 1) << key;
           if (!evaluated) continue;
           const Curve& got = aos ? c.curves[m][d].aos : c.curves[m][d].precision;
-          for (int t = 0; t < kSamplePoints; ++t) EXPECT_EQ(got[t], expected[key][t]) << key << " sample " << t;
+          for (int t = 0; t < kSamplePoints; ++t)
+            EXPECT_EQ(got[t], expected[key][t]) << key << " sample " << t;
           ++compared;
         }
       }

@@ -74,7 +74,8 @@ TEST(LoadFrames, GroundTruthFilesDefineTheFrames) {
 
 TEST(LoadFrames, SplitSelectsFrames) {
   TempDir t;
-  for (const char* id : {"000000", "000001", "000002"}) t.write(std::string("gt/") + id + ".txt", std::string(kCar) + "\n");
+  for (const char* id : {"000000", "000001", "000002"})
+    t.write(std::string("gt/") + id + ".txt", std::string(kCar) + "\n");
   t.write("det/000001.txt", with_score(kCar, "0.5") + "\n");
   t.write("det/000002.txt", with_score(kCar, "0.5") + "\n");  // outside the split: not evaluated
   t.write("val.txt", "000002\n\n000000\n");
@@ -106,7 +107,8 @@ TEST(LoadFrames, ErrorsNameFileAndLine) {
   t.write("gt/000000.txt", std::string(kCar) + "\n\n" + with_score(kCar, "0.5") + "\n");
   e = error_of([&] { load_frames(t.gt(), t.det()); });
   EXPECT_NE(e.find("gt/000000.txt:3: ground truth has 15 fields, found 16"), std::string::npos) << e;
-  t.write("gt/000000.txt", "Car 0.00 0 -1.58 587.01 173.33 61x.12 200.12 1.65 1.67 3.64 -0.65 1.71 46.70 -1.59\n");
+  t.write("gt/000000.txt",
+          "Car 0.00 0 -1.58 587.01 173.33 61x.12 200.12 1.65 1.67 3.64 -0.65 1.71 46.70 -1.59\n");
   e = error_of([&] { load_frames(t.gt(), t.det()); });
   EXPECT_NE(e.find("gt/000000.txt:1: bbox right: '61x.12'"), std::string::npos) << e;
   t.write("gt/000000.txt", std::string(kCar) + "\nCar 0 0 0 1 2 3\n");
@@ -146,7 +148,8 @@ TEST(Report, TableJsonAndPlots) {
   const std::string table = format_table(r);
   EXPECT_NE(table.find("1 frames"), std::string::npos) << table;
   EXPECT_NE(table.find("valid ground truth: easy 0, moderate 1, hard 1"), std::string::npos) << table;
-  EXPECT_NE(table.find("  3D       |     0.00     9.09     9.09 |     0.00     0.00     0.00"), std::string::npos)
+  EXPECT_NE(table.find("  3D       |     0.00     9.09     9.09 |     0.00     0.00     0.00"),
+            std::string::npos)
       << table;
   EXPECT_NE(table.find("Pedestrian: not evaluated (no Pedestrian detections)"), std::string::npos) << table;
 

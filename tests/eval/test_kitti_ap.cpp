@@ -207,8 +207,8 @@ TEST(KittiAp, OverlapExactlyAtTheThresholdIsNoMatch) {
 TEST(KittiAp, EqualScoresGoToTheFirstDetection) {
   // 2D boxes (x ranges, all 100 px tall): car 1 [100, 200], car 2 [130, 230]; detection a = car 1 exactly,
   // detection b [115, 215] overlaps both cars by 85/115 = 0.74; a overlaps car 2 by 7000/13000 = 0.54 only.
-  // Both scores are 0.9. Threshold pass, det order (a, b): car 1 takes the first highest-scoring candidate, a;
-  // car 2 takes b -> two true positive scores -> thresholds at samples 0 and 1 (n = 2) -> with precision 1
+  // Both scores are 0.9. Threshold pass, det order (a, b): car 1 takes the first highest-scoring candidate,
+  // a; car 2 takes b -> two true positive scores -> thresholds at samples 0 and 1 (n = 2) -> with precision 1
   // (the precision pass pairs car 1 with its best overlap, a, and car 2 with b): R11 = 100/11, R40 = 1/40.
   // Order (b, a): car 1 takes b, car 2 has no candidate left -> one threshold -> R40 = 0.
   Frame f{"0", {gt_car(0), gt_car(0)}, {}};
@@ -331,10 +331,10 @@ TEST(KittiAp, SmallDetectionsAreIgnored) {
   EXPECT_DOUBLE_EQ(ap_r11(curve(r, 0, 0).precision), kOneSample);
   EXPECT_DOUBLE_EQ(ap_r11(curve(r, 0, 1).precision), kOneSample / 2);
   // The devkit ignores small detections (ignored_det = 1) whatever their class, yet still matches them to
-  // ground truth. A moderate car 30 px tall, detected exactly at score 0.5, and a Pedestrian detection 24.5 px
-  // tall (truncated to 24 < 25) at score 0.95 on it (IoU 24.5 / 30 = 0.82 > 0.7): in the threshold pass the
-  // highest-scoring candidate wins, the pedestrian, which absorbs the car -> no true positive, no threshold,
-  // moderate AP 0. Without the pedestrian detection: 100/11.
+  // ground truth. A moderate car 30 px tall, detected exactly at score 0.5, and a Pedestrian detection 24.5
+  // px tall (truncated to 24 < 25) at score 0.95 on it (IoU 24.5 / 30 = 0.82 > 0.7): in the threshold pass
+  // the highest-scoring candidate wins, the pedestrian, which absorbs the car -> no true positive, no
+  // threshold, moderate AP 0. Without the pedestrian detection: 100/11.
   Frame m{"0", {gt_car(0)}, {}};
   m.gt[0].box2d = {10, 100, 110, 130};
   Object ped = det_of(m.gt[0], 0.95, "Pedestrian");
@@ -403,7 +403,8 @@ TEST(KittiAp, MatchesNaiveDevkitRestatementOnRandomSets) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   auto r2 = [](double v) { return std::round(v * 100) / 100; };
-  const char* types[] = {"Car", "Car", "Car", "Van", "Truck", "Pedestrian", "Pedestrian", "Person_sitting", "Cyclist"};
+  const char* types[] = {"Car",    "Car", "Car", "Van", "Truck", "Pedestrian", "Pedestrian", "Person_sitting",
+                         "Cyclist"};
   std::vector<Frame> frames(150);
   for (size_t fi = 0; fi < frames.size(); ++fi) {
     Frame& f = frames[fi];
@@ -437,7 +438,8 @@ TEST(KittiAp, MatchesNaiveDevkitRestatementOnRandomSets) {
         Object d = g;
         d.truncated = 0, d.occluded = 0;
         if (g.type == "DontCare" || u(rng) < 0.1) d.type = types[static_cast<int>(u(rng) * 9)];
-        if (g.type == "DontCare") d.h = 1.5, d.w = 1.6, d.l = 3.9, d.x = 0, d.y = 1.6, d.z = 20, d.ry = 0, d.alpha = 0;
+        if (g.type == "DontCare")
+          d.h = 1.5, d.w = 1.6, d.l = 3.9, d.x = 0, d.y = 1.6, d.z = 20, d.ry = 0, d.alpha = 0;
         const double s = u(rng) * 0.15;
         for (int c = 0; c < 4; ++c) d.box2d[c] = r2(d.box2d[c] + (u(rng) - 0.5) * 20 * s);
         d.x = r2(d.x + (u(rng) - 0.5) * 2 * s), d.z = r2(d.z + (u(rng) - 0.5) * 3 * s);
@@ -465,11 +467,13 @@ TEST(KittiAp, MatchesNaiveDevkitRestatementOnRandomSets) {
     for (int m = 0; m < kNumMetrics; ++m) {
       ASSERT_TRUE(r.classes[c].evaluated[m]);
       for (int d = 0; d < kNumDifficulties; ++d) {
-        const auto ref = snvc::eval::testing::reference_curve(frames, spec, static_cast<Metric>(m), d, m == 0);
+        const auto ref =
+            snvc::eval::testing::reference_curve(frames, spec, static_cast<Metric>(m), d, m == 0);
         const auto& got = r.classes[c].curves[m][d];
         EXPECT_EQ(got.n_gt, ref.n_gt);
         for (int t = 0; t < kSamplePoints; ++t) {
-          EXPECT_EQ(got.precision[t], ref.precision[t]) << classes[c] << " metric " << m << " diff " << d << " t " << t;
+          EXPECT_EQ(got.precision[t], ref.precision[t])
+              << classes[c] << " metric " << m << " diff " << d << " t " << t;
           if (m == 0) {
             EXPECT_EQ(got.aos[t], ref.aos[t]) << classes[c] << " diff " << d << " t " << t;
           }

@@ -11,7 +11,8 @@
 
 namespace {
 
-constexpr const char* kUsage = R"(usage: snvc eval --gt DIR --det DIR [--split FILE] [--classes LIST] [--json FILE] [--plots DIR]
+constexpr const char* kUsage =
+    R"(usage: snvc eval --gt DIR --det DIR [--split FILE] [--classes LIST] [--json FILE] [--plots DIR]
 
 Evaluates KITTI object detection labels exactly as the official KITTI devkit does (evaluate_object.cpp and
 its 3D offline variant): average precision of 2D boxes, AOS, bird's-eye-view and 3D boxes, for the easy,

@@ -5,8 +5,10 @@
 // R11 (every 4th sample from recall 0: 11 points) and R40 (the 40 samples after recall 0).
 //
 // The devkit's rules, reproduced here (see README "snvc eval" for the full list):
-//  - difficulty: ground truth counts when its 2D box height >= 40 / 25 / 25 px, occlusion <= 0 / 1 / 2 and
-//    truncation <= 0.15 / 0.3 / 0.5; otherwise it is ignored (matched detections are neither TP nor FP);
+//  - difficulty: ground truth counts when its 2D box height > 40 / 25 / 25 px (the current official
+//    evaluate_object.cpp ignores height <= MIN_HEIGHT; its 2017 offline variant used <), occlusion
+//    <= 0 / 1 / 2 and truncation <= 0.15 / 0.3 / 0.5; otherwise it is ignored (matched detections are
+//    neither TP nor FP);
 //  - a match needs overlap strictly greater than 0.7 (Car) or 0.5 (Pedestrian, Cyclist), for every metric;
 //  - Van ground truth is ignored for Car, Person_sitting for Pedestrian; other classes are not considered;
 //  - detections whose 2D height, truncated to an integer, is below the difficulty's minimum are ignored,
@@ -31,8 +33,8 @@ using Curve = std::array<double, kSamplePoints>;
 enum class Metric { kImage = 0, kBev = 1, kBox3d = 2 };
 inline constexpr int kNumMetrics = 3;
 inline constexpr int kNumDifficulties = 3;  // easy, moderate, hard
-const char* metric_name(Metric m);           // "2d", "bev", "3d"
-const char* difficulty_name(int d);          // "easy", "moderate", "hard"
+const char* metric_name(Metric m);          // "2d", "bev", "3d"
+const char* difficulty_name(int d);         // "easy", "moderate", "hard"
 
 // One image: its ground truth (label_2) and detections (each with a score), in file order.
 struct Frame {
@@ -60,18 +62,18 @@ std::vector<double> recall_thresholds(std::vector<double> scores, int n_gt);
 
 // Result of one class, metric and difficulty.
 struct CurveResult {
-  int n_gt = 0;                  // valid ground truth boxes (recall denominator)
-  int n_thresholds = 0;          // how many of the 41 samples got a score threshold
-  Curve precision{};             // interpolated: max over samples i..40 (0 where no threshold)
-  Curve aos{};                   // interpolated orientation similarity (image metric, when AOS is evaluated)
-  Curve recall{};                // recall reached at each threshold (0 beyond n_thresholds), for reference
+  int n_gt = 0;          // valid ground truth boxes (recall denominator)
+  int n_thresholds = 0;  // how many of the 41 samples got a score threshold
+  Curve precision{};     // interpolated: max over samples i..40 (0 where no threshold)
+  Curve aos{};           // interpolated orientation similarity (image metric, when AOS is evaluated)
+  Curve recall{};        // recall reached at each threshold (0 beyond n_thresholds), for reference
   std::vector<double> thresholds;
 };
 
 struct ClassResult {
   ClassSpec spec;
   std::array<bool, kNumMetrics> evaluated{};  // the devkit's "detected at least once" rule, per metric
-  bool aos_evaluated = false;                  // evaluated[image] and no alpha == -10 anywhere
+  bool aos_evaluated = false;                 // evaluated[image] and no alpha == -10 anywhere
   std::array<std::array<CurveResult, kNumDifficulties>, kNumMetrics> curves;  // [metric][difficulty]
 };
 

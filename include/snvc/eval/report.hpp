@@ -16,8 +16,8 @@ std::string format_json(const EvalResult& r, const std::string& gt_dir, const st
                         const std::string& split_file);
 
 // format_json written to `path` atomically (a temporary file renamed into place).
-void write_json(const EvalResult& r, const std::string& path, const std::string& gt_dir, const std::string& det_dir,
-                const std::string& split_file);
+void write_json(const EvalResult& r, const std::string& path, const std::string& gt_dir,
+                const std::string& det_dir, const std::string& split_file);
 
 // Writes, per evaluated class and metric, the devkit's plot data `<class>_<kind>.txt` (41 lines: nominal
 // recall i/40, then easy, moderate, hard) and a PNG of the curves, `<class>_<kind>.png`, where kind is
