@@ -30,12 +30,13 @@ options:
                   devkit, a class is evaluated for a metric only when some detection of it has that
                   metric's data (see the table's notes).
   --json FILE     also write the results (APs, 41-point curves, score thresholds) as JSON
-  --plots DIR     also write precision-recall curves: <class>_<detection|orientation|detection_ground|
-                  detection_3d>.png, and the devkit's plot data beside them (.txt)
+  --plots DIR     also write precision-recall curves, <class>_<kind>.png with kind detection (2D),
+                  orientation (AOS), detection_ground (BEV) or detection_3d (3D), class in lower case,
+                  and the devkit's plot data beside them (.txt: recall i/40, easy, moderate, hard)
   -h, --help      this text
 
-The table goes to standard output; errors (a malformed line names its file and line) go to standard error
-with exit code 1; a usage error exits with 2.)";
+The table goes to standard output, the time taken to standard error. Errors (a malformed line names its
+file and line) go to standard error with exit code 1; a usage error exits with 2.)";
 
 std::vector<std::string> split_commas(const std::string& s) {
   std::vector<std::string> out;
