@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "kitti/text.hpp"
+#include "util/file_io.hpp"
 #include "snvc/error.hpp"
 
 namespace fs = std::filesystem;
@@ -178,7 +179,7 @@ std::string format_json(const EvalResult& r, const std::string& gt_dir, const st
 
 void write_json(const EvalResult& r, const std::string& path, const std::string& gt_dir,
                 const std::string& det_dir, const std::string& split_file) {
-  kitti::detail::write_atomically(path, format_json(r, gt_dir, det_dir, split_file));
+  util::write_atomically(path, format_json(r, gt_dir, det_dir, split_file));
 }
 
 std::vector<std::string> write_plots(const EvalResult& r, const std::string& dir) {
@@ -199,7 +200,7 @@ std::vector<std::string> write_plots(const EvalResult& r, const std::string& dir
                       row_curve(c, row, 1)[i], row_curve(c, row, 2)[i]);
         text += buf;
       }
-      kitti::detail::write_atomically(base + ".txt", text);
+      util::write_atomically(base + ".txt", text);
       written.push_back(base + ".txt");
 
       // The picture: axes [0,1] x [0,1], grid every 0.1, one polyline per difficulty over recall i/40.
