@@ -26,18 +26,38 @@ Graph::Id Graph::external(const vk::Tensor& t) {
   return static_cast<Id>(values_.size() - 1);
 }
 
-void Graph::pin(Id v) { values_.at(static_cast<size_t>(v)).pinned = true; }
+Graph::Id Graph::alias(Id base, const vk::Shape& shape, const std::string& name) {
+  while (values_.at(static_cast<size_t>(base)).alias_of >= 0) base = values_[static_cast<size_t>(base)].alias_of;
+  if (vk::numel(shape) != vk::numel(values_.at(static_cast<size_t>(base)).shape))
+    throw Error("graph: alias '" + name + "' " + vk::shape_str(shape) + " does not match its base's size");
+  Value v;
+  v.shape = shape;
+  v.name = name;
+  v.alias_of = base;
+  v.external = values_[static_cast<size_t>(base)].external;
+  values_.push_back(std::move(v));
+  return static_cast<Id>(values_.size() - 1);
+}
+
+void Graph::pin(Id v) {
+  auto& val = values_.at(static_cast<size_t>(v));
+  values_.at(static_cast<size_t>(val.alias_of >= 0 ? val.alias_of : v)).pinned = true;
+}
 
 void Graph::step(std::vector<Id> reads, std::vector<Id> writes, std::function<void(vk::Recorder&)> record) {
   if (built_) throw Error("Graph::step after build");
   const int s = static_cast<int>(steps_.size());
+  auto base = [this](Id id) {
+    const Id a = values_.at(static_cast<size_t>(id)).alias_of;
+    return a >= 0 ? a : id;
+  };
   for (Id id : reads) {
-    auto& v = values_.at(static_cast<size_t>(id));
+    auto& v = values_.at(static_cast<size_t>(base(id)));
     if (!v.external && v.first < 0) throw Error("graph: value '" + v.name + "' is read before it is written");
     v.last = s;
   }
   for (Id id : writes) {
-    auto& v = values_.at(static_cast<size_t>(id));
+    auto& v = values_.at(static_cast<size_t>(base(id)));
     if (v.first < 0) v.first = s;
     v.last = std::max(v.last, s);
   }
@@ -47,7 +67,7 @@ void Graph::step(std::vector<Id> reads, std::vector<Id> writes, std::function<vo
 uint64_t Graph::unshared_bytes() const {
   uint64_t b = 0;
   for (const auto& v : values_)
-    if (!v.external) b += v.bytes;
+    if (!v.external && v.alias_of < 0) b += v.bytes;
   return b;
 }
 
@@ -59,7 +79,7 @@ void Graph::build(vk::Recorder& rec) {
   std::vector<size_t> order;
   for (size_t i = 0; i < values_.size(); ++i) {
     auto& v = values_[i];
-    if (v.external) continue;
+    if (v.external || v.alias_of >= 0) continue;
     if (v.first < 0) throw Error("graph: value '" + v.name + "' is never written");
     if (v.pinned) v.last = end;
     order.push_back(i);
@@ -93,6 +113,8 @@ void Graph::build(vk::Recorder& rec) {
     auto& v = values_[i];
     v.tensor = vk::Tensor::in_allocation(arena_, v.offset, v.shape, v.name);
   }
+  for (auto& v : values_)
+    if (v.alias_of >= 0) v.tensor = values_[static_cast<size_t>(v.alias_of)].tensor.view(v.shape);
   for (auto& s : steps_) s.record(rec);
 }
 

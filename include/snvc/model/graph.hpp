@@ -22,6 +22,8 @@ class Graph {
   Id value(const vk::Shape& shape, const std::string& name);
   // A tensor owned outside the arena (inputs, outputs, constants): always live.
   Id external(const vk::Tensor& t);
+  // The same memory as `base` seen with another shape (same element count), e.g. the BEV view.
+  Id alias(Id base, const vk::Shape& shape, const std::string& name);
   // Keeps an arena value alive to the end (so it can be read after the run).
   void pin(Id v);
   const vk::Shape& shape(Id v) const { return values_.at(static_cast<size_t>(v)).shape; }
@@ -43,6 +45,7 @@ class Graph {
     vk::Shape shape;
     std::string name;
     bool external = false, pinned = false;
+    Id alias_of = -1;
     int first = -1, last = -1;
     uint64_t offset = 0, bytes = 0;
     vk::Tensor tensor;
