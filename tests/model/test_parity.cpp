@@ -2,6 +2,7 @@
 // tools/make_parity_fixtures.py (random weights with calibrated BatchNorm statistics, fixed seeds).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -39,8 +40,14 @@ void check_case(const std::string& name) {
   model::NetOptions opt;
   opt.keep_stages = true;
   model::VernierNet net(ctx, cfg, weights, batch, opt);
-  net.run(stages.floats("left_crop"), stages.floats("right_crop"), stages.floats("left_grid"),
-          stages.floats("right_grid"));
+  const auto lc = stages.floats("left_crop"), rc = stages.floats("right_crop");
+  const auto lg = stages.floats("left_grid"), rg = stages.floats("right_grid");
+  net.run(lc, rc, lg, rg);
+  // A second run replays the recorded command buffer (its time is printed for information, not asserted).
+  const auto t0 = std::chrono::steady_clock::now();
+  net.run(lc, rc, lg, rg);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("[ %s ] batch %d: %.1f ms per run (replay), %.2f GMAC\n", name.c_str(), batch, ms, net.macs() * 1e-9);
   for (const char* s : {"feat_left", "feat_right", "voxel", "trunk", "occupancy", "ncf"}) {
     SCOPED_TRACE(name + " stage " + s);
     ASSERT_EQ(net.stage_shape(s), stages.info(s).shape);
