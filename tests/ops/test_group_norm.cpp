@@ -109,7 +109,11 @@ TEST(GroupNorm, RejectsBadArguments) {
 // Timing of the trunk's largest GroupNorm, [1, 64, 32, 128, 192] (192 MiB); run by hand:
 //   ./build/snvc_tests_ops --gtest_filter='*Perf*' --gtest_also_run_disabled_tests
 TEST(GroupNorm, DISABLED_PerfTrunk) {
-  auto& ctx = test::context();
+  vk::ContextOptions o = test::test_options();
+  o.validation = 0;
+  o.timestamps = true;
+  auto owned = test::make_context(o);
+  auto& ctx = *owned;
   GroupNormParams p;
   p.channels = 64, p.groups = 32, p.act = Activation::kRelu;
   ops::GroupNorm gn(ctx, p, {}, {}, "gn_perf");
@@ -125,5 +129,6 @@ TEST(GroupNorm, DISABLED_PerfTrunk) {
     rec.submit_and_wait();
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::printf("group_norm [1,64,32,128,192]: %.1f ms (%.2f GB/s read+write+read)\n", ms, 3 * 192.0 * 1.048576 / ms);
+    for (const auto& t : rec.timings()) std::printf("  %-24s %8.2f ms\n", t.label.c_str(), t.ms);
   }
 }
