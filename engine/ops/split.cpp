@@ -14,9 +14,12 @@ Span span(const vk::Tensor& t, int64_t first, int64_t count) {
   const vk::Region full = t.region();
   const uint64_t byte = static_cast<uint64_t>(first) * 4;
   const uint32_t skew = static_cast<uint32_t>(((full.offset + byte) % 16) / 4);
-  const uint64_t start = byte - skew * 4;
-  const uint64_t bytes = (static_cast<uint64_t>(count + skew) * 4 + 15) / 16 * 16;
-  return {full.sub(start, bytes), skew};
+  // The view may start up to 12 bytes before the tensor (a slice's parent owns them); it is never written there.
+  vk::Region r = full;
+  r.offset = full.offset + byte - skew * 4;
+  r.size = (static_cast<uint64_t>(count + skew) * 4 + 15) / 16 * 16;
+  if (full.mapped) r.mapped = full.mapped + static_cast<std::ptrdiff_t>(byte) - static_cast<std::ptrdiff_t>(skew * 4);
+  return {r, skew};
 }
 
 int64_t span_limit(const vk::Context& ctx) { return static_cast<int64_t>(ctx.max_texels(4)) - 3; }

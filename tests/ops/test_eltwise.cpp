@@ -151,3 +151,28 @@ TEST(Eltwise, RejectsBadShapes) {
   EXPECT_THROW(ops::copy_into_channels(ctx, rec, a, small, 2), Error);
   EXPECT_THROW(ops::concat_channels(ctx, rec, a, a, o), Error);
 }
+
+TEST(Eltwise, UnalignedSliceViews) {
+  // Samples of 15 floats: slices start 60 bytes apart, so their views begin off a 16-byte boundary (skews 1..3).
+  for (auto* c : {&test::context(), &test::small_bind_context()}) {
+    auto& ctx = *c;
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(test::seed_note(seed));
+    std::mt19937 rng(seed);
+    auto x = test::random_vector(rng, 4 * 15);
+    auto tx = test::upload(ctx, {4, 1, 3, 5}, x, "x");
+    auto out = test::poisoned(ctx, {4, 1, 3, 5}, "out");
+    vk::Recorder rec(ctx);
+    ops::relu(ctx, rec, tx.slice0(1, 2), out.slice0(2, 2));  // samples 1, 2 -> 2, 3
+    ops::add(ctx, rec, tx.slice0(3, 1), tx.slice0(0, 1), out.slice0(1, 1));
+    rec.submit_and_wait();
+    const auto got = out.download(ctx);
+    for (int i = 0; i < 15; ++i) {
+      EXPECT_TRUE(std::isnan(got[i])) << "sample 0 written at " << i;
+      EXPECT_EQ(got[15 + i], x[45 + i] + x[i]);
+      EXPECT_EQ(got[30 + i], std::max(x[15 + i], 0.0f));
+      EXPECT_EQ(got[45 + i], std::max(x[30 + i], 0.0f));
+    }
+    test::expect_no_validation_messages(ctx);
+  }
+}
