@@ -54,8 +54,9 @@ TEST(Upsample, Nearest) {
 TEST(Upsample, SplitUnderLowBindLimit) {
   auto& ctx = test::small_bind_context();
   EXPECT_GT(run_case(ctx, {7, 6, 9, 11}, 2, true, Activation::kRelu, "plane_slabs"), 1u);  // 396 per plane, 16632
-  EXPECT_GT(run_case(ctx, {1, 2, 60, 50}, 2, true, Activation::kNone, "row_boxes"), 1u);   // 12000 per plane
-  EXPECT_GT(run_case(ctx, {1, 1, 3, 2100}, 4, true, Activation::kNone, "pieces"), 1u);     // rows of 8400
+  // Boxes of 81 output rows and pieces of 16381 columns: box origins that are not multiples of the factor.
+  EXPECT_GT(run_case(ctx, {1, 2, 70, 100}, 2, true, Activation::kNone, "row_boxes"), 2u);  // 28000 per plane
+  EXPECT_GT(run_case(ctx, {1, 1, 2, 4500}, 4, true, Activation::kNone, "pieces"), 1u);     // rows of 18000
 }
 
 TEST(Upsample, RejectsBadArguments) {
