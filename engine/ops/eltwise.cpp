@@ -19,32 +19,38 @@ struct Push {
 struct Operand {
   const vk::Tensor* t = nullptr;
   int64_t base = 0, s0 = 0, s1 = 0;
-  int64_t first(const detail::Box& b) const { return base + b.origin[0] * s0 + b.origin[1] * s1 + b.origin[2]; }
+  int64_t first(const detail::Box& b) const {
+    return base + b.origin[0] * s0 + b.origin[1] * s1 + b.origin[2];
+  }
   int64_t count(const detail::Box& b) const { return detail::box_span(b.extent, s0, s1); }
 };
 
-void run(vk::Context& ctx, vk::Recorder& rec, Op op, Activation act, const detail::Ext& dims, const Operand& a,
-         const Operand* b, const Operand& o, const std::string& label) {
+void run(vk::Context& ctx, vk::Recorder& rec, Op op, Activation act, const detail::Ext& dims,
+         const Operand& a, const Operand* b, const Operand& o, const std::string& label) {
   const int64_t lim = detail::span_limit(ctx);
   auto fits = [&](const detail::Ext& e) {
     detail::Box box{{0, 0, 0}, e};
     return a.count(box) <= lim && o.count(box) <= lim && (!b || b->count(box) <= lim);
   };
-  const auto boxes = detail::split_boxes(dims, {detail::kMaxGroups, detail::kMaxGroups, detail::kMaxGroups * 256},
-                                         fits, label);
-  const auto& pipe = ctx.pipelines().get({"eltwise",
-                                          {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-                                           vk::BindKind::kStorageTexel},
-                                          sizeof(Push), {static_cast<uint32_t>(op), static_cast<uint32_t>(act)}, 0});
+  const auto boxes = detail::split_boxes(
+      dims, {detail::kMaxGroups, detail::kMaxGroups, detail::kMaxGroups * 256}, fits, label);
+  const auto& pipe = ctx.pipelines().get(
+      {"eltwise",
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+       sizeof(Push),
+       {static_cast<uint32_t>(op), static_cast<uint32_t>(act)},
+       0});
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
   for (const auto& box : boxes) {
     const auto sa = detail::span(*a.t, a.first(box), a.count(box));
     const auto so = detail::span(*o.t, o.first(box), o.count(box));
     const auto sb = b ? detail::span(*b->t, b->first(box), b->count(box)) : sa;
     const Operand& bb = b ? *b : a;
-    Push p{u(box.extent[2]), u(a.s0), u(a.s1), u(bb.s0), u(bb.s1), u(o.s0), u(o.s1), sa.skew, sb.skew, so.skew};
+    Push p{u(box.extent[2]), u(a.s0), u(a.s1), u(bb.s0), u(bb.s1),
+           u(o.s0),          u(o.s1), sa.skew, sb.skew,  so.skew};
     rec.dispatch(pipe, {detail::read(sa), detail::read(sb), detail::write(so)}, &p, sizeof p,
-                 groups(static_cast<uint64_t>(box.extent[2]), 256), u(box.extent[1]), u(box.extent[0]), label);
+                 groups(static_cast<uint64_t>(box.extent[2]), 256), u(box.extent[1]), u(box.extent[0]),
+                 label);
   }
 }
 
@@ -70,7 +76,8 @@ void mul_channel_broadcast(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor
   expect_shape(out, x.shape(), "mul_channel_broadcast: output");
   const int64_t N = x.dim(0), C = x.dim(1), S = x.numel() / (N * C);
   const Operand ox{&x, 0, C * S, S}, og{&g, 0, S, 0}, oo{&out, 0, C * S, S};
-  run(ctx, rec, Op::kMul, act, {N, C, S}, ox, &og, oo, "mul_channel_broadcast(" + x.name() + ", " + g.name() + ")");
+  run(ctx, rec, Op::kMul, act, {N, C, S}, ox, &og, oo,
+      "mul_channel_broadcast(" + x.name() + ", " + g.name() + ")");
 }
 
 void sigmoid(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& x, const vk::Tensor& out) {

@@ -12,7 +12,8 @@ std::vector<float> grid_sample_reference(const std::vector<float>& feat, const v
     throw Error("grid_sample_reference: feature map must be [N, C, H, W]");
   const int64_t N = fs[0], C = fs[1], H = fs[2], W = fs[3];
   const int64_t P = static_cast<int64_t>(grid.size()) / (N * 2);
-  if (P * N * 2 != static_cast<int64_t>(grid.size())) throw Error("grid_sample_reference: grid size mismatch");
+  if (P * N * 2 != static_cast<int64_t>(grid.size()))
+    throw Error("grid_sample_reference: grid size mismatch");
   std::vector<float> out(static_cast<size_t>(N * C * P));
   for (int64_t n = 0; n < N; ++n)
     for (int64_t p = 0; p < P; ++p) {

@@ -9,7 +9,7 @@ namespace snvc::ops {
 
 namespace {
 
-constexpr int64_t kLanes = 64;          // invocations per stats workgroup = slots per part
+constexpr int64_t kLanes = 64;            // invocations per stats workgroup = slots per part
 constexpr int64_t kPartElements = 32768;  // elements per part (512 per invocation)
 
 struct StatsPush {
@@ -29,8 +29,8 @@ struct ApplyPush {
 void GroupNormParams::validate() const {
   if (channels <= 0) throw Error("group_norm: channels must be positive");
   if (groups <= 0 || channels % groups != 0)
-    throw Error("group_norm: " + std::to_string(channels) + " channels do not split into " + std::to_string(groups) +
-                " groups");
+    throw Error("group_norm: " + std::to_string(channels) + " channels do not split into " +
+                std::to_string(groups) + " groups");
   if (!(eps > 0)) throw Error("group_norm: eps must be positive");
   if (act != Activation::kNone && act != Activation::kRelu) throw Error("group_norm: only ReLU can be fused");
 }
@@ -53,8 +53,8 @@ GroupNorm::GroupNorm(vk::Context& ctx, const GroupNormParams& p, const std::vect
 
 void GroupNorm::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out) const {
   if (in.rank() < 2 || in.dim(1) != p_.channels)
-    throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()) + ", expected [N, " +
-                std::to_string(p_.channels) + ", ...]");
+    throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()) +
+                ", expected [N, " + std::to_string(p_.channels) + ", ...]");
   expect_shape(out, in.shape(), name_ + " output");
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
   const int64_t N = in.dim(0), C = p_.channels, G = p_.groups, Cg = C / G, S = in.numel() / (N * C);
@@ -62,7 +62,8 @@ void GroupNorm::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor
   const int64_t chunk = std::min(kPartElements, lim), P = (M + chunk - 1) / chunk;
   const int64_t slots = P * kLanes * 3;  // floats of partial statistics per group
   if (slots > lim || 2 * C > lim)
-    throw Error(name_ + ": a group of " + std::to_string(M) + " elements needs more partial statistics than one "
+    throw Error(name_ + ": a group of " + std::to_string(M) +
+                " elements needs more partial statistics than one "
                 "binding holds");
   if (M > 0xffffffffLL) throw Error(name_ + ": groups above 2^32 elements are not supported");
 
@@ -72,13 +73,17 @@ void GroupNorm::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor
   rec.keep(table.allocation());
 
   // Pass 1: boxes of (groups, parts).
-  const auto& stats = ctx_.pipelines().get(
-      {"group_norm_stats", {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel}, sizeof(StatsPush), {}, 0});
+  const auto& stats = ctx_.pipelines().get({"group_norm_stats",
+                                            {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+                                            sizeof(StatsPush),
+                                            {},
+                                            0});
   auto x_span = [&](const detail::Ext& e) { return (e[0] - 1) * M + (e[1] < P ? e[1] * chunk : M); };
   auto p_span = [&](const detail::Ext& e) { return (e[0] * P - P + e[1]) * kLanes * 3; };
   for (const auto& b : detail::split_boxes(
            {NG, P, 1}, {detail::kMaxGroups, detail::kMaxGroups, 1},
-           [&](const detail::Ext& e) { return x_span(e) <= lim && p_span(e) <= lim; }, name_ + " statistics")) {
+           [&](const detail::Ext& e) { return x_span(e) <= lim && p_span(e) <= lim; },
+           name_ + " statistics")) {
     const auto& o = b.origin;
     const auto& e = b.extent;
     // A box of a single group ending before the group's last part covers whole parts only.
@@ -91,14 +96,17 @@ void GroupNorm::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor
   }
 
   // Pass 2: boxes of groups.
-  const auto& fin = ctx_.pipelines().get({"group_norm_finalize",
-                                          {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-                                           vk::BindKind::kStorageTexel},
-                                          sizeof(FinalizePush), {}, 0});
+  const auto& fin = ctx_.pipelines().get(
+      {"group_norm_finalize",
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+       sizeof(FinalizePush),
+       {},
+       0});
   const auto sa = detail::span(affine_, 0, 2 * C);
   for (const auto& b : detail::split_boxes(
            {1, 1, NG}, {1, 1, detail::kMaxGroups * 64},
-           [&](const detail::Ext& e) { return e[2] * slots <= lim && e[2] * Cg * 3 <= lim; }, name_ + " finalize")) {
+           [&](const detail::Ext& e) { return e[2] * slots <= lim && e[2] * Cg * 3 <= lim; },
+           name_ + " finalize")) {
     const int64_t g0 = b.origin[2], e2 = b.extent[2];
     const auto sp = detail::span(part, g0 * slots, e2 * slots);
     const auto st = detail::span(table, g0 * Cg * 3, e2 * Cg * 3);
@@ -108,13 +116,16 @@ void GroupNorm::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor
   }
 
   // Pass 3: boxes of (planes, elements).
-  const auto& apply = ctx_.pipelines().get({"group_norm_apply",
-                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-                                             vk::BindKind::kStorageTexel},
-                                            sizeof(ApplyPush), {static_cast<uint32_t>(p_.act)}, 0});
+  const auto& apply = ctx_.pipelines().get(
+      {"group_norm_apply",
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+       sizeof(ApplyPush),
+       {static_cast<uint32_t>(p_.act)},
+       0});
   for (const auto& b : detail::split_boxes(
            {N * C, 1, S}, {detail::kMaxGroups, 1, detail::kMaxGroups * 256},
-           [&](const detail::Ext& e) { return detail::box_span(e, S, 0) <= lim && 3 * e[0] <= lim; }, name_)) {
+           [&](const detail::Ext& e) { return detail::box_span(e, S, 0) <= lim && 3 * e[0] <= lim; },
+           name_)) {
     const auto& o = b.origin;
     const auto& e = b.extent;
     const int64_t first = o[0] * S + o[2], count = detail::box_span(e, S, 0);

@@ -14,7 +14,8 @@ struct Push {
 vk::Shape avg_pool_axis_shape(const vk::Shape& in, int axis, int k) {
   const int rank = static_cast<int>(in.size());
   if (axis < 0) axis += rank;
-  if (axis < 0 || axis >= rank) throw Error("avg_pool_axis: axis out of range for shape " + vk::shape_str(in));
+  if (axis < 0 || axis >= rank)
+    throw Error("avg_pool_axis: axis out of range for shape " + vk::shape_str(in));
   if (k < 1 || in[axis] < k)
     throw Error("avg_pool_axis: kernel " + std::to_string(k) + " does not fit axis " + std::to_string(axis) +
                 " of shape " + vk::shape_str(in));
@@ -23,7 +24,8 @@ vk::Shape avg_pool_axis_shape(const vk::Shape& in, int axis, int k) {
   return out;
 }
 
-void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int axis, int k) {
+void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int axis,
+                   int k) {
   const std::string what = "avg_pool_axis(" + in.name() + " -> " + out.name() + ")";
   expect_shape(out, avg_pool_axis_shape(in.shape(), axis, k), what + " output");
   if (axis < 0) axis += in.rank();
@@ -37,8 +39,8 @@ void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, co
   const auto boxes = detail::split_boxes(
       {outer, Ao, inner}, {detail::kMaxGroups, detail::kMaxGroups, detail::kMaxGroups * 256},
       [&](const detail::Ext& e) { return in_span(e) <= lim && out_span(e) <= lim; }, what);
-  const auto& pipe =
-      ctx.pipelines().get({"pool", {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel}, sizeof(Push), {}, 0});
+  const auto& pipe = ctx.pipelines().get(
+      {"pool", {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel}, sizeof(Push), {}, 0});
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
   for (const auto& b : boxes) {
     const auto& o = b.origin;
@@ -46,14 +48,15 @@ void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, co
     const auto si = detail::span(in, o[0] * A * inner + o[1] * k * inner + o[2], in_span(e));
     const auto so = detail::span(out, (o[0] * Ao + o[1]) * inner + o[2], out_span(e));
     Push p{u(e[2]), u(A * inner), u(k * inner), u(Ao * inner), u(inner), u(inner), u(k), si.skew, so.skew};
-    rec.dispatch(pipe, {detail::read(si), detail::write(so)}, &p, sizeof p, groups(static_cast<uint64_t>(e[2]), 256),
-                 u(e[1]), u(e[0]), what);
+    rec.dispatch(pipe, {detail::read(si), detail::write(so)}, &p, sizeof p,
+                 groups(static_cast<uint64_t>(e[2]), 256), u(e[1]), u(e[0]), what);
   }
 }
 
 vk::Tensor bev_view(const vk::Tensor& t) {
-  if (t.rank() != 5) throw Error("bev_view: tensor '" + t.name() + "' has shape " + vk::shape_str(t.shape()) +
-                                 ", expected [N, C, H, W, L]");
+  if (t.rank() != 5)
+    throw Error("bev_view: tensor '" + t.name() + "' has shape " + vk::shape_str(t.shape()) +
+                ", expected [N, C, H, W, L]");
   return t.view({t.dim(0), t.dim(1) * t.dim(2), t.dim(3), t.dim(4)});
 }
 

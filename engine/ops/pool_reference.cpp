@@ -4,7 +4,8 @@
 
 namespace snvc::ops {
 
-std::vector<float> avg_pool_axis_reference(const std::vector<float>& in, const vk::Shape& s, int axis, int k) {
+std::vector<float> avg_pool_axis_reference(const std::vector<float>& in, const vk::Shape& s, int axis,
+                                           int k) {
   const vk::Shape os = avg_pool_axis_shape(s, axis, k);
   if (axis < 0) axis += static_cast<int>(s.size());
   if (static_cast<int64_t>(in.size()) != vk::numel(s)) throw Error("avg_pool_axis_reference: size mismatch");

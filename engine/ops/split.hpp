@@ -1,7 +1,7 @@
 // Internal helpers for ops that must keep every binding under the device's texel-buffer limit
-// (ctx.max_texels, which ContextOptions::max_bind_range can lower for tests): R32F bindings of arbitrary element
-// ranges (the view starts at a 16-byte boundary and the shader adds a skew), and splitting an op's 3-level index
-// space into boxes whose bindings fit.
+// (ctx.max_texels, which ContextOptions::max_bind_range can lower for tests): R32F bindings of arbitrary
+// element ranges (the view starts at a 16-byte boundary and the shader adds a skew), and splitting an op's
+// 3-level index space into boxes whose bindings fit.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -29,7 +29,9 @@ inline vk::Binding write(const Span& s) { return write_texels(s.region); }
 int64_t span_limit(const vk::Context& ctx);
 
 // Elements covered by a box of extent e in a tensor whose (axis 0, axis 1, axis 2) strides are (s0, s1, 1).
-inline int64_t box_span(const Ext& e, int64_t s0, int64_t s1) { return (e[0] - 1) * s0 + (e[1] - 1) * s1 + e[2]; }
+inline int64_t box_span(const Ext& e, int64_t s0, int64_t s1) {
+  return (e[0] - 1) * s0 + (e[1] - 1) * s1 + e[2];
+}
 
 struct Box {
   Ext origin{0, 0, 0}, extent{1, 1, 1};
@@ -38,8 +40,8 @@ struct Box {
 // Splits the index space [0, dims) into boxes: slabs (b0, d1, d2) if one (1, d1, d2) slab fits, else rows
 // (1, b1, d2), else pieces (1, 1, b2), each the largest for which fits(extent) holds. Throws (naming `what`)
 // if not even a single element fits. `max_extent` caps each axis (dispatch group-count limits).
-std::vector<Box> split_boxes(const Ext& dims, const Ext& max_extent, const std::function<bool(const Ext&)>& fits,
-                             const std::string& what);
+std::vector<Box> split_boxes(const Ext& dims, const Ext& max_extent,
+                             const std::function<bool(const Ext&)>& fits, const std::string& what);
 
 constexpr int64_t kMaxGroups = 65535;  // the minimum maxComputeWorkGroupCount every Vulkan device has
 

@@ -38,8 +38,8 @@ void transpose_last2(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, 
     const auto si = detail::span(in, o[0] * H * W + o[2] * W + o[1], in_span(e));
     const auto so = detail::span(out, (o[0] * W + o[1]) * H + o[2], out_span(e));
     Push p{u(e[2]), u(H * W), u(W), u(W * H), u(H), si.skew, so.skew};
-    rec.dispatch(pipe, {detail::read(si), detail::write(so)}, &p, sizeof p, groups(static_cast<uint64_t>(e[2]), 256),
-                 u(e[1]), u(e[0]), what);
+    rec.dispatch(pipe, {detail::read(si), detail::write(so)}, &p, sizeof p,
+                 groups(static_cast<uint64_t>(e[2]), 256), u(e[1]), u(e[0]), what);
   }
 }
 

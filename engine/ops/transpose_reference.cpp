@@ -5,7 +5,8 @@
 namespace snvc::ops {
 
 std::vector<float> transpose_last2_reference(const std::vector<float>& in, const vk::Shape& s) {
-  if (s.size() < 2 || static_cast<int64_t>(in.size()) != vk::numel(s)) throw Error("transpose_last2_reference: bad input");
+  if (s.size() < 2 || static_cast<int64_t>(in.size()) != vk::numel(s))
+    throw Error("transpose_last2_reference: bad input");
   const int64_t H = s[s.size() - 2], W = s[s.size() - 1], Q = vk::numel(s) / (H * W);
   std::vector<float> out(in.size());
   for (int64_t q = 0; q < Q; ++q)

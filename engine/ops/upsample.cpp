@@ -11,27 +11,33 @@ struct Push {
 };
 }  // namespace
 
-void upsample_nearest(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int factor,
-                      const vk::Tensor* residual, Activation act) {
+void upsample_nearest(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out,
+                      int factor, const vk::Tensor* residual, Activation act) {
   const std::string what = "upsample_nearest(" + in.name() + " -> " + out.name() + ")";
-  if (in.rank() != 4) throw Error(what + ": input has shape " + vk::shape_str(in.shape()) + ", expected [N, C, H, W]");
+  if (in.rank() != 4)
+    throw Error(what + ": input has shape " + vk::shape_str(in.shape()) + ", expected [N, C, H, W]");
   uint32_t S = 0;
   while ((1 << S) < factor) ++S;
-  if (factor < 1 || (1 << S) != factor) throw Error(what + ": factor " + std::to_string(factor) + " is not a power of 2");
+  if (factor < 1 || (1 << S) != factor)
+    throw Error(what + ": factor " + std::to_string(factor) + " is not a power of 2");
   const int64_t Q = in.dim(0) * in.dim(1), H = in.dim(2), W = in.dim(3), Ho = H * factor, Wo = W * factor;
   expect_shape(out, {in.dim(0), in.dim(1), Ho, Wo}, what + " output");
   if (residual) expect_shape(*residual, out.shape(), what + " residual");
   const int64_t lim = detail::span_limit(ctx), f = factor;
   // The input rows and columns a box reads, for the worst origin (r1 = r2 = f - 1).
-  auto in_span = [&](const detail::Ext& e) { return (e[0] - 1) * H * W + (e[1] + f - 2) / f * W + (e[2] + f - 2) / f + 1; };
+  auto in_span = [&](const detail::Ext& e) {
+    return (e[0] - 1) * H * W + (e[1] + f - 2) / f * W + (e[2] + f - 2) / f + 1;
+  };
   auto out_span = [&](const detail::Ext& e) { return detail::box_span(e, Ho * Wo, Wo); };
   const auto boxes = detail::split_boxes(
       {Q, Ho, Wo}, {detail::kMaxGroups, detail::kMaxGroups, detail::kMaxGroups * 256},
       [&](const detail::Ext& e) { return in_span(e) <= lim && out_span(e) <= lim; }, what);
-  const auto& pipe = ctx.pipelines().get({"upsample",
-                                          {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-                                           vk::BindKind::kStorageTexel},
-                                          sizeof(Push), {residual ? 1u : 0u, static_cast<uint32_t>(act)}, 0});
+  const auto& pipe = ctx.pipelines().get(
+      {"upsample",
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+       sizeof(Push),
+       {residual ? 1u : 0u, static_cast<uint32_t>(act)},
+       0});
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
   for (const auto& b : boxes) {
     const auto& o = b.origin;

@@ -18,6 +18,8 @@ inline vk::Context& small_bind_context() {
   return *ctx;
 }
 
-inline std::string seed_note(uint32_t seed) { return "seed " + std::to_string(seed) + " (rerun with SNVC_TEST_SEED)"; }
+inline std::string seed_note(uint32_t seed) {
+  return "seed " + std::to_string(seed) + " (rerun with SNVC_TEST_SEED)";
+}
 
 }  // namespace snvc::test

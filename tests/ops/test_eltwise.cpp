@@ -1,6 +1,6 @@
 // ops/eltwise (add, channel-broadcast multiply, sigmoid, ReLU, channel concat) on the device against the CPU
-// references; the references against hand-computed values; splitting under a low binding limit and on a tensor
-// larger than lavapipe's 128 MiB maxStorageBufferRange.
+// references; the references against hand-computed values; splitting under a low binding limit and on a
+// tensor larger than lavapipe's 128 MiB maxStorageBufferRange.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -28,7 +28,8 @@ size_t check_all(vk::Context& ctx, const vk::Shape& shape, const std::string& na
   vk::Shape gs = shape;
   gs[1] = 1;
   auto g = test::random_vector(rng, static_cast<size_t>(vk::numel(gs)), 0, 1);
-  auto ta = test::upload(ctx, shape, a, "a"), tb = test::upload(ctx, shape, b, "b"), tg = test::upload(ctx, gs, g, "g");
+  auto ta = test::upload(ctx, shape, a, "a"), tb = test::upload(ctx, shape, b, "b"),
+       tg = test::upload(ctx, gs, g, "g");
   auto o_add = test::poisoned(ctx, shape, "add"), o_addr = test::poisoned(ctx, shape, "add_relu");
   auto o_mul = test::poisoned(ctx, shape, "mul"), o_sig = test::poisoned(ctx, shape, "sigmoid");
   auto o_relu = test::poisoned(ctx, shape, "relu");
@@ -88,8 +89,8 @@ TEST(Eltwise, SplitUnderLowBindLimit) {
   // 64 KiB bindings = 16384 texels: whole-sample boxes, row boxes and element pieces all occur.
   auto& ctx = test::small_bind_context();
   EXPECT_GT(check_all(ctx, {20, 3, 17, 23}, "samples_per_dispatch"), 7u);  // 1173 per sample, 23460 in all
-  EXPECT_GT(check_all(ctx, {2, 6, 40, 100}, "rows_per_dispatch"), 7u);     // 24000 per sample, 4000 per channel
-  EXPECT_GT(check_all(ctx, {1, 3, 150, 151}, "pieces_per_channel"), 7u);   // 22650 per channel
+  EXPECT_GT(check_all(ctx, {2, 6, 40, 100}, "rows_per_dispatch"), 7u);  // 24000 per sample, 4000 per channel
+  EXPECT_GT(check_all(ctx, {1, 3, 150, 151}, "pieces_per_channel"), 7u);  // 22650 per channel
 }
 
 TEST(Eltwise, InPlaceAndIntoChannelOffset) {
@@ -116,8 +117,10 @@ TEST(Eltwise, InPlaceAndIntoChannelOffset) {
     for (int64_t c = 0; c < 7; ++c)
       for (int64_t i = 0; i < S; i += 37) {
         const float v = got[(n * 7 + c) * S + i];
-        if (c < 3 || c >= 6) ASSERT_TRUE(std::isnan(v)) << "channel " << c << " was written";
-        else ASSERT_EQ(v, want[(n * 3 + c - 3) * S + i]);
+        if (c < 3 || c >= 6)
+          ASSERT_TRUE(std::isnan(v)) << "channel " << c << " was written";
+        else
+          ASSERT_EQ(v, want[(n * 3 + c - 3) * S + i]);
       }
   test::expect_no_validation_messages(ctx);
 }
@@ -153,7 +156,8 @@ TEST(Eltwise, RejectsBadShapes) {
 }
 
 TEST(Eltwise, UnalignedSliceViews) {
-  // Samples of 15 floats: slices start 60 bytes apart, so their views begin off a 16-byte boundary (skews 1..3).
+  // Samples of 15 floats: slices start 60 bytes apart, so their views begin off a 16-byte boundary
+  // (skews 1..3).
   for (auto* c : {&test::context(), &test::small_bind_context()}) {
     auto& ctx = *c;
     const uint32_t seed = test::fresh_seed();

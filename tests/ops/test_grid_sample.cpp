@@ -1,5 +1,5 @@
-// ops/grid_sample on the device against grid_sample_reference; the reference against hand-computed values; both
-// against PyTorch's own grid_sample (fixture from tools/fixtures/grid_sample_fixture.py).
+// ops/grid_sample on the device against grid_sample_reference; the reference against hand-computed values;
+// both against PyTorch's own grid_sample (fixture from tools/fixtures/grid_sample_fixture.py).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -24,8 +24,8 @@ struct Views {
 };
 
 // Samples a left and a right feature map into channels [0, C) and [C, 2C) of one poisoned voxel tensor.
-void run_case(vk::Context& ctx, const vk::Shape& fs, const vk::Shape& voxel, bool align, const std::string& name,
-              size_t min_dispatches = 2) {
+void run_case(vk::Context& ctx, const vk::Shape& fs, const vk::Shape& voxel, bool align,
+              const std::string& name, size_t min_dispatches = 2) {
   const uint32_t seed = test::fresh_seed();
   SCOPED_TRACE(name + (align ? " align_corners" : "") + ", " + test::seed_note(seed));
   std::mt19937 rng(seed);
@@ -33,11 +33,13 @@ void run_case(vk::Context& ctx, const vk::Shape& fs, const vk::Shape& voxel, boo
   int64_t P = 1;
   for (size_t i = 0; i < voxel.size(); ++i) P *= voxel[i];
   auto fl = test::random_vector(rng, vk::numel(fs)), fr = test::random_vector(rng, vk::numel(fs));
-  auto gl = test::random_vector(rng, N * P * 2, -1.2f, 1.2f), gr = test::random_vector(rng, N * P * 2, -1.2f, 1.2f);
+  auto gl = test::random_vector(rng, N * P * 2, -1.2f, 1.2f),
+       gr = test::random_vector(rng, N * P * 2, -1.2f, 1.2f);
   vk::Shape os{N, 2 * C};
   os.insert(os.end(), voxel.begin(), voxel.end());
   auto tfl = test::upload(ctx, fs, fl, "feat_left"), tfr = test::upload(ctx, fs, fr, "feat_right");
-  auto tgl = test::upload(ctx, {N, P, 2}, gl, "grid_left"), tgr = test::upload(ctx, {N, P, 2}, gr, "grid_right");
+  auto tgl = test::upload(ctx, {N, P, 2}, gl, "grid_left"),
+       tgr = test::upload(ctx, {N, P, 2}, gr, "grid_right");
   auto out = test::poisoned(ctx, os, "voxel");
   size_t dispatches = 0;
   {
@@ -48,7 +50,8 @@ void run_case(vk::Context& ctx, const vk::Shape& fs, const vk::Shape& voxel, boo
     dispatches = rec.dispatches();
   }
   EXPECT_GE(dispatches, min_dispatches);
-  const auto wl = ops::grid_sample_reference(fl, fs, gl, align), wr = ops::grid_sample_reference(fr, fs, gr, align);
+  const auto wl = ops::grid_sample_reference(fl, fs, gl, align),
+             wr = ops::grid_sample_reference(fr, fs, gr, align);
   std::vector<float> want;
   for (int64_t n = 0; n < N; ++n) {
     want.insert(want.end(), wl.begin() + n * C * P, wl.begin() + (n + 1) * C * P);
@@ -111,7 +114,8 @@ TEST(GridSample, MatchesPyTorch) {
     const auto& want = t[align ? "out_align_true" : "out_align_false"];
     ASSERT_EQ(want.size(), 144u);
     EXPECT_LE(test::rel_err(ops::grid_sample_reference(t["feat"], fs, t["grid"], align), want), 1e-6);
-    auto feat = test::upload(ctx, fs, t["feat"], "feat"), grid = test::upload(ctx, {2, 24, 2}, t["grid"], "grid");
+    auto feat = test::upload(ctx, fs, t["feat"], "feat"),
+         grid = test::upload(ctx, {2, 24, 2}, t["grid"], "grid");
     auto out = test::poisoned(ctx, {2, 3, 2, 3, 4}, "voxel");
     vk::Recorder rec(ctx);
     ops::grid_sample(ctx, rec, feat, grid, out, align);
@@ -133,16 +137,18 @@ TEST(GridSample, LeftRightIntoOneVoxelTensor) {
 }
 
 TEST(GridSample, SplitUnderLowBindLimit) {
-  auto& ctx = test::small_bind_context();  // 16384-texel bindings
-  run_case(ctx, {60, 3, 10, 10}, {3, 4, 5}, false, "samples_per_dispatch", 4);  // feat 300 per sample
+  auto& ctx = test::small_bind_context();                                         // 16384-texel bindings
+  run_case(ctx, {60, 3, 10, 10}, {3, 4, 5}, false, "samples_per_dispatch", 4);    // feat 300 per sample
   run_case(ctx, {1, 8, 40, 40}, {10, 20, 20}, true, "channels_per_dispatch", 4);  // P = 4000, plane 1600
-  run_case(ctx, {2, 4, 40, 50}, {4, 30, 80}, false, "points_per_dispatch", 8);   // grid 19200 per sample
+  run_case(ctx, {2, 4, 40, 50}, {4, 30, 80}, false, "points_per_dispatch", 8);    // grid 19200 per sample
 }
 
 TEST(GridSample, RejectsBadShapes) {
   auto& ctx = test::context();
-  auto feat = vk::Tensor::create(ctx, {1, 4, 8, 8}, "feat"), grid = vk::Tensor::create(ctx, {1, 60, 2}, "grid");
-  auto out = vk::Tensor::create(ctx, {1, 8, 3, 4, 5}, "out"), bad = vk::Tensor::create(ctx, {1, 8, 3, 4, 6}, "bad");
+  auto feat = vk::Tensor::create(ctx, {1, 4, 8, 8}, "feat"),
+       grid = vk::Tensor::create(ctx, {1, 60, 2}, "grid");
+  auto out = vk::Tensor::create(ctx, {1, 8, 3, 4, 5}, "out"),
+       bad = vk::Tensor::create(ctx, {1, 8, 3, 4, 6}, "bad");
   auto grid3 = vk::Tensor::create(ctx, {1, 60, 3}, "grid3");
   vk::Recorder rec(ctx);
   EXPECT_THROW(ops::grid_sample(ctx, rec, feat, grid, bad, false), Error);

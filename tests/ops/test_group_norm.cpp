@@ -15,13 +15,15 @@ using ops::GroupNormParams;
 
 namespace {
 
-// fp32 partial sums of up to 512 values per invocation, combined pairwise, against a two-pass double reference.
+// fp32 partial sums of up to 512 values per invocation, combined pairwise, against a two-pass double
+// reference.
 constexpr double kTol = 1e-5;
 
 size_t run_case(vk::Context& ctx, const vk::Shape& s, int groups, Activation act, const std::string& name,
                 float offset = 0.0f) {
   const uint32_t seed = test::fresh_seed();
-  SCOPED_TRACE(name + " " + vk::shape_str(s) + " groups " + std::to_string(groups) + ", " + test::seed_note(seed));
+  SCOPED_TRACE(name + " " + vk::shape_str(s) + " groups " + std::to_string(groups) + ", " +
+               test::seed_note(seed));
   std::mt19937 rng(seed);
   GroupNormParams p;
   p.channels = static_cast<int>(s[1]);
@@ -43,7 +45,8 @@ size_t run_case(vk::Context& ctx, const vk::Shape& s, int groups, Activation act
 }  // namespace
 
 TEST(GroupNormReference, HandComputed) {
-  // [1, 2, 2] = channels (-1, 1) and (-1, 1), one group: mean 0, var 1, so y = x / sqrt(1 + eps) * gamma + beta.
+  // [1, 2, 2] = channels (-1, 1) and (-1, 1), one group: mean 0, var 1, so y = x / sqrt(1 + eps) * gamma +
+  // beta.
   GroupNormParams p;
   p.channels = 2, p.groups = 1, p.eps = 1e-5f;
   const double r = 1 / std::sqrt(1 + 1e-5);
@@ -78,16 +81,17 @@ TEST(GroupNorm, Shapes3D) {
   auto& ctx = test::context();
   run_case(ctx, {2, 32, 4, 9, 11}, 8, Activation::kNone, "odd");
   run_case(ctx, {1, 64, 2, 8, 12}, 32, Activation::kRelu, "hourglass_bottom");
-  run_case(ctx, {1, 32, 8, 64, 96}, 32, Activation::kRelu, "two_parts_per_group");     // 49152 per group
-  run_case(ctx, {2, 64, 4, 33, 61}, 32, Activation::kNone, "parts_with_remainder");   // 16104 per group
+  run_case(ctx, {1, 32, 8, 64, 96}, 32, Activation::kRelu, "two_parts_per_group");   // 49152 per group
+  run_case(ctx, {2, 64, 4, 33, 61}, 32, Activation::kNone, "parts_with_remainder");  // 16104 per group
   run_case(ctx, {1, 32, 3, 20, 30}, 16, Activation::kNone, "large_mean", 50.0f);
 }
 
 TEST(GroupNorm, SplitUnderLowBindLimit) {
   auto& ctx = test::small_bind_context();  // 16384-texel bindings: parts of 16381 elements
-  EXPECT_GT(run_case(ctx, {1, 8, 30, 70}, 2, Activation::kRelu, "several_parts"), 3u);    // 8400 per channel
-  EXPECT_GT(run_case(ctx, {20, 16, 7, 9}, 8, Activation::kNone, "group_slabs"), 3u);      // 126 per group, 160 groups
-  EXPECT_GT(run_case(ctx, {1, 2, 3, 90, 100}, 1, Activation::kNone, "pieces"), 3u);       // 27000 per channel
+  EXPECT_GT(run_case(ctx, {1, 8, 30, 70}, 2, Activation::kRelu, "several_parts"), 3u);  // 8400 per channel
+  EXPECT_GT(run_case(ctx, {20, 16, 7, 9}, 8, Activation::kNone, "group_slabs"),
+            3u);  // 126 per group, 160 groups
+  EXPECT_GT(run_case(ctx, {1, 2, 3, 90, 100}, 1, Activation::kNone, "pieces"), 3u);  // 27000 per channel
 }
 
 TEST(GroupNorm, RejectsBadArguments) {
@@ -96,12 +100,14 @@ TEST(GroupNorm, RejectsBadArguments) {
   p.channels = 30, p.groups = 32;
   EXPECT_THROW(ops::GroupNorm(ctx, p, {}, {}, "gn_bad_groups"), Error);
   p.channels = 64;
-  EXPECT_THROW(ops::GroupNorm(ctx, p, std::vector<float>(63), std::vector<float>(63), "gn_short_affine"), Error);
+  EXPECT_THROW(ops::GroupNorm(ctx, p, std::vector<float>(63), std::vector<float>(63), "gn_short_affine"),
+               Error);
   p.act = Activation::kSigmoid;
   EXPECT_THROW(ops::GroupNorm(ctx, p, {}, {}, "gn_sigmoid"), Error);
   p.act = Activation::kNone;
   ops::GroupNorm gn(ctx, p, {}, {}, "gn");
-  auto in = vk::Tensor::create(ctx, {1, 32, 4, 4}, "in32"), out = vk::Tensor::create(ctx, {1, 32, 4, 4}, "out32");
+  auto in = vk::Tensor::create(ctx, {1, 32, 4, 4}, "in32"),
+       out = vk::Tensor::create(ctx, {1, 32, 4, 4}, "out32");
   vk::Recorder rec(ctx);
   EXPECT_THROW(gn.record(rec, in, out), Error);
 }
@@ -127,8 +133,10 @@ TEST(GroupNorm, DISABLED_PerfTrunk) {
   for (int i = 0; i < 3; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     rec.submit_and_wait();
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("group_norm [1,64,32,128,192]: %.1f ms (%.2f GB/s read+write+read)\n", ms, 3 * 192.0 * 1.048576 / ms);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("group_norm [1,64,32,128,192]: %.1f ms (%.2f GB/s read+write+read)\n", ms,
+                3 * 192.0 * 1.048576 / ms);
     for (const auto& t : rec.timings()) std::printf("  %-24s %8.2f ms\n", t.label.c_str(), t.ms);
   }
 }

@@ -15,8 +15,8 @@ constexpr double kTol = 1e-6;
 
 size_t run_case(vk::Context& ctx, const vk::Shape& s, int axis, int k, const std::string& name) {
   const uint32_t seed = test::fresh_seed();
-  SCOPED_TRACE(name + " " + vk::shape_str(s) + " axis " + std::to_string(axis) + " k " + std::to_string(k) + ", " +
-               test::seed_note(seed));
+  SCOPED_TRACE(name + " " + vk::shape_str(s) + " axis " + std::to_string(axis) + " k " + std::to_string(k) +
+               ", " + test::seed_note(seed));
   std::mt19937 rng(seed);
   auto x = test::random_vector(rng, vk::numel(s));
   auto tx = test::upload(ctx, s, x);
@@ -36,7 +36,8 @@ TEST(PoolReference, HandComputed) {
   EXPECT_EQ(ops::avg_pool_axis_reference({1, 2, 3, 4, 5, 6, 7, 8}, {1, 1, 4, 2}, 2, 2),
             (std::vector<float>{2, 3, 6, 7}));
   // Along the last axis by 3 with a remainder dropped: (1 2 3) (4 5 6) [7] -> 2, 5.
-  EXPECT_EQ(ops::avg_pool_axis_reference({1, 2, 3, 4, 5, 6, 7}, {1, 1, 7}, -1, 3), (std::vector<float>{2, 5}));
+  EXPECT_EQ(ops::avg_pool_axis_reference({1, 2, 3, 4, 5, 6, 7}, {1, 1, 7}, -1, 3),
+            (std::vector<float>{2, 5}));
   EXPECT_EQ(ops::avg_pool_axis_shape({1, 32, 32, 128, 192}, 2, 4), (vk::Shape{1, 32, 8, 128, 192}));
 }
 
@@ -51,15 +52,16 @@ TEST(Pool, AvgAlongOneAxis) {
 
 TEST(Pool, SplitUnderLowBindLimit) {
   auto& ctx = test::small_bind_context();
-  EXPECT_GT(run_case(ctx, {6, 4, 16, 7, 9}, 2, 4, "outer_slabs"), 1u);      // 4032 per outer index
-  EXPECT_GT(run_case(ctx, {1, 2, 16, 40, 50}, 2, 4, "row_boxes"), 1u);      // 32000 per channel
-  EXPECT_GT(run_case(ctx, {1, 1, 4, 100, 100}, 2, 2, "element_pieces"), 1u); // 2 rows of 10000 per output row
+  EXPECT_GT(run_case(ctx, {6, 4, 16, 7, 9}, 2, 4, "outer_slabs"), 1u);  // 4032 per outer index
+  EXPECT_GT(run_case(ctx, {1, 2, 16, 40, 50}, 2, 4, "row_boxes"), 1u);  // 32000 per channel
+  EXPECT_GT(run_case(ctx, {1, 1, 4, 100, 100}, 2, 2, "element_pieces"),
+            1u);  // 2 rows of 10000 per output row
 }
 
 TEST(Pool, BevViewChannelOrder) {
-  // [N, C, H, W, L] -> [N, C*H, W, L]: BEV channel c*H + h holds (c, h). Fill element (n, c, h, w, l) with a code
-  // naming it, pool nothing, and read the view back through a device op (pool with k = 1) so the view is what the
-  // device sees.
+  // [N, C, H, W, L] -> [N, C*H, W, L]: BEV channel c*H + h holds (c, h). Fill element (n, c, h, w, l) with a
+  // code naming it, pool nothing, and read the view back through a device op (pool with k = 1) so the view is
+  // what the device sees.
   auto& ctx = test::context();
   const int64_t N = 2, C = 3, H = 4, W = 5, L = 6;
   std::vector<float> x(static_cast<size_t>(N * C * H * W * L));
@@ -67,7 +69,8 @@ TEST(Pool, BevViewChannelOrder) {
     for (int64_t c = 0; c < C; ++c)
       for (int64_t h = 0; h < H; ++h)
         for (int64_t w = 0; w < W; ++w)
-          for (int64_t l = 0; l < L; ++l) x[i++] = static_cast<float>(n * 10000 + c * 1000 + h * 100 + w * 10 + l);
+          for (int64_t l = 0; l < L; ++l)
+            x[i++] = static_cast<float>(n * 10000 + c * 1000 + h * 100 + w * 10 + l);
   auto t = test::upload(ctx, {N, C, H, W, L}, x, "pooled");
   auto bev = ops::bev_view(t);
   EXPECT_EQ(bev.shape(), (vk::Shape{N, C * H, W, L}));
@@ -98,9 +101,11 @@ TEST(Pool, RejectsBadShapes) {
 }
 
 TEST(Pool, WindowLargerThanOneBindingIsAnError) {
-  // One output element reads (k - 1) * inner + 1 = 21001 input elements apart: no binding of 16384 holds that.
+  // One output element reads (k - 1) * inner + 1 = 21001 input elements apart: no binding of 16384 holds
+  // that.
   auto& ctx = test::small_bind_context();
-  auto in = vk::Tensor::create(ctx, {1, 1, 4, 70, 100}, "in"), out = vk::Tensor::create(ctx, {1, 1, 1, 70, 100}, "out");
+  auto in = vk::Tensor::create(ctx, {1, 1, 4, 70, 100}, "in"),
+       out = vk::Tensor::create(ctx, {1, 1, 1, 70, 100}, "out");
   vk::Recorder rec(ctx);
   EXPECT_THROW(ops::avg_pool_axis(ctx, rec, in, out, 2, 4), Error);
 }

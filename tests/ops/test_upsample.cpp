@@ -1,5 +1,5 @@
-// ops/upsample (nearest, 2^k, optional residual + activation) on the device against upsample_nearest_reference;
-// the reference against hand-computed values.
+// ops/upsample (nearest, 2^k, optional residual + activation) on the device against
+// upsample_nearest_reference; the reference against hand-computed values.
 #include <gtest/gtest.h>
 
 #include "ops/ops_test.hpp"
@@ -11,7 +11,8 @@ using ops::Activation;
 
 namespace {
 
-size_t run_case(vk::Context& ctx, const vk::Shape& s, int f, bool res, Activation act, const std::string& name) {
+size_t run_case(vk::Context& ctx, const vk::Shape& s, int f, bool res, Activation act,
+                const std::string& name) {
   const uint32_t seed = test::fresh_seed();
   SCOPED_TRACE(name + " " + vk::shape_str(s) + " x" + std::to_string(f) + ", " + test::seed_note(seed));
   std::mt19937 rng(seed);
@@ -24,7 +25,9 @@ size_t run_case(vk::Context& ctx, const vk::Shape& s, int f, bool res, Activatio
   ops::upsample_nearest(ctx, rec, tx, out, f, res ? &tr : nullptr, act);
   rec.submit_and_wait();
   // A copy, or one fp32 addition: exact up to the sigmoid's exp.
-  EXPECT_LE(test::rel_err(out.download(ctx), ops::upsample_nearest_reference(x, s, f, res ? &r : nullptr, act)), 1e-6);
+  EXPECT_LE(
+      test::rel_err(out.download(ctx), ops::upsample_nearest_reference(x, s, f, res ? &r : nullptr, act)),
+      1e-6);
   test::expect_no_validation_messages(ctx);
   return rec.dispatches();
 }
@@ -37,7 +40,8 @@ TEST(UpsampleReference, HandComputed) {
             (std::vector<float>{1, 1, 2, 2, 1, 1, 2, 2, 3, 3, 4, 4, 3, 3, 4, 4}));
   // [[5, -6]] x2 plus a residual of -5 everywhere, then ReLU: 0 0 0 0 / 0 0 0 0 ... (5-5=0, -6-5<0).
   const std::vector<float> r(8, -5.0f);
-  EXPECT_EQ(ops::upsample_nearest_reference({5, -6}, {1, 1, 1, 2}, 2, &r, Activation::kRelu), std::vector<float>(8, 0.0f));
+  EXPECT_EQ(ops::upsample_nearest_reference({5, -6}, {1, 1, 1, 2}, 2, &r, Activation::kRelu),
+            std::vector<float>(8, 0.0f));
   EXPECT_EQ(ops::upsample_nearest_reference({7, 8}, {2, 1, 1, 1}, 1), (std::vector<float>{7, 8}));
 }
 
@@ -53,7 +57,8 @@ TEST(Upsample, Nearest) {
 
 TEST(Upsample, SplitUnderLowBindLimit) {
   auto& ctx = test::small_bind_context();
-  EXPECT_GT(run_case(ctx, {7, 6, 9, 11}, 2, true, Activation::kRelu, "plane_slabs"), 1u);  // 396 per plane, 16632
+  EXPECT_GT(run_case(ctx, {7, 6, 9, 11}, 2, true, Activation::kRelu, "plane_slabs"),
+            1u);  // 396 per plane, 16632
   // Boxes of 81 output rows and pieces of 16381 columns: box origins that are not multiples of the factor.
   EXPECT_GT(run_case(ctx, {1, 2, 70, 100}, 2, true, Activation::kNone, "row_boxes"), 2u);  // 28000 per plane
   EXPECT_GT(run_case(ctx, {1, 1, 2, 4500}, 4, true, Activation::kNone, "pieces"), 1u);     // rows of 18000

@@ -1,9 +1,9 @@
 // Bilinear grid sampling of a 2D feature map, exactly PyTorch's grid_sample(mode='bilinear',
 // padding_mode='zeros', align_corners=false|true), written into a voxel tensor:
 //   feat [N, C, Hf, Wf]; grid [N, P, 2] of (x, y) normalised to [-1, 1] (x along the width; any shape
-//   [N, ..., 2] with P points per sample); out [N, Ctot, D, H, W] (any rank >= 3) with D*H*W = P, the points in
-//   row-major voxel order. The op writes channels [c0, c0 + C) of out and leaves the others untouched, so the
-//   left and right views fill channels [0, C) and [C, 2C) of one voxel tensor without a concat.
+//   [N, ..., 2] with P points per sample); out [N, Ctot, D, H, W] (any rank >= 3) with D*H*W = P, the points
+//   in row-major voxel order. The op writes channels [c0, c0 + C) of out and leaves the others untouched, so
+//   the left and right views fill channels [0, C) and [C, 2C) of one voxel tensor without a concat.
 #pragma once
 #include <cstdint>
 #include <vector>

@@ -1,7 +1,8 @@
-// GroupNorm over [N, C, ...] (2D NCHW and 3D NCDHW alike), fp32, PyTorch semantics: per sample and group of C/G
-// consecutive channels, y = (x - mean) / sqrt(var + eps) * gamma[c] + beta[c] with the biased variance, then an
-// optional fused ReLU. Three dispatches (partial statistics, combine + fold with the affine, apply); every binding
-// stays under the device's texel-buffer limit (large groups are cut into parts, large tensors into boxes).
+// GroupNorm over [N, C, ...] (2D NCHW and 3D NCDHW alike), fp32, PyTorch semantics: per sample and group of
+// C/G consecutive channels, y = (x - mean) / sqrt(var + eps) * gamma[c] + beta[c] with the biased variance,
+// then an optional fused ReLU. Three dispatches (partial statistics, combine + fold with the affine, apply);
+// every binding stays under the device's texel-buffer limit (large groups are cut into parts, large tensors
+// into boxes).
 #pragma once
 #include <string>
 #include <vector>

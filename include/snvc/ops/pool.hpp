@@ -11,8 +11,10 @@ namespace snvc::ops {
 
 // The output shape: in with dim(axis) replaced by dim(axis) / k.
 vk::Shape avg_pool_axis_shape(const vk::Shape& in, int axis, int k);
-void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int axis, int k);
-std::vector<float> avg_pool_axis_reference(const std::vector<float>& in, const vk::Shape& in_shape, int axis, int k);
+void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int axis,
+                   int k);
+std::vector<float> avg_pool_axis_reference(const std::vector<float>& in, const vk::Shape& in_shape, int axis,
+                                           int k);
 
 // [N, C, H, W, L] viewed as [N, C*H, W, L] (bird's-eye view: channel c*H + h). No copy, no dispatch.
 vk::Tensor bev_view(const vk::Tensor& t);

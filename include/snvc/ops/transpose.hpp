@@ -1,4 +1,5 @@
-// Transpose of the last two axes: [N, C, H, W] -> [N, C, W, H] (any rank >= 2; the BEV head's permute(0, 1, 3, 2)).
+// Transpose of the last two axes: [N, C, H, W] -> [N, C, W, H] (any rank >= 2; the BEV head's permute(0, 1,
+// 3, 2)).
 #pragma once
 #include <vector>
 
