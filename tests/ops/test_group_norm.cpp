@@ -140,3 +140,29 @@ TEST(GroupNorm, DISABLED_PerfTrunk) {
     for (const auto& t : rec.timings()) std::printf("  %-24s %8.2f ms\n", t.label.c_str(), t.ms);
   }
 }
+
+TEST(GroupNorm, InPlace) {
+  auto& ctx = test::small_bind_context();
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  std::mt19937 rng(seed);
+  GroupNormParams p;
+  p.channels = 6, p.groups = 3, p.act = Activation::kRelu;
+  const vk::Shape s{2, 6, 5, 40, 33};
+  auto x = test::random_vector(rng, vk::numel(s));
+  auto gamma = test::random_vector(rng, 6), beta = test::random_vector(rng, 6);
+  ops::GroupNorm gn(ctx, p, gamma, beta, "gn_in_place");
+  auto t = test::upload(ctx, s, x);
+  vk::Recorder rec(ctx);
+  gn.record(rec, t, t);
+  rec.submit_and_wait();
+  EXPECT_LE(test::rel_err(t.download(ctx), ops::group_norm_reference(p, gamma, beta, x, s)), kTol);
+  test::expect_no_validation_messages(ctx);
+}
+
+TEST(GroupNorm, TrunkSize) {
+  // 32 groups over 32 channels of the paper's grid [1, 32, 32, 128, 192] (96 MiB): 786432 elements per group,
+  // 24 parts each, with the device's own binding limits; inputs offset from zero as after a conv.
+  auto& ctx = test::context();
+  EXPECT_EQ(run_case(ctx, {1, 32, 32, 128, 192}, 32, Activation::kRelu, "trunk", 3.0f), 3u);
+}

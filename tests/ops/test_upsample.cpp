@@ -73,3 +73,20 @@ TEST(Upsample, RejectsBadArguments) {
   EXPECT_THROW(ops::upsample_nearest(ctx, rec, in, out, 2), Error);
   EXPECT_THROW(ops::upsample_nearest(ctx, rec, in, out2, 2, &r), Error);
 }
+
+TEST(Upsample, AccumulateInPlace) {
+  // The HRNet fuse pattern: sum = relu(up(x) + sum), with the residual being the output.
+  auto& ctx = test::small_bind_context();
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  std::mt19937 rng(seed);
+  const vk::Shape s{1, 3, 30, 41}, os{1, 3, 60, 82};
+  auto x = test::random_vector(rng, vk::numel(s)), r = test::random_vector(rng, vk::numel(os));
+  auto tx = test::upload(ctx, s, x), tr = test::upload(ctx, os, r, "sum");
+  vk::Recorder rec(ctx);
+  ops::upsample_nearest(ctx, rec, tx, tr, 2, &tr, Activation::kRelu);
+  rec.submit_and_wait();
+  EXPECT_LE(test::rel_err(tr.download(ctx), ops::upsample_nearest_reference(x, s, 2, &r, Activation::kRelu)),
+            1e-6);
+  test::expect_no_validation_messages(ctx);
+}
