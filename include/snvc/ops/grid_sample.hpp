@@ -4,6 +4,8 @@
 //   [N, ..., 2] with P points per sample); out [N, Ctot, D, H, W] (any rank >= 3) with D*H*W = P, the points
 //   in row-major voxel order. The op writes channels [c0, c0 + C) of out and leaves the others untouched, so
 //   the left and right views fill channels [0, C) and [C, 2C) of one voxel tensor without a concat.
+// Large tensors run as several dispatches (by samples, channels, points); one channel plane of the feature map
+// must fit one binding (ctx.max_texels(4)), else snvc::Error.
 #pragma once
 #include <cstdint>
 #include <vector>

@@ -3,6 +3,8 @@
 // then an optional fused ReLU. Three dispatches (partial statistics, combine + fold with the affine, apply);
 // every binding stays under the device's texel-buffer limit (large groups are cut into parts, large tensors
 // into boxes).
+// Limits (snvc::Error beyond): a group's partial statistics (ceil(M / 32768) * 192 floats, M = C/G * spatial)
+// and the affine (2C floats) must fit one binding, and M < 2^32. On lavapipe that allows groups of ~2*10^10.
 #pragma once
 #include <string>
 #include <vector>

@@ -1,6 +1,8 @@
 // Average pooling along one axis with kernel = stride = k (no padding; a remainder of the axis is dropped, as
 // PyTorch's floor mode does), e.g. the trunk's AvgPool3d((4, 1, 1)) over H of [N, C, H, W, L]; and the BEV
 // reshape [N, C, H, W, L] -> [N, C*H, W, L] with channel = c*H + h, which is a free view of the same memory.
+// Large tensors run as several dispatches; one pooling window ((k - 1) * inner + 1 elements, inner = the
+// product of the axes after `axis`) must fit one binding, else snvc::Error.
 #pragma once
 #include <cstdint>
 #include <vector>
