@@ -4,7 +4,7 @@
 // every binding stays under the device's texel-buffer limit (large groups are cut into parts, large tensors
 // into boxes).
 // Limits (snvc::Error beyond): a group's partial statistics (ceil(M / 32768) * 192 floats, M = C/G * spatial)
-// and the affine (2C floats) must fit one binding, and M < 2^32. On lavapipe that allows groups of ~2*10^10.
+// and the affine (2C floats) must fit one binding, and M < 2^32 (on lavapipe the 2^32 bound is the one that bites).
 #pragma once
 #include <string>
 #include <vector>
