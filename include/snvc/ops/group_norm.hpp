@@ -1,7 +1,10 @@
-// GroupNorm over [N, C, ...] (2D NCHW and 3D NCDHW alike), fp32, PyTorch semantics: per sample and group of C/G
-// consecutive channels, y = (x - mean) / sqrt(var + eps) * gamma[c] + beta[c] with the biased variance, then an
-// optional fused ReLU. Three dispatches (partial statistics, combine + fold with the affine, apply); every binding
-// stays under the device's texel-buffer limit (large groups are cut into parts, large tensors into boxes).
+// GroupNorm over [N, C, ...] (2D NCHW and 3D NCDHW alike), fp32, PyTorch semantics: per sample and group of
+// C/G consecutive channels, y = (x - mean) / sqrt(var + eps) * gamma[c] + beta[c] with the biased variance,
+// then an optional fused ReLU. Three dispatches (partial statistics, combine + fold with the affine, apply);
+// every binding stays under the device's texel-buffer limit (large groups are cut into parts, large tensors
+// into boxes).
+// Limits (snvc::Error beyond): a group's partial statistics (ceil(M / 32768) * 192 floats, M = C/G * spatial)
+// and the affine (2C floats) must fit one binding, and M < 2^32 (on lavapipe the 2^32 bound is the one that bites).
 #pragma once
 #include <string>
 #include <vector>
