@@ -112,35 +112,6 @@ TEST(GroupNorm, RejectsBadArguments) {
   EXPECT_THROW(gn.record(rec, in, out), Error);
 }
 
-// Timing of the trunk's largest GroupNorm, [1, 64, 32, 128, 192] (192 MiB); run by hand:
-//   ./build/snvc_tests_ops --gtest_filter='*Perf*' --gtest_also_run_disabled_tests
-TEST(GroupNorm, DISABLED_PerfTrunk) {
-  vk::ContextOptions o = test::test_options();
-  o.validation = 0;
-  o.timestamps = true;
-  auto owned = test::make_context(o);
-  auto& ctx = *owned;
-  GroupNormParams p;
-  p.channels = 64, p.groups = 32, p.act = Activation::kRelu;
-  ops::GroupNorm gn(ctx, p, {}, {}, "gn_perf");
-  const vk::Shape s{1, 64, 32, 128, 192};
-  auto x = vk::Tensor::create(ctx, s, "x");
-  x.fill(ctx, 0.5f);
-  auto y = vk::Tensor::create(ctx, s, "y");
-  vk::Recorder rec(ctx);
-  gn.record(rec, x, y);
-  rec.submit_and_wait();  // JIT
-  for (int i = 0; i < 3; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    rec.submit_and_wait();
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("group_norm [1,64,32,128,192]: %.1f ms (%.2f GB/s read+write+read)\n", ms,
-                3 * 192.0 * 1.048576 / ms);
-    for (const auto& t : rec.timings()) std::printf("  %-24s %8.2f ms\n", t.label.c_str(), t.ms);
-  }
-}
-
 TEST(GroupNorm, InPlace) {
   auto& ctx = test::small_bind_context();
   const uint32_t seed = test::fresh_seed();
