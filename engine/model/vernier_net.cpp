@@ -229,6 +229,20 @@ struct Builder {
 VernierNet::VernierNet(vk::Context& ctx, const Config& cfg, const SafeTensors& weights, int batch,
                        const NetOptions& opt)
     : ctx_(ctx), cfg_(cfg), batch_(batch), graph_(ctx), layers_(std::make_unique<Layers>()) {
+  WeightReader wr(weights);
+  build(wr, opt);
+}
+
+VernierNet::VernierNet(vk::Context& ctx, const Config& cfg, uint32_t weight_seed, int batch, const NetOptions& opt)
+    : ctx_(ctx), cfg_(cfg), batch_(batch), graph_(ctx), layers_(std::make_unique<Layers>()) {
+  WeightReader wr(weight_seed);
+  build(wr, opt);
+}
+
+void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
+  vk::Context& ctx = ctx_;
+  const Config& cfg = cfg_;
+  const int batch = batch_;
   cfg.validate();
   if (batch < 1) throw Error("VernierNet: batch must be >= 1");
   const int64_t N = batch, S = cfg.crop, P = points();
@@ -248,7 +262,6 @@ VernierNet::VernierNet(vk::Context& ctx, const Config& cfg, const SafeTensors& w
         }
     coord_maps_.upload(ctx, maps);
   }
-  WeightReader wr(weights);
   Graph& g = graph_;
   Builder b{ctx, g, wr, *layers_, cfg_, macs_};
   const Norm tn = b.trunk_norm();

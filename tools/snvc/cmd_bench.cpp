@@ -1,6 +1,8 @@
 // `snvc bench ops`: time and GFLOP/s of the model's heavy layer shapes on the selected device.
 #include <algorithm>
 #include <chrono>
+#include <map>
+#include <memory>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -8,6 +10,9 @@
 
 #include "command.hpp"
 #include "snvc/error.hpp"
+#include "snvc/model/config.hpp"
+#include "snvc/model/safetensors.hpp"
+#include "snvc/model/vernier_net.hpp"
 #include "snvc/ops/conv.hpp"
 #include "snvc/vk/context.hpp"
 
@@ -37,6 +42,7 @@ std::vector<OpCase> heavy_cases() {
       {"conv3d 5^3 32->32  on 16x64x96", conv(3, 32, 32, 5, 1, 2), {1, 32, 16, 64, 96}},
       {"conv3d 3^3 32->32  on 16x64x96", conv(3, 32, 32, 3, 1, 1), {1, 32, 16, 64, 96}},
       {"conv3d 3^3 64->32  on 16x64x96", conv(3, 64, 32, 3, 1, 1), {1, 64, 16, 64, 96}},
+      {"conv3d 7^3 32->16  on 16x32x48 (tiny)", conv(3, 32, 16, 7, 1, 3), {1, 32, 16, 32, 48}},
       {"deconv3d 3^3 64->64 8x32x48 ->16x64x96", de, {1, 64, 8, 32, 48}},
       {"conv2d 3x3 64->64  on 128x192", conv(2, 64, 64, 3, 1, 1), {1, 64, 128, 192}},
       {"conv2d 3x3 256->64 on 128x192", conv(2, 256, 64, 3, 1, 1), {1, 256, 128, 192}},
@@ -104,19 +110,119 @@ int bench_ops(const std::vector<std::string>& args) {
   return 0;
 }
 
+std::vector<int> parse_batches(const std::string& s) {
+  std::vector<int> out;
+  size_t pos = 0;
+  while (pos <= s.size()) {
+    const size_t comma = s.find(',', pos);
+    const std::string item = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    int v = 0;
+    try {
+      v = std::stoi(item);
+    } catch (const std::exception&) {
+      throw snvc::Error("bench model: --batch needs comma-separated positive integers, got '" + s + "'");
+    }
+    if (v < 1) throw snvc::Error("bench model: batch sizes must be >= 1");
+    out.push_back(v);
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  return out;
+}
+
+int bench_model(const std::vector<std::string>& args) {
+  std::string weights, preset;
+  std::string batches = "1";
+  int reps = 3;
+  bool per_layer = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw snvc::Error("bench model: " + args[i] + " needs a value");
+      return args[++i];
+    };
+    if (args[i] == "--weights") weights = value();
+    else if (args[i] == "--preset") preset = value();
+    else if (args[i] == "--batch") batches = value();
+    else if (args[i] == "--reps") reps = std::max(1, std::stoi(value()));
+    else if (args[i] == "--per-layer") per_layer = true;
+    else throw snvc::Error("bench model: unknown argument '" + args[i] + "' (see snvc bench --help)");
+  }
+  if (weights.empty() == preset.empty()) throw snvc::Error("bench model: give exactly one of --weights FILE or --preset NAME");
+  std::unique_ptr<snvc::model::SafeTensors> st;
+  snvc::model::Config cfg;
+  if (!weights.empty()) {
+    st = std::make_unique<snvc::model::SafeTensors>(snvc::model::SafeTensors::read(weights));
+    auto it = st->metadata().find("snvc_config");
+    if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
+    cfg = snvc::model::Config::from_json(it->second, weights);
+  } else {
+    cfg = snvc::model::Config::preset_named(preset);
+  }
+  snvc::vk::ContextOptions o;
+  o.timestamps = per_layer;
+  snvc::vk::Context ctx(o);
+  std::printf("device: %s; model: %s (crop %d, grid %dx%dx%d, HRNet-W%d, dim %d, %s)%s\n", ctx.info().name.c_str(),
+              cfg.preset.c_str(), cfg.crop, cfg.grid[0], cfg.grid[1], cfg.grid[2], cfg.hrnet_width, cfg.dim,
+              cfg.norm.c_str(), st ? "" : ", synthesised weights");
+  std::printf("%6s %14s %12s %12s %12s %10s %12s %10s\n", "batch", "ms/proposal", "median ms", "min ms", "max ms",
+              "GFLOP/s", "arena MiB", "dispatches");
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (int batch : parse_batches(batches)) {
+    std::unique_ptr<snvc::model::VernierNet> net =
+        st ? std::make_unique<snvc::model::VernierNet>(ctx, cfg, *st, batch)
+           : std::make_unique<snvc::model::VernierNet>(ctx, cfg, 1u, batch);
+    const size_t crop = static_cast<size_t>(batch) * 3 * cfg.crop * cfg.crop;
+    const size_t grid = static_cast<size_t>(batch * net->points() * 2);
+    std::vector<float> lc(crop), rc(crop), lg(grid), rg(grid);
+    for (auto* v : {&lc, &rc, &lg, &rg})
+      for (auto& x : *v) x = u(rng);
+    net->run(lc, rc, lg, rg);  // warm-up (JIT)
+    std::vector<double> ms;
+    std::map<std::string, double> layer_ms;
+    for (int r = 0; r < reps; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      net->run(lc, rc, lg, rg);
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      for (const auto& t : net->timings()) layer_ms[t.label] += t.ms / reps;
+    }
+    const double med = median(ms);
+    std::printf("%6d %14.1f %12.1f %12.1f %12.1f %10.1f %12.1f %10zu\n", batch, med / batch, med,
+                *std::min_element(ms.begin(), ms.end()), *std::max_element(ms.begin(), ms.end()),
+                2 * net->macs() * 1e-9 / (med * 1e-3), net->arena_bytes() / 1048576.0, net->dispatches());
+    if (per_layer) {
+      std::vector<std::pair<double, std::string>> rows;
+      for (const auto& [k, v] : layer_ms) rows.push_back({v, k});
+      std::sort(rows.rbegin(), rows.rend());
+      double total = 0;
+      for (const auto& r : rows) total += r.first;
+      std::printf("  per layer (device timestamps, mean over %d runs; sum %.1f ms):\n", reps, total);
+      for (const auto& [v, k] : rows) std::printf("    %-48s %9.2f ms %5.1f%%\n", k.c_str(), v, 100 * v / total);
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 int run(const std::vector<std::string>& args) {
   if (args.empty() || snvc::cli::wants_help(args)) {
     std::printf(
-        "usage: snvc bench ops [--reps N] [--filter TEXT]\n\n"
-        "Times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median and\n"
-        "minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs; a\n"
-        "transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT.\n");
+        "usage: snvc bench ops [--reps N] [--filter TEXT]\n"
+        "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n\n"
+        "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
+        "and minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs;\n"
+        "a transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT.\n\n"
+        "model: the whole V-A network for each batch size (default 1) on random inputs, after a warm-up run: time\n"
+        "per proposal, median/min/max of N runs (default 3) of the recorded command buffer including uploads,\n"
+        "GFLOP/s of its convolutions, the activation arena and the dispatch count. --preset synthesises weights\n"
+        "(same cost as real ones). --per-layer adds device timestamps per layer (sorted by time).\n");
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "ops") return bench_ops({args.begin() + 1, args.end()});
-  throw snvc::Error("bench: unknown target '" + args[0] + "' (available: ops)");
+  if (args[0] == "model") return bench_model({args.begin() + 1, args.end()});
+  throw snvc::Error("bench: unknown target '" + args[0] + "' (available: ops, model)");
 }
 
-snvc::cli::Register reg{{"bench", "time the engine's kernels (bench ops)", run}};
+snvc::cli::Register reg{{"bench", "time the engine's kernels (bench ops) or the whole network (bench model)", run}};
 
 }  // namespace

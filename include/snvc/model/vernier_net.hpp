@@ -17,6 +17,8 @@
 
 namespace snvc::model {
 
+class WeightReader;
+
 struct NetOptions {
   bool keep_stages = false;  // keep feat/voxel/trunk/occupancy readable after run() (parity tests, debugging)
 };
@@ -24,6 +26,8 @@ struct NetOptions {
 class VernierNet {
  public:
   VernierNet(vk::Context& ctx, const Config& cfg, const SafeTensors& weights, int batch, const NetOptions& opt = {});
+  // With synthesised weights (WeightReader(seed)): for benchmarks of a preset without a weight file.
+  VernierNet(vk::Context& ctx, const Config& cfg, uint32_t weight_seed, int batch, const NetOptions& opt = {});
   ~VernierNet();
   VernierNet(const VernierNet&) = delete;
   VernierNet& operator=(const VernierNet&) = delete;
@@ -49,6 +53,7 @@ class VernierNet {
   struct Layers;  // the layer objects (weights on the device) the recorded commands use
 
  private:
+  void build(WeightReader& wr, const NetOptions& opt);
   vk::Context& ctx_;
   Config cfg_;
   int batch_;

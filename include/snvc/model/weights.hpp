@@ -3,6 +3,7 @@
 //   scale = gamma / sqrt(running_var + 1e-5), shift = beta - running_mean * scale  (per output channel)
 // Every tensor in the file must be used (or declared unused) exactly once; the first surplus is an error by name.
 #pragma once
+#include <cstdint>
 #include <set>
 #include <string>
 #include <vector>
@@ -14,7 +15,10 @@ namespace snvc::model {
 
 class WeightReader {
  public:
-  explicit WeightReader(const SafeTensors& st) : st_(st) {}
+  explicit WeightReader(const SafeTensors& st) : st_(&st) {}
+  // No file: every parameter is synthesised, deterministically from `seed` (benchmarks of a preset): conv weights
+  // uniform with variance 1/fan_in, BatchNorm identity (gamma 1, beta 0, mean 0, var 1), biases 0.
+  explicit WeightReader(uint32_t seed) : seed_(seed) {}
   // The values of `name`, which must have exactly `shape`.
   std::vector<float> take(const std::string& name, const std::vector<int64_t>& shape);
   // Conv weight `conv_key` ([Cout, Cin, k...] or, transposed, [Cin, Cout, k...]) and the BatchNorm at `bn_prefix`
@@ -29,7 +33,8 @@ class WeightReader {
   void expect_all_used() const;
 
  private:
-  const SafeTensors& st_;
+  const SafeTensors* st_ = nullptr;
+  uint32_t seed_ = 0;
   std::set<std::string> used_;
 };
 
