@@ -8,13 +8,26 @@
 // Tile: a subgroup (SG lanes) computes TM consecutive output x positions (shared rows) x SG*4 output channels
 // (each lane owns 4 channels, one vec4 column of W). Each lane fetches one input texel per row per K step and
 // the lanes exchange them with constant-index subgroupShuffle (one shufflevector on llvmpipe).
-// Requires: SG (subgroup size, uint), SG_INT (the same for #if), LY, and optionally TM (rows per tile, default 8) (subgroups per workgroup) defined by the including file.
+// With SPLIT defined, the subgroup is two halves of SG/2 lanes: each half covers SG/2*4 channels of its own
+// tile (for layers with few output channels, e.g. 16 on 8-lane subgroups, where the full width would idle half
+// the lanes); a half picks its row values from two constant-index shuffles.
+// The including file defines SG (subgroup size, uint), SG_INT (the same for #if), LY (subgroups per
+// workgroup), TM (rows per tile, default 8) and optionally SPLIT.
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
 #extension GL_EXT_control_flow_attributes : enable
 
 #ifndef TM
 #define TM 8
+#endif
+#ifdef SPLIT
+#define CL (SG / 2u)  // lanes across channels
+#define CL_INT (SG_INT / 2)
+#define RG 2u         // tiles per subgroup
+#else
+#define CL SG
+#define CL_INT SG_INT
+#define RG 1u
 #endif
 
 layout(local_size_x = SG, local_size_y = LY) in;
@@ -47,18 +60,28 @@ layout(binding = 5, r32f) uniform writeonly imageBuffer Out;  // R32F output, NC
 vec4 acc[TM];
 vec4 av[TM];
 
+#ifdef SPLIT
+#define SHUF(v, l) (half_hi ? subgroupShuffle(v, l + CL) : subgroupShuffle(v, l))
+#else
+#define SHUF(v, l) subgroupShuffle(v, l)
+#endif
 #define STEP(l, c) { \
   vec4 b = texelFetch(Wt, int(((kb0 + l) * 4u + c) * pc.Co4p + co4)); \
-  [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += vec4(subgroupShuffle(av[i][c], l)) * b; }
+  [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += vec4(SHUF(av[i][c], l)) * b; }
 #define STEPL(l) STEP(l, 0u) STEP(l, 1u) STEP(l, 2u) STEP(l, 3u)
-#define STEP8(o) STEPL(o + 0u) STEPL(o + 1u) STEPL(o + 2u) STEPL(o + 3u) \
-                 STEPL(o + 4u) STEPL(o + 5u) STEPL(o + 6u) STEPL(o + 7u)
+#define STEP4(o) STEPL(o + 0u) STEPL(o + 1u) STEPL(o + 2u) STEPL(o + 3u)
+#define STEP8(o) STEP4(o) STEP4(o + 4u)
 
 void main() {
   const uint lane = gl_SubgroupInvocationID;
-  const uint co4 = gl_WorkGroupID.x * SG + lane;
-  const uint tile = pc.tile0 + gl_WorkGroupID.y * LY + gl_LocalInvocationID.y;
-  if (tile >= pc.tiles) return;  // uniform across the subgroup
+  const uint cl = lane % CL;
+  const bool half_hi = lane >= CL;
+  const uint co4 = gl_WorkGroupID.x * CL + cl;
+  const uint tile_raw = pc.tile0 + (gl_WorkGroupID.y * LY + gl_LocalInvocationID.y) * RG + (half_hi ? 1u : 0u);
+  if (pc.tile0 + (gl_WorkGroupID.y * LY + gl_LocalInvocationID.y) * RG >= pc.tiles) return;  // whole subgroup
+  // A half past the last tile computes the last tile again (so that every lane joins the shuffles) and stores nothing.
+  const bool store = tile_raw < pc.tiles;
+  const uint tile = min(tile_raw, pc.tiles - 1u);
   const uint n = gl_WorkGroupID.z;
   const uint tw = tile % pc.tiles_w;
   const uint t2 = tile / pc.tiles_w;
@@ -71,17 +94,21 @@ void main() {
     base[i] = rowbase + int(min(ox0 + i, pc.Wj - 1u) * pc.sx);
     acc[i] = vec4(0.0);
   }
-  for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += SG) {
-    const int off = texelFetch(Koff, int(kb0 + lane)).x;
+  for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += CL) {
+    const int off = texelFetch(Koff, int(kb0 + cl)).x;
     [[unroll]] for (uint i = 0u; i < TM; i++) av[i] = texelFetch(Xp, base[i] + off);
-    STEP8(0u)
-#if SG_INT >= 16
+    STEP4(0u)
+#if CL_INT >= 8
+    STEP4(4u)
+#endif
+#if CL_INT >= 16
     STEP8(8u)
 #endif
-#if SG_INT >= 32
+#if CL_INT >= 32
     STEP8(16u) STEP8(24u)
 #endif
   }
+  if (!store) return;
   const vec4 scale = texelFetch(ScaleShift, int(co4));
   const vec4 shift = texelFetch(ScaleShift, int(pc.Co4p + co4));
   const uint plane = pc.Do * pc.Ho * pc.Wo;

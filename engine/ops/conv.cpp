@@ -82,7 +82,10 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
     if (!v->empty() && v->size() != static_cast<size_t>(p.cout))
       throw Error(name + ": bias/scale/shift must have " + std::to_string(p.cout) + " values");
   sg_ = shuffle_subgroup_size(ctx);
-  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, sg_);
+  // Few output channels: run the split kernel (two tiles per subgroup, each half covering sg/2 * 4 channels).
+  split_ = static_cast<uint32_t>(p.cout) <= 2 * sg_;
+  const uint32_t lanes = split_ ? sg_ / 2 : sg_;
+  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, lanes);
   const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;
 
   // Tap t = (td, th, tw) reads input offset t*dilation - pad (forward, relative to j*stride) or, for a transposed
@@ -124,7 +127,7 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
       first = false;
     }
     // A phase that no tap reaches still gets its epilogue (bias, shift): one all-zero K block.
-    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), sg_);
+    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), lanes);
     // W as GEMM operand: row k = (tap*C4 + ci/4)*4 + ci%4, column co; rows past K and columns past Cout are zero.
     std::vector<float> packed(static_cast<size_t>(part.k4p) * 4 * co4p_ * 4, 0.0f);
     for (size_t ti = 0; ti < tap_index.size(); ++ti)
@@ -210,7 +213,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
                                            sizeof(PackPush), {}, 0});
   auto conv_pipeline = [&](uint32_t tm) -> const vk::Pipeline& {
     return ctx_.pipelines().get(
-        {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm),
+        {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
          {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
           vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
          sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
@@ -230,6 +233,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
   }
 
   const uint32_t ly = 128 / sg_;
+  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
   const uint32_t max_gy = 65535;
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
@@ -255,8 +259,9 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
       const auto& conv = conv_pipeline(tm);
       const uint32_t tiles_w = (J[2] + tm - 1) / tm;
       const uint32_t tiles = J[0] * J[1] * tiles_w;
-      for (uint32_t t0 = 0; t0 < tiles; t0 += max_gy * ly) {
-        const uint32_t nt = std::min(tiles - t0, max_gy * ly);
+      const uint32_t per_dispatch = max_gy * ly * tiles_per_sg;
+      for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
+        const uint32_t nt = std::min(tiles - t0, per_dispatch);
         ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, ext[2], hw,
                     static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0],
                     static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
@@ -269,7 +274,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
                       read_texels(koffs[pi], VK_FORMAT_R32_SINT),
                       read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
                       residual ? read_texels(r) : read_texels(koffs[pi]), write_texels(o)},
-                     &cp, sizeof cp, co4p_ / sg_, groups(nt, ly), static_cast<uint32_t>(cnt), name_);
+                     &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), static_cast<uint32_t>(cnt), name_);
       }
     }
   }

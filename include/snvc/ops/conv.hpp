@@ -61,6 +61,7 @@ class Conv {
   ConvParams p_;
   std::string name_;
   uint32_t sg_ = 8;
+  bool split_ = false;  // conv_igemm SPLIT variant (few output channels)
   uint32_t co4p_ = 0;
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
