@@ -1,0 +1,176 @@
+"""Deterministic parity fixtures: random weights with calibrated BN statistics, realistic inputs, every stage.
+
+Cases (CASES): tiny_bn (the tiny preset), tiny_gn (tiny with GroupNorm, gn_groups 8), paperwidth_bn (paper widths
+W32/dim 32 and HRNet layout on crop 128, grid [16, 32, 48]: every weight shape of the released checkpoint except
+the grid-dependent conv5 and coord_head).
+"""
+import hashlib
+import math
+from collections import OrderedDict
+
+import numpy as np
+import torch
+
+from .config import preset
+from .model import VernierScale
+from . import safetensors_io as st
+
+BATCH = 2
+STAGES = ("feat_left", "feat_right", "voxel", "trunk", "occupancy", "ncf", "coordinates")
+INPUTS = ("left_crop", "right_crop", "left_grid", "right_grid")
+
+
+def case_config(name):
+    if name == "tiny_bn":
+        return preset("tiny")
+    if name == "tiny_gn":
+        return preset("tiny").replace(preset="custom", norm="gn", gn_groups=8).validate()
+    if name == "paperwidth_bn":
+        return preset("paper").replace(preset="custom", crop=128, grid=[16, 32, 48]).validate()
+    raise KeyError(f"unknown fixture case {name!r} (known: {', '.join(CASES)})")
+
+
+CASES = OrderedDict((n, 1000 + i) for i, n in enumerate(("tiny_bn", "tiny_gn", "paperwidth_bn")))
+
+# KITTI-like rectified projection matrices (left P2, right P3).
+P2 = np.array([[721.5377, 0.0, 609.5593, 44.85728], [0.0, 721.5377, 172.854, 0.2163791],
+               [0.0, 0.0, 1.0, 0.002745884]])
+P3 = np.array([[721.5377, 0.0, 609.5593, -339.5242], [0.0, 721.5377, 172.854, 2.199936],
+               [0.0, 0.0, 1.0, 0.002729905]])
+
+
+def _project(P, pts):
+    h = np.concatenate([pts, np.ones((len(pts), 1))], 1) @ P.T
+    return h[:, :2] / h[:, 2:3]
+
+
+def _crop_affine(uv, out, enlarge=1.1):
+    """Spec §2.4 closed form, aspect ratio 1."""
+    umin, vmin = uv.min(0)
+    umax, vmax = uv.max(0)
+    cu, cv = (umin + umax) / 2, (vmin + vmax) / 2
+    sw, sh = enlarge * (umax - umin), enlarge * (vmax - vmin)
+    if sh / sw > 1.0:
+        sw = sh
+    a = out / sw
+    return np.array([[a, 0, out / 2 - a * cu], [0, a, out / 2 - a * cv]])
+
+
+def make_grids(cfg, rng, n):
+    """Realistic sampling grids (spec §2.2-2.5) for n random proposals; sample 1 uses a tighter crop so that some
+    grid points fall outside [-1, 1]. Returns (left [n, P, 2], right [n, P, 2]) float32."""
+    nh, nw, nl = cfg.grid
+    xs = np.linspace(cfg.x_range[0], cfg.x_range[1], nw)
+    ys = np.linspace(cfg.y_range[0], cfg.y_range[1], nh)
+    zs = np.linspace(cfg.z_range[0], cfg.z_range[1], nl)
+    yi, xj, zk = np.meshgrid(ys, xs, zs, indexing="ij")           # (i, j, k) C order
+    loc = np.stack([xj.ravel(), yi.ravel(), zk.ravel()], 1)        # local (x, y, z)
+    lefts, rights = [], []
+    for s in range(n):
+        x, z = rng.uniform(-6, 6), rng.uniform(12, 35)
+        h, yb, ry = 1.5, rng.uniform(1.5, 1.8), rng.uniform(-math.pi, math.pi)
+        c = np.array([x, yb - h / 2, z])
+        sn, cs = math.sin(ry), math.cos(ry)
+        B = np.array([[-sn, 0, cs], [0, 1, 0], [-cs, 0, -sn]])     # columns e_w, e_h, e_l
+        pcam = c + loc @ B.T
+        # crop cuboid: dims grid_range (h, w, l), same ry, centred at c (§2.3); 9 points of §4.3
+        shrink = 1.0 if s % 2 == 0 else 0.8
+        Hr, Wr, Lr = [shrink * v for v in cfg.grid_range]
+        ox = np.array([0, 1, 1, 1, 1, -1, -1, -1, -1]) * Lr / 2
+        oy = np.array([-0.5, -1, 0, -1, 0, -1, 0, -1, 0]) * Hr
+        oz = np.array([0, 1, 1, -1, -1, 1, 1, -1, -1]) * Wr / 2
+        Ry = np.array([[cs, 0, sn], [0, 1, 0], [-sn, 0, cs]])
+        corners = np.stack([ox, oy, oz], 1) @ Ry.T + np.array([x, c[1] + Hr / 2, z])
+        out = []
+        for P in (P2, P3):
+            M = _crop_affine(_project(P, corners), cfg.crop)
+            uv = _project(P, pcam)
+            xc = uv @ M[:, :2].T + M[:, 2]
+            out.append((xc / cfg.crop * 2 - 1).astype(np.float32))
+        lefts.append(out[0])
+        rights.append(out[1])
+    return np.stack(lefts), np.stack(rights)
+
+
+def make_inputs(cfg, seed, n=BATCH):
+    g = torch.Generator().manual_seed(seed + 1)
+    left = torch.randn(n, 3, cfg.crop, cfg.crop, generator=g)
+    right = torch.randn(n, 3, cfg.crop, cfg.crop, generator=g)
+    lg, rg = make_grids(cfg, np.random.RandomState(seed + 2), n)
+    return OrderedDict(left_crop=left, right_crop=right, left_grid=torch.from_numpy(lg),
+                       right_grid=torch.from_numpy(rg))
+
+
+def calibrate(model, inputs, seed):
+    """Random affine norm parameters, then BN running stats = batch stats of one train-mode forward on the
+    fixture input (momentum 1), so that every activation is well scaled in eval mode."""
+    g = torch.Generator().manual_seed(seed + 3)
+    norms = [m for m in model.modules() if isinstance(m, (torch.nn.modules.batchnorm._BatchNorm, torch.nn.GroupNorm))]
+    with torch.no_grad():
+        for m in norms:
+            m.weight.copy_(torch.rand(m.weight.shape, generator=g) * 1.0 + 0.5)
+            m.bias.copy_((torch.rand(m.bias.shape, generator=g) - 0.5) * 0.4)
+        bns = [m for m in norms if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+        for m in bns:
+            m.momentum = 1.0
+        model.train()
+        model(*inputs.values())
+        for m in bns:
+            m.momentum = 0.1
+            m.num_batches_tracked.zero_()
+    return model.eval()
+
+
+def make_case(name):
+    """-> (cfg, model (eval), inputs OrderedDict, outputs OrderedDict); fully determined by the case name."""
+    cfg = case_config(name)
+    seed = CASES[name]
+    torch.manual_seed(seed)
+    model = VernierScale(cfg)
+    inputs = make_inputs(cfg, seed)
+    calibrate(model, inputs, seed)
+    with torch.no_grad():
+        out = model(*inputs.values())
+    outputs = OrderedDict((k, out[k].contiguous()) for k in STAGES)
+    return cfg, model, inputs, outputs
+
+
+def write_case(name, out_dir):
+    import os
+    cfg, model, inputs, outputs = make_case(name)
+    wpath = os.path.join(out_dir, f"{name}.weights.safetensors")
+    spath = os.path.join(out_dir, f"{name}.stages.safetensors")
+    st.export_weights(model, wpath, {"snvc_fixture": name, "snvc_seed": str(CASES[name])})
+    tensors = OrderedDict(list(inputs.items()) + list(outputs.items()))
+    st.save(spath, tensors, {st.CONFIG_KEY: cfg.to_json(), "snvc_format": "stages", "snvc_fixture": name,
+                             "snvc_seed": str(CASES[name])})
+    return wpath, spath
+
+
+# ------------------------------------------------------------------------------------------------ manifest
+def fingerprint(a):
+    """Summary of one tensor, robust to last-bit float differences between machines."""
+    a = np.ascontiguousarray(np.asarray(a, dtype=np.float32))
+    f = a.astype(np.float64).ravel()
+    r = (np.arange(f.size) % 7 - 3).astype(np.float64)
+    return OrderedDict(shape=list(a.shape), sha256=hashlib.sha256(a.tobytes()).hexdigest()[:32],
+                       l2=float(np.sqrt((f * f).sum())), dot=float((f * r).sum()))
+
+
+def file_fingerprints(tensors):
+    return OrderedDict((k, fingerprint(v)) for k, v in tensors.items())
+
+
+def compare_fingerprint(name, got, want, rtol=1e-5):
+    """Returns None if got matches want (bit-exact or within rtol on the norm fingerprints), else a message."""
+    if got["shape"] != want["shape"]:
+        return f"{name}: shape {got['shape']} != {want['shape']}"
+    if got["sha256"] == want["sha256"]:
+        return None
+    scale = max(want["l2"], 1e-30)
+    if abs(got["l2"] - want["l2"]) > rtol * scale:
+        return f"{name}: l2 {got['l2']!r} != {want['l2']!r}"
+    rnorm = math.sqrt(float(((np.arange(int(np.prod(want["shape"]))) % 7 - 3) ** 2).sum()))
+    if abs(got["dot"] - want["dot"]) > rtol * scale * rnorm:
+        return f"{name}: fingerprint dot {got['dot']!r} != {want['dot']!r}"
+    return None
