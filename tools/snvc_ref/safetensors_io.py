@@ -33,7 +33,7 @@ def _to_numpy(t):
     if hasattr(t, "detach"):  # torch tensor
         t = t.detach().cpu().contiguous().numpy()
     a = np.asarray(t)
-    return np.ascontiguousarray(a.astype(a.dtype.newbyteorder("<"), copy=False))
+    return np.asarray(a.astype(a.dtype.newbyteorder("<"), copy=False), order="C")
 
 
 def atomic_write_bytes(path, chunks):
