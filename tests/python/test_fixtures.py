@@ -1,0 +1,117 @@
+"""Parity fixtures: the generator reproduces the committed manifest, is deterministic, and its files are sane."""
+import glob
+import json
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+import torch
+
+from snvc_ref import fixtures as fx
+from snvc_ref import safetensors_io as st
+
+TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(fx.__file__)))
+sys.path.insert(0, TOOLS)
+import make_parity_fixtures as mpf  # noqa: E402
+
+REPO = os.path.dirname(TOOLS)
+FIXTURES = os.path.join(REPO, "tests", "model", "fixtures")
+
+
+class TestFixtures(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        with open(os.path.join(FIXTURES, "manifest.json")) as f:
+            cls.manifest = json.load(f)
+        cls.cases = {name: fx.make_case(name) for name in fx.CASES}
+
+    def test_manifest_covers_cases(self):
+        self.assertEqual(list(self.manifest["cases"]), ["tiny_bn", "tiny_gn", "paperwidth_bn"])
+        self.assertEqual(self.manifest["batch"], 2)
+        for name, e in self.manifest["cases"].items():
+            self.assertEqual(e["seed"], fx.CASES[name])
+            self.assertEqual(e["config"], fx.case_config(name).to_dict())
+        self.assertEqual(self.manifest["cases"]["tiny_bn"]["config"]["preset"], "tiny")
+        self.assertEqual(self.manifest["cases"]["tiny_gn"]["config"]["norm"], "gn")
+
+    def test_generator_reproduces_manifest(self):
+        for name, (cfg, model, inputs, outputs) in self.cases.items():
+            want = self.manifest["cases"][name]
+            got_w = st.weight_tensors(model.state_dict())
+            got_s = dict(list(inputs.items()) + list(outputs.items()))
+            for kind, got in (("weights", got_w), ("stages", got_s)):
+                self.assertEqual(list(got), list(want[kind]), f"{name} {kind}: names/order")
+                for k, a in got.items():
+                    msg = fx.compare_fingerprint(f"{name}:{k}", fx.fingerprint(a.numpy() if torch.is_tensor(a)
+                                                                                else a), want[kind][k])
+                    self.assertIsNone(msg, msg)
+
+    def test_stage_names_shapes(self):
+        for name, (cfg, model, inputs, outputs) in self.cases.items():
+            n, s, p = 2, cfg.crop, cfg.num_points()
+            nh, nw, nl = cfg.grid
+            w = cfg.hrnet_width
+            want = {"left_crop": (n, 3, s, s), "right_crop": (n, 3, s, s), "left_grid": (n, p, 2),
+                    "right_grid": (n, p, 2), "feat_left": (n, w, s // 4, s // 4),
+                    "feat_right": (n, w, s // 4, s // 4), "voxel": (n, 2 * w, nh, nw, nl),
+                    "trunk": (n, cfg.dim, nh, nw, nl), "occupancy": (n, 1, nh, nw, nl),
+                    "ncf": (n, cfg.num_parts, nl, nw), "coordinates": (n, cfg.num_parts, 2)}
+            got = {k: tuple(v.shape) for k, v in list(inputs.items()) + list(outputs.items())}
+            self.assertEqual(got, want, name)
+            self.assertEqual(list(got), list(mpf.fx.INPUTS + mpf.fx.STAGES))
+
+    def test_well_scaled(self):
+        for name, (cfg, model, inputs, outputs) in self.cases.items():
+            for g in (inputs["left_grid"], inputs["right_grid"]):
+                inside = (g.abs() <= 1).all(-1).float().mean().item()
+                self.assertTrue(0.8 < inside < 1.0, f"{name}: {inside} of the grid points inside")
+            occ = outputs["occupancy"]
+            self.assertTrue(0.02 < occ.min().item() and occ.max().item() < 0.98, name)
+            q = outputs["coordinates"]
+            self.assertTrue(0.005 < q.min().item() and q.max().item() < 0.995, name)
+            self.assertGreater(q.std().item(), 0.05, name)
+            for k in ("feat_left", "voxel", "trunk", "ncf"):
+                v = outputs[k]
+                self.assertTrue(torch.isfinite(v).all() and 0.3 < v.std().item() < 30, f"{name} {k}")
+            self.assertGreater((outputs["voxel"] == 0).float().mean().item(), 0.0)   # some points sample zeros
+
+    def test_files_deterministic_and_self_consistent(self):
+        with tempfile.TemporaryDirectory() as d1, tempfile.TemporaryDirectory() as d2:
+            for d in (d1, d2):
+                fx.write_case("tiny_gn", d)
+            for f in ("tiny_gn.weights.safetensors", "tiny_gn.stages.safetensors"):
+                with open(os.path.join(d1, f), "rb") as a, open(os.path.join(d2, f), "rb") as b:
+                    self.assertTrue(a.read() == b.read(), f"{f} differs between two runs")
+            self.assertEqual(mpf.check_files(d1, ["tiny_gn"], self.manifest), [])
+            # the weight file alone reproduces the stored stages
+            cfg, model = st.load_weights(os.path.join(d1, "tiny_gn.weights.safetensors"))
+            stages, meta = st.load(os.path.join(d1, "tiny_gn.stages.safetensors"))
+            self.assertEqual(st.read_config(meta), cfg)
+            with torch.no_grad():
+                out = model(*[torch.from_numpy(stages[k]) for k in fx.INPUTS])
+            for k in fx.STAGES:
+                np.testing.assert_allclose(out[k].numpy(), stages[k], rtol=1e-5, atol=1e-6, err_msg=k)
+
+    def test_check_detects_changes(self):
+        with tempfile.TemporaryDirectory() as d:
+            fx.write_case("tiny_bn", d)
+            path = os.path.join(d, "tiny_bn.stages.safetensors")
+            t, meta = st.load(path)
+            t["ncf"] = t["ncf"] * 1.001
+            st.save(path, t, meta)
+            errs = mpf.check_files(d, ["tiny_bn"], self.manifest)
+            self.assertEqual(len(errs), 1)
+            self.assertIn("ncf", errs[0])
+
+    def test_generated_files_in_repo_match(self):
+        present = sorted(glob.glob(os.path.join(FIXTURES, "*.safetensors")))
+        if not present:
+            self.skipTest("no generated fixtures in tests/model/fixtures (run tools/make_parity_fixtures.py)")
+        cases = [c for c in fx.CASES if os.path.exists(os.path.join(FIXTURES, f"{c}.stages.safetensors"))]
+        self.assertEqual(mpf.check_files(FIXTURES, cases, self.manifest), [])
+
+
+if __name__ == "__main__":
+    unittest.main()
