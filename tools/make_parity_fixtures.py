@@ -9,7 +9,8 @@ The .safetensors files are too big to commit (the tiny preset alone has 9.9 M pa
 at every config), so the repository holds only tests/model/fixtures/manifest.json: per-tensor shapes, SHA-256 and
 norm fingerprints. `--check` verifies files against it; `--write-manifest` records a new one.
 
-usage: /usr/bin/python3 tools/make_parity_fixtures.py [--out DIR] [--cases tiny_bn,...] [--write-manifest|--check]
+usage: /usr/bin/python3 tools/make_parity_fixtures.py [--out DIR] [--cases tiny_bn,...]
+                                                       [--write-manifest | --check | --ensure]
 """
 import argparse
 import json
@@ -75,6 +76,8 @@ def main(argv=None):
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--write-manifest", action="store_true", help=f"record {MANIFEST} from the generated files")
     g.add_argument("--check", action="store_true", help="verify existing files against the manifest; generate nothing")
+    g.add_argument("--ensure", action="store_true",
+                   help="generate only the cases whose files are missing or do not match the manifest")
     ap.add_argument("--manifest", default=MANIFEST)
     a = ap.parse_args(argv)
     cases = [c for c in a.cases.split(",") if c]
@@ -89,6 +92,24 @@ def main(argv=None):
         for e in errors:
             print("MISMATCH", e, file=sys.stderr)
         print("fixtures match the manifest" if not errors else f"{len(errors)} mismatches")
+        return 1 if errors else 0
+    if a.ensure:
+        with open(a.manifest) as f:
+            manifest = json.load(f)
+        todo = []
+        for c in cases:
+            try:
+                if check_files(a.out, [c], manifest):
+                    todo.append(c)
+            except (OSError, st.SafetensorsError):
+                todo.append(c)
+        for c in todo:
+            fx.write_case(c, a.out)
+        errors = check_files(a.out, cases, manifest)
+        for e in errors:
+            print("MISMATCH", e, file=sys.stderr)
+        print(f"regenerated {', '.join(todo) or 'nothing'}; " +
+              ("fixtures match the manifest" if not errors else f"{len(errors)} mismatches"))
         return 1 if errors else 0
     manifest = OrderedDict(format="snvc-parity-fixtures-v1", batch=fx.BATCH, cases=OrderedDict())
     for c in cases:

@@ -21,6 +21,10 @@ def raw_file(header, body=b"", pad=True):
     return struct.pack("<Q", len(h)) + h + body
 
 
+DUP = (b'{"t":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},'
+       b'"t":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}}')
+
+
 class TestFormat(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.TemporaryDirectory()
@@ -70,6 +74,7 @@ class TestFormat(unittest.TestCase):
             (raw_file({"t": {"dtype": "F32", "shape": [2], "data_offsets": [8, 0]}}, body), "out of range"),
             (raw_file({"t": {"dtype": "F32", "shape": [2]}}, body), "exactly dtype"),
             (raw_file(dict(ok, __metadata__={"a": 1}), body), "__metadata__"),
+            (struct.pack("<Q", len(DUP)) + DUP + body, "duplicate key 't'"),
         ]
         for data, msg in cases:
             with self.assertRaisesRegex(st.SafetensorsError, msg, msg=msg):

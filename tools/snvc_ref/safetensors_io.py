@@ -100,8 +100,16 @@ def loads(data, where="<bytes>", check_finite=False):
         fail(f"header length {n} exceeds the {MAX_HEADER}-byte limit")
     if 8 + n > len(data):
         fail(f"truncated: header length {n} but only {len(data) - 8} bytes follow")
+    def pairs(items):
+        d = OrderedDict()
+        for k, v in items:
+            if k in d:
+                raise SafetensorsError(f"{where}: duplicate key {k!r} in the header")
+            d[k] = v
+        return d
+
     try:
-        header = json.loads(data[8:8 + n].decode("utf-8"), object_pairs_hook=OrderedDict)
+        header = json.loads(data[8:8 + n].decode("utf-8"), object_pairs_hook=pairs)
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         fail(f"header is not valid JSON: {e}")
     if not isinstance(header, dict):
