@@ -79,6 +79,8 @@ def main(argv=None):
     g.add_argument("--ensure", action="store_true",
                    help="generate only the cases whose files are missing or do not match the manifest")
     ap.add_argument("--manifest", default=MANIFEST)
+    ap.add_argument("--debug", action="store_true",
+                    help="also write <case>.debug.safetensors with finer intermediates (model.DEBUG_STAGES)")
     a = ap.parse_args(argv)
     cases = [c for c in a.cases.split(",") if c]
     for c in cases:
@@ -104,7 +106,7 @@ def main(argv=None):
             except (OSError, st.SafetensorsError):
                 todo.append(c)
         for c in todo:
-            fx.write_case(c, a.out)
+            fx.write_case(c, a.out, debug=a.debug)
         errors = check_files(a.out, cases, manifest)
         for e in errors:
             print("MISMATCH", e, file=sys.stderr)
@@ -113,7 +115,7 @@ def main(argv=None):
         return 1 if errors else 0
     manifest = OrderedDict(format="snvc-parity-fixtures-v1", batch=fx.BATCH, cases=OrderedDict())
     for c in cases:
-        wpath, spath = fx.write_case(c, a.out)
+        wpath, spath = fx.write_case(c, a.out, debug=a.debug)
         entry = OrderedDict(seed=fx.CASES[c], config=fx.case_config(c).to_dict())
         for kind, path in (("weights", wpath), ("stages", spath)):
             tensors, _ = st.load(path)

@@ -98,6 +98,18 @@ class TestGeneralisedSizes(unittest.TestCase):
                         acc += wx * wy * feat[b, :, yy, xx]
             np.testing.assert_allclose(vox[b, :w, i, j, k], acc, rtol=1e-4, atol=1e-4)
         self.assertTrue(0 < (out["occupancy"].min()) and out["occupancy"].max() < 1)
+        # debug intermediates: residual orders, BEV channel = c * (N_h/4) + h', permute before hm2
+        with torch.no_grad():
+            dbg = m(torch.randn(n, 3, s, s), torch.randn(n, 3, s, s), grid, grid.flip(-1), debug=True)
+        torch.testing.assert_close(dbg["trunk"], dbg["hourglass3d"] + dbg["conv3_res"])
+        torch.testing.assert_close(dbg["conv3_res"], m.conv3(dbg["conv2_res"]) + dbg["conv2_res"])
+        c, hp = 5, 2
+        torch.testing.assert_close(dbg["bev"][:, c * (nh // 4) + hp], dbg["conv4"][:, c, 4 * hp:4 * hp + 4].mean(1))
+        torch.testing.assert_close(dbg["ncf"], m.hm2(dbg["hm1"].transpose(2, 3)))
+        torch.testing.assert_close(dbg["coord_in"][:, :9], dbg["ncf"])
+        torch.testing.assert_close(dbg["coordinates"].reshape(n, 18), m.coord_head(dbg["coord_in"]).reshape(n, 18))
+        occ = m.fg_cls_head(dbg["trunk"])
+        torch.testing.assert_close(dbg["conv4"], m.conv4(torch.cat([dbg["trunk"], dbg["img_feat"] * occ], 1)))
 
     def test_coordinate_maps(self):
         cfg = preset("tiny")

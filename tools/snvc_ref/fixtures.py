@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from .config import preset
-from .model import VernierScale
+from .model import VernierScale, DEBUG_STAGES
 from . import safetensors_io as st
 
 BATCH = 2
@@ -121,8 +121,9 @@ def calibrate(model, inputs, seed):
     return model.eval()
 
 
-def make_case(name):
-    """-> (cfg, model (eval), inputs OrderedDict, outputs OrderedDict); fully determined by the case name."""
+def make_case(name, debug=False):
+    """-> (cfg, model (eval), inputs OrderedDict, outputs OrderedDict); fully determined by the case name.
+    With debug, outputs also holds the intermediates of model.DEBUG_STAGES (after the STAGES)."""
     cfg = case_config(name)
     seed = CASES[name]
     torch.manual_seed(seed)
@@ -130,14 +131,20 @@ def make_case(name):
     inputs = make_inputs(cfg, seed)
     calibrate(model, inputs, seed)
     with torch.no_grad():
-        out = model(*inputs.values())
-    outputs = OrderedDict((k, out[k].contiguous()) for k in STAGES)
+        out = model(*inputs.values(), debug=debug)
+    outputs = OrderedDict((k, out[k].contiguous()) for k in STAGES + (DEBUG_STAGES if debug else ()))
     return cfg, model, inputs, outputs
 
 
-def write_case(name, out_dir):
+def write_case(name, out_dir, debug=False):
+    """Writes <case>.weights.safetensors and <case>.stages.safetensors; with debug also <case>.debug.safetensors
+    (the DEBUG_STAGES intermediates; not in the manifest)."""
     import os
-    cfg, model, inputs, outputs = make_case(name)
+    cfg, model, inputs, outputs = make_case(name, debug)
+    if debug:
+        dbg = OrderedDict((k, outputs.pop(k)) for k in DEBUG_STAGES)
+        st.save(os.path.join(out_dir, f"{name}.debug.safetensors"), dbg,
+                {st.CONFIG_KEY: cfg.to_json(), "snvc_format": "debug-stages", "snvc_fixture": name})
     wpath = os.path.join(out_dir, f"{name}.weights.safetensors")
     spath = os.path.join(out_dir, f"{name}.stages.safetensors")
     st.export_weights(model, wpath, {"snvc_fixture": name, "snvc_seed": str(CASES[name])})

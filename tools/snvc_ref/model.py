@@ -271,28 +271,60 @@ class VernierScale(nn.Module):
         out = F.grid_sample(feat, g, mode="bilinear", padding_mode="zeros", align_corners=False)
         return out.reshape(n, c, nh, nw, nl)
 
-    def forward(self, left_crop, right_crop, left_grid, right_grid):
+    def forward(self, left_crop, right_crop, left_grid, right_grid, debug=False):
+        """-> dict of stages (spec §3.3-3.4); with debug, also every intermediate named in DEBUG_STAGES."""
         cfg = self.cfg
         n = left_crop.shape[0]
+        dbg = {}
         feat_left = self.feat_net(left_crop)
         feat_right = self.feat_net(right_crop)
         voxel = torch.cat([self.sample_voxel(feat_left, left_grid), self.sample_voxel(feat_right, right_grid)], 1)
         f_img = self.vimg_feat(voxel)
         v = self.conv1(voxel)
+        if debug:
+            dbg.update(img_feat=f_img, conv1=v)
         v = self.conv2(v) + v
+        if debug:
+            dbg["conv2_res"] = v
         v = self.conv3(v) + v
-        v = self.hg_conv3d(v) + v
+        if debug:
+            dbg["conv3_res"] = v
+        h = self.hg_conv3d(v)
+        if debug:
+            dbg["hourglass3d"] = h
+        v = h + v
         occ = self.fg_cls_head(v)
         u = self.conv4(torch.cat([v, f_img * occ], 1))
-        u = self.pool_3d(u)
+        pooled = self.pool_3d(u)
         nh, nw, nl = cfg.grid
-        bev = u.reshape(n, cfg.dim * (nh // 4), nw, nl)        # channel = c * (N_h/4) + h'
-        b = self.hm1(self.conv5(bev))
+        bev = pooled.reshape(n, cfg.dim * (nh // 4), nw, nl)   # channel = c * (N_h/4) + h'
+        c5 = self.conv5(bev)
+        b = self.hm1(c5)
         ncf = self.hm2(b.permute(0, 1, 3, 2))                    # [N, parts, N_l, N_w]
-        q = self.coord_head(torch.cat([ncf, self.coord_maps.expand(n, -1, -1, -1)], 1))
+        coord_in = torch.cat([ncf, self.coord_maps.expand(n, -1, -1, -1)], 1)
+        q = self.coord_head(coord_in)
         coords = q.reshape(n, cfg.num_parts, 2)
-        return {"feat_left": feat_left, "feat_right": feat_right, "voxel": voxel, "trunk": v,
-                "occupancy": occ, "ncf": ncf, "coordinates": coords}
+        out = {"feat_left": feat_left, "feat_right": feat_right, "voxel": voxel, "trunk": v,
+               "occupancy": occ, "ncf": ncf, "coordinates": coords}
+        if debug:
+            dbg.update(conv4=u, bev=bev, conv5=c5, hm1=b, coord_in=coord_in)
+            out.update(dbg)
+        return out
+
+
+# Extra intermediates of forward(debug=True), in order:
+#   img_feat  vimg_feat(voxel)              [N, dim, Nh, Nw, Nl]
+#   conv1     conv1(voxel)                  [N, dim, Nh, Nw, Nl]
+#   conv2_res conv2(v) + v                  [N, dim, Nh, Nw, Nl]
+#   conv3_res conv3(v) + v                  [N, dim, Nh, Nw, Nl]
+#   hourglass3d hg_conv3d(v) (before + v)   [N, dim, Nh, Nw, Nl]
+#   conv4     conv4(cat(v, img_feat*occ))   [N, dim, Nh, Nw, Nl]
+#   bev       pooled + reshaped             [N, dim*Nh/4, Nw, Nl]
+#   conv5     conv5(bev)                    [N, 64, Nw, Nl]
+#   hm1       hm1(conv5) (before permute)   [N, 64, Nw, Nl]
+#   coord_in  cat(ncf, xmap, zmap)          [N, parts+2, Nl, Nw]
+DEBUG_STAGES = ("img_feat", "conv1", "conv2_res", "conv3_res", "hourglass3d", "conv4", "bev", "conv5", "hm1",
+                "coord_in")
 
 
 def official_state_dict(model: nn.Module):
