@@ -135,6 +135,21 @@ class TestConverter(unittest.TestCase):
                                        log=lambda *_: None)
         self.assertEqual(cfg.norm, "bn")
 
+    def test_checkpoint_built_from_spec_key_list(self):
+        """A checkpoint made only from the spec's key list (no use of our model): converts, values preserved."""
+        from test_model_keys import read_tsv
+        g = torch.Generator().manual_seed(9)
+        sd = {}
+        for k, shape in read_tsv("gn").items():
+            sd[k] = torch.tensor(5) if k.endswith("num_batches_tracked") else torch.randn(shape, generator=g)
+        torch.save({"state_dict": sd, "epoch": 80}, self.p("spec_gn.tar"))
+        out = self.p("spec_gn.safetensors")
+        cfg = convert_official.convert(self.p("spec_gn.tar"), self.p("save_config_gn.py"), out, log=lambda *_: None)
+        self.assertEqual(cfg.norm, "gn")
+        tensors, _ = st.load(out)
+        self.assertEqual(set(tensors), {k for k in sd if not k.endswith("num_batches_tracked")})
+        np.testing.assert_array_equal(tensors["hg_conv3d.conv12.0.weight"], sd["hg_conv3d.conv12.0.weight"].numpy())
+
     def test_easydict_stand_in(self):
         e = official.EasyDict({"a": {"b": 1}, "c": [{"d": 2}]})
         self.assertEqual(e.a.b, 1)

@@ -79,8 +79,8 @@ class TestFixtures(unittest.TestCase):
 
     def test_files_deterministic_and_self_consistent(self):
         with tempfile.TemporaryDirectory() as d1, tempfile.TemporaryDirectory() as d2:
-            for d in (d1, d2):
-                fx.write_case("tiny_gn", d)
+            fx.write_made_case("tiny_gn", d1, self.cases["tiny_gn"])
+            fx.write_case("tiny_gn", d2)                     # a second, independent generation
             for f in ("tiny_gn.weights.safetensors", "tiny_gn.stages.safetensors"):
                 with open(os.path.join(d1, f), "rb") as a, open(os.path.join(d2, f), "rb") as b:
                     self.assertTrue(a.read() == b.read(), f"{f} differs between two runs")
@@ -96,7 +96,7 @@ class TestFixtures(unittest.TestCase):
 
     def test_check_detects_changes(self):
         with tempfile.TemporaryDirectory() as d:
-            fx.write_case("tiny_bn", d)
+            fx.write_made_case("tiny_bn", d, self.cases["tiny_bn"])
             path = os.path.join(d, "tiny_bn.stages.safetensors")
             t, meta = st.load(path)
             t["ncf"] = t["ncf"] * 1.001

@@ -139,9 +139,15 @@ def make_case(name, debug=False):
 def write_case(name, out_dir, debug=False):
     """Writes <case>.weights.safetensors and <case>.stages.safetensors; with debug also <case>.debug.safetensors
     (the DEBUG_STAGES intermediates; not in the manifest)."""
+    return write_made_case(name, out_dir, make_case(name, debug))
+
+
+def write_made_case(name, out_dir, made):
+    """write_case for the result of make_case(name[, debug])."""
     import os
-    cfg, model, inputs, outputs = make_case(name, debug)
-    if debug:
+    cfg, model, inputs, outputs = made
+    outputs = OrderedDict(outputs)
+    if DEBUG_STAGES[0] in outputs:
         dbg = OrderedDict((k, outputs.pop(k)) for k in DEBUG_STAGES)
         st.save(os.path.join(out_dir, f"{name}.debug.safetensors"), dbg,
                 {st.CONFIG_KEY: cfg.to_json(), "snvc_format": "debug-stages", "snvc_fixture": name})
