@@ -1,5 +1,6 @@
 """The reference model's state_dict = the official one (names, shapes, order) at the paper config, BN and GN."""
 import os
+import sys
 import unittest
 from collections import OrderedDict
 
@@ -128,3 +129,30 @@ class TestGeneralisedSizes(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class TestExpectedTensorLists(unittest.TestCase):
+    """tests/model/fixtures/expected_tensors/*.tsv (for the C++ loader) are what the reference produces."""
+
+    def test_lists_reproduced(self):
+        sys.path.insert(0, os.path.join(REPO, "tools"))
+        import make_expected_tensor_lists as m
+        self.assertEqual(m.main(["--check"]), 0, "run tools/make_expected_tensor_lists.py")
+        for norm in ("bn", "gn"):
+            with open(os.path.join(FIXTURES, "expected_tensors", f"paper_{norm}.tsv")) as f:
+                rows = [line.rstrip("\n").split("\t") for line in f if not line.startswith("#")]
+            spec = [(k, ",".join(map(str, s))) for k, s in read_tsv(norm).items()
+                    if not k.endswith("num_batches_tracked")]
+            self.assertEqual([tuple(r) for r in rows], spec)
+
+    def test_custom_config_runs(self):
+        sys.path.insert(0, os.path.join(REPO, "tools"))
+        import make_expected_tensor_lists as m
+        cfg = m.configs()["custom_gn"]
+        model = VernierScale(cfg).eval()
+        n, s, p = 1, cfg.crop, cfg.num_points()
+        with torch.no_grad():
+            out = model(torch.randn(n, 3, s, s), torch.randn(n, 3, s, s), torch.rand(n, p, 2) * 2 - 1,
+                        torch.rand(n, p, 2) * 2 - 1)
+        self.assertEqual(tuple(out["ncf"].shape), (1, 5, 96, 64))
+        self.assertEqual(tuple(out["coordinates"].shape), (1, 5, 2))
