@@ -3,7 +3,6 @@
 Parameter names are exactly the official ones (spec §7, *_keys_{BN,GN}.tsv): at the paper config the official
 state_dict loads with strict=True. Sizes follow the Config (generalised as spec §6.2 / §8.8 say).
 """
-import math
 
 import torch
 import torch.nn as nn

@@ -1,7 +1,5 @@
 """Reading the official SNVC release without the official repository: save_config.py and epoch_80.tar."""
 import builtins
-import io
-import math
 import os
 import pickle
 import re
