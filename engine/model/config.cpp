@@ -45,7 +45,7 @@ void Config::validate() const {
                 std::to_string(dim));
     require(64 % gn_groups == 0 && 128 % gn_groups == 0, "GroupNorm needs 64 and 128 (BEV widths) divisible by gn_groups");
   }
-  require(num_parts == 9, "num_parts must be 9 (the registration uses the centre and the 8 BEV corners)");
+  require(num_parts >= 1 && num_parts <= 9, "num_parts must be 1..9 (the 9 parts are the centre and the 8 BEV corners; refining with all parts needs 9)");
   for (int i = 0; i < 2; ++i) {
     require(x_range[0] < x_range[1] && y_range[0] < y_range[1] && z_range[0] < z_range[1],
             "x/y/z ranges must be increasing intervals");

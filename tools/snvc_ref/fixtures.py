@@ -118,6 +118,11 @@ def calibrate(model, inputs, seed):
         for m in bns:
             m.momentum = 0.1
             m.num_batches_tracked.zero_()
+            # Floor the variance: a channel that ReLU left almost constant on the two fixture samples would
+            # otherwise be scaled by up to 1/sqrt(eps) = 316, amplifying float32 rounding so much that PyTorch's own
+            # float32 result differs from its float64 result by 2.5e-4 (ncf) - above the parity bound. With the
+            # floor the float32/float64 difference is ~1e-6 at every stage.
+            m.running_var.add_(0.5 * m.running_var.mean())
     return model.eval()
 
 
