@@ -67,12 +67,14 @@ struct Builder {
     macs += ops::conv_macs(run_p, ishape);
     const vk::Shape oshape = c->output_shape(ishape);
     const Id out = g.value(oshape, label);
+    const Id scratch = g.value(c->scratch_shape(ishape), label + ".packed_input");  // lives for this step only
     const bool fused_res = norm != Norm::kGroup && residual >= 0;
     std::vector<Id> reads{in};
     if (in2 >= 0) reads.push_back(in2);
     if (fused_res) reads.push_back(residual);
-    g.step(reads, {out}, [this, c, in, in2, out, fused_res, residual](vk::Recorder& r) {
-      c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr);
+    g.step(reads, {out, scratch}, [this, c, in, in2, out, fused_res, residual, scratch](vk::Recorder& r) {
+      c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr,
+                &g.t(scratch));
     });
     if (norm != Norm::kGroup) return out;
     // GroupNorm path.

@@ -163,8 +163,30 @@ vk::Shape Conv::output_shape(const vk::Shape& in) const {
   return {in[0], p_.cout, eo[0], eo[1], eo[2]};
 }
 
+Conv::PackGeometry Conv::pack_geometry(const std::array<int64_t, 3>& ei) const {
+  // Per axis: iteration step of the input (cs) and of the output (os); the padded extent covers every phase.
+  const auto eo = p_.output_extent(ei);
+  PackGeometry g{};
+  for (int a = 0; a < 3; ++a) {
+    g.cs[a] = p_.transposed ? 1 : p_.stride[a];
+    g.os[a] = p_.transposed ? p_.stride[a] : 1;
+    g.pad_lo[a] = static_cast<uint32_t>(std::max(0, -min_off_[a]));
+    const int64_t jmax = (eo[a] + g.os[a] - 1) / g.os[a];  // the largest phase's iteration extent
+    const int64_t need = g.pad_lo[a] + (jmax - 1) * g.cs[a] + max_off_[a] + 1;
+    g.ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, g.pad_lo[a] + ei[a]));
+  }
+  g.texels_per_n = static_cast<uint64_t>((p_.cin + 3) / 4) * g.ext[0] * g.ext[1] * g.ext[2];
+  return g;
+}
+
+vk::Shape Conv::scratch_shape(const vk::Shape& in) const {
+  if (static_cast<int>(in.size()) != p_.dims + 2)
+    throw Error(name_ + ": expected a rank-" + std::to_string(p_.dims + 2) + " input, got " + vk::shape_str(in));
+  return {in[0], static_cast<int64_t>(pack_geometry(spatial_extent(in, p_.dims)).texels_per_n * 4)};
+}
+
 void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual,
-                  const vk::Tensor* in2) const {
+                  const vk::Tensor* in2, const vk::Tensor* scratch) const {
   const int rank = p_.dims + 2;
   if (in.rank() != rank) throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()));
   const int64_t N = in.dim(0);
@@ -183,20 +205,18 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
     throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
   if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
 
-  // Per axis: iteration step of the input (cs) and of the output (os); iteration extent of each phase.
-  uint32_t cs[3], os[3], pad_lo[3], ext[3];
-  for (int a = 0; a < 3; ++a) {
-    cs[a] = p_.transposed ? 1 : p_.stride[a];
-    os[a] = p_.transposed ? p_.stride[a] : 1;
-    pad_lo[a] = static_cast<uint32_t>(std::max(0, -min_off_[a]));
-    const int64_t jmax = (eo[a] + os[a] - 1) / os[a];  // the largest phase's iteration extent
-    const int64_t need = pad_lo[a] + (jmax - 1) * cs[a] + max_off_[a] + 1;
-    ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, pad_lo[a] + ei[a]));
-  }
+  const PackGeometry pg = pack_geometry(ei);
+  const uint32_t *cs = pg.cs, *os = pg.os, *pad_lo = pg.pad_lo, *ext = pg.ext;
   const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
-  const uint64_t texels_per_n = static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2];
-  vk::Tensor packed = vk::Tensor::create(ctx_, {N, static_cast<int64_t>(texels_per_n * 4)}, name_ + ".packed_input");
-  rec.keep(packed.allocation());
+  const uint64_t texels_per_n = pg.texels_per_n;
+  vk::Tensor packed;
+  if (scratch) {
+    expect_shape(*scratch, scratch_shape(in.shape()), name_ + " scratch");
+    packed = *scratch;
+  } else {
+    packed = vk::Tensor::create(ctx_, scratch_shape(in.shape()), name_ + ".packed_input");
+    rec.keep(packed.allocation());
+  }
   const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
 
   // Samples per dispatch so that no binding exceeds the device's texel-buffer limits.

@@ -44,9 +44,12 @@ class Conv {
   const ConvParams& params() const { return p_; }
   const std::string& name() const { return name_; }
   vk::Shape output_shape(const vk::Shape& in) const;
-  // Records the convolution of `in` (or of channels-concatenated `in` ++ `in2`) into `out`.
+  // Records the convolution of `in` (or of channels-concatenated `in` ++ `in2`) into `out`. The re-laid input
+  // goes to `scratch` (shape scratch_shape(in)) when given, else to memory the recorder keeps alive.
   void record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual = nullptr,
-              const vk::Tensor* in2 = nullptr) const;
+              const vk::Tensor* in2 = nullptr, const vk::Tensor* scratch = nullptr) const;
+  // The shape of the re-laid input for an input of shape `in` (channels of in ++ in2 counted as cin).
+  vk::Shape scratch_shape(const vk::Shape& in) const;
 
  private:
   // One implicit-GEMM dispatch: a forward conv is one part; a transposed conv has one part per output phase
@@ -66,6 +69,13 @@ class Conv {
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
   std::array<int, 3> min_off_{0, 0, 0}, max_off_{0, 0, 0};  // tap offsets over all parts
+
+  // Packed-input geometry per axis (d, h, w) for an input extent.
+  struct PackGeometry {
+    uint32_t cs[3], os[3], pad_lo[3], ext[3];
+    uint64_t texels_per_n;
+  };
+  PackGeometry pack_geometry(const std::array<int64_t, 3>& ei) const;
 };
 
 // CPU reference (plain loops, double accumulation) with the same semantics.
