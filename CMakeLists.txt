@@ -73,6 +73,9 @@ foreach(area_dir ${SNVC_TEST_AREAS})
         # committed manifest): a ctest fixture step before the model tests.
         gtest_discover_tests(snvc_tests_${area} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${area}
                              FIXTURES_REQUIRED parity_fixtures ENVIRONMENT SNVC_FIXTURE_DIR=${CMAKE_BINARY_DIR}/fixtures)
+      elseif(area STREQUAL "slow")
+        gtest_discover_tests(snvc_tests_${area} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS slow TIMEOUT 3600
+                             FIXTURES_REQUIRED paper_fixture ENVIRONMENT SNVC_FIXTURE_DIR=${CMAKE_BINARY_DIR}/fixtures_slow)
       else()
         gtest_discover_tests(snvc_tests_${area} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${area})
       endif()
@@ -83,6 +86,9 @@ endforeach()
 add_test(NAME model.parity_fixtures
          COMMAND ${SNVC_PYTHON} ${CMAKE_SOURCE_DIR}/tools/make_parity_fixtures.py --ensure --out ${CMAKE_BINARY_DIR}/fixtures)
 set_tests_properties(model.parity_fixtures PROPERTIES FIXTURES_SETUP parity_fixtures LABELS model TIMEOUT 600)
+add_test(NAME slow.paper_fixture
+         COMMAND ${SNVC_PYTHON} ${CMAKE_SOURCE_DIR}/tools/make_parity_fixtures.py --cases paper_bn --out ${CMAKE_BINARY_DIR}/fixtures_slow)
+set_tests_properties(slow.paper_fixture PROPERTIES FIXTURES_SETUP paper_fixture LABELS slow TIMEOUT 3600)
 
 # Python tests (tools/ reference model, converter, fixtures): every tests/python/test_*.py, run with Debian's
 # /usr/bin/python3 (python3-torch, python3-numpy); label "python".

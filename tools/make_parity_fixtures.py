@@ -84,8 +84,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     cases = [c for c in a.cases.split(",") if c]
     for c in cases:
-        if c not in fx.CASES:
-            ap.error(f"unknown case {c!r} (known: {', '.join(fx.CASES)})")
+        if c not in fx.SEEDS:
+            ap.error(f"unknown case {c!r} (known: {', '.join(fx.SEEDS)})")
     os.makedirs(a.out, exist_ok=True)
     if a.check:
         with open(a.manifest) as f:

@@ -25,12 +25,19 @@ def case_config(name):
         return preset("tiny")
     if name == "tiny_gn":
         return preset("tiny").replace(preset="custom", norm="gn", gn_groups=8).validate()
+    if name == "paper_bn":
+        return preset("paper")
     if name == "paperwidth_bn":
         return preset("paper").replace(preset="custom", crop=128, grid=[16, 32, 48]).validate()
     raise KeyError(f"unknown fixture case {name!r} (known: {', '.join(CASES)})")
 
 
 CASES = OrderedDict((n, 1000 + i) for i, n in enumerate(("tiny_bn", "tiny_gn", "paperwidth_bn")))
+# Generated on demand by the slow test only (the full paper config, one proposal; ~330 MB of files, minutes of
+# CPU time); not in the manifest.
+SLOW_CASES = OrderedDict(paper_bn=2000)
+SLOW_BATCH = 1
+SEEDS = OrderedDict(list(CASES.items()) + list(SLOW_CASES.items()))
 
 # KITTI-like rectified projection matrices (left P2, right P3).
 P2 = np.array([[721.5377, 0.0, 609.5593, 44.85728], [0.0, 721.5377, 172.854, 0.2163791],
@@ -130,10 +137,10 @@ def make_case(name, debug=False):
     """-> (cfg, model (eval), inputs OrderedDict, outputs OrderedDict); fully determined by the case name.
     With debug, outputs also holds the intermediates of model.DEBUG_STAGES (after the STAGES)."""
     cfg = case_config(name)
-    seed = CASES[name]
+    seed = SEEDS[name]
     torch.manual_seed(seed)
     model = VernierScale(cfg)
-    inputs = make_inputs(cfg, seed)
+    inputs = make_inputs(cfg, seed, SLOW_BATCH if name in SLOW_CASES else BATCH)
     calibrate(model, inputs, seed)
     with torch.no_grad():
         out = model(*inputs.values(), debug=debug)
@@ -158,10 +165,10 @@ def write_made_case(name, out_dir, made):
                 {st.CONFIG_KEY: cfg.to_json(), "snvc_format": "debug-stages", "snvc_fixture": name})
     wpath = os.path.join(out_dir, f"{name}.weights.safetensors")
     spath = os.path.join(out_dir, f"{name}.stages.safetensors")
-    st.export_weights(model, wpath, {"snvc_fixture": name, "snvc_seed": str(CASES[name])})
+    st.export_weights(model, wpath, {"snvc_fixture": name, "snvc_seed": str(SEEDS[name])})
     tensors = OrderedDict(list(inputs.items()) + list(outputs.items()))
     st.save(spath, tensors, {st.CONFIG_KEY: cfg.to_json(), "snvc_format": "stages", "snvc_fixture": name,
-                             "snvc_seed": str(CASES[name])})
+                             "snvc_seed": str(SEEDS[name])})
     return wpath, spath
 
 
