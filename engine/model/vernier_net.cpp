@@ -53,10 +53,17 @@ struct Builder {
 
   // conv -> norm -> (+ residual before/after the activation) -> activation, as one fused conv when the norm is a
   // BatchNorm (folded) or none, else conv, GroupNorm (+ReLU) and an add.
+  // An input already re-laid for the conv (PackedLayout), e.g. written by grid_sample_packed.
+  struct Packed {
+    Id value = -1;
+    ops::PackedLayout layout;
+    vk::Shape in_shape;
+  };
+
   Id conv(const std::string& label, ConvParams p, Id in, Norm norm, const std::string& wkey, const std::string& nprefix,
-          Id residual = -1, Id in2 = -1, const std::string& bias_key = "") {
+          Id residual = -1, Id in2 = -1, const std::string& bias_key = "", const Packed* packed = nullptr) {
     p.residual = residual < 0 ? Residual::kNone : (p.residual == Residual::kNone ? Residual::kBeforeAct : p.residual);
-    vk::Shape ishape = g.shape(in);
+    vk::Shape ishape = packed ? packed->in_shape : g.shape(in);
     if (in2 >= 0) ishape[1] += g.shape(in2)[1];
     const ConvParams final_p = p;
     ConvParams run_p = p;
@@ -67,15 +74,24 @@ struct Builder {
     macs += ops::conv_macs(run_p, ishape);
     const vk::Shape oshape = c->output_shape(ishape);
     const Id out = g.value(oshape, label);
-    const Id scratch = g.value(c->scratch_shape(ishape), label + ".packed_input");  // lives for this step only
     const bool fused_res = norm != Norm::kGroup && residual >= 0;
-    std::vector<Id> reads{in};
-    if (in2 >= 0) reads.push_back(in2);
-    if (fused_res) reads.push_back(residual);
-    g.step(reads, {out, scratch}, [this, c, in, in2, out, fused_res, residual, scratch](vk::Recorder& r) {
-      c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr,
-                &g.t(scratch));
-    });
+    if (packed) {
+      std::vector<Id> reads{packed->value};
+      if (fused_res) reads.push_back(residual);
+      const Packed pk = *packed;
+      g.step(reads, {out}, [this, c, pk, out, fused_res, residual](vk::Recorder& r) {
+        c->record_packed(r, g.t(pk.value), pk.layout, pk.in_shape, g.t(out), fused_res ? &g.t(residual) : nullptr);
+      });
+    } else {
+      const Id scratch = g.value(c->scratch_shape(ishape), label + ".packed_input");  // lives for this step only
+      std::vector<Id> reads{in};
+      if (in2 >= 0) reads.push_back(in2);
+      if (fused_res) reads.push_back(residual);
+      g.step(reads, {out, scratch}, [this, c, in, in2, out, fused_res, residual, scratch](vk::Recorder& r) {
+        c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr,
+                  &g.t(scratch));
+      });
+    }
     if (norm != Norm::kGroup) return out;
     // GroupNorm path.
     auto [gamma, beta] = wr.norm_affine(nprefix, p.cout);
@@ -273,18 +289,41 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
   const Id feat = b.hrnet(crops);
   if (g.shape(feat) != vk::Shape{2 * N, w, S / 4, S / 4})
     throw Error("VernierNet: HRNet output has shape " + vk::shape_str(g.shape(feat)));
-  const Id voxel = g.value({N, 2 * w, nh, nw, nl}, "voxel");
-  g.step({feat, lgrid, rgrid}, {voxel}, [this, &g, feat, lgrid, rgrid, voxel, N, w](vk::Recorder& r) {
-    const vk::Tensor& f = g.t(feat);
-    ops::grid_sample(ctx_, r, f.slice0(0, N), g.t(lgrid), g.t(voxel), false, 0);
-    ops::grid_sample(ctx_, r, f.slice0(N, N), g.t(rgrid), g.t(voxel), false, w);
-  });
+  const vk::Shape vshape{N, 2 * w, nh, nw, nl};
   const int vc = 2 * w;
-  auto c3 = [&](const std::string& key, ConvParams p, Id in, Id res = -1, Id in2 = -1) {
-    return b.conv(key, p, in, tn, key + ".0.0.weight", key + ".0.1.", res, in2);
+  auto c3 = [&](const std::string& key, ConvParams p, Id in, Id res = -1, Id in2 = -1,
+                const Builder::Packed* pk = nullptr) {
+    return b.conv(key, p, in, tn, key + ".0.0.weight", key + ".0.1.", res, in2, "", pk);
   };
-  const Id fimg = c3("vimg_feat", cp(3, vc, dim, 1, 1, 0, Activation::kRelu), voxel);
-  Id v = c3("conv1", cp(3, vc, dim, 7, 1, 3, Activation::kRelu), voxel);
+  const ConvParams p_vimg = cp(3, vc, dim, 1, 1, 0, Activation::kRelu), p_conv1 = cp(3, vc, dim, 7, 1, 3, Activation::kRelu);
+  Id voxel = -1, fimg = -1, v = -1;
+  if (opt.keep_stages || w % 4 != 0) {
+    // The voxel tensor itself (parity tests read it; views of a width not a multiple of 4 need it).
+    voxel = g.value(vshape, "voxel");
+    g.step({feat, lgrid, rgrid}, {voxel}, [this, &g, feat, lgrid, rgrid, voxel, N, w](vk::Recorder& r) {
+      const vk::Tensor& f = g.t(feat);
+      ops::grid_sample(ctx_, r, f.slice0(0, N), g.t(lgrid), g.t(voxel), false, 0);
+      ops::grid_sample(ctx_, r, f.slice0(N, N), g.t(rgrid), g.t(voxel), false, w);
+    });
+    fimg = c3("vimg_feat", p_vimg, voxel);
+    v = c3("conv1", p_conv1, voxel);
+  } else {
+    // Both views are sampled straight into the re-laid input that vimg_feat and conv1 share: the 2w-channel voxel
+    // is never written in NCDHW (saves its 192 MiB at the paper config, and one pass over it).
+    Builder::Packed pk;
+    pk.layout = ops::PackedLayout::cover(ops::conv_packed_layout(p_vimg, vshape), ops::conv_packed_layout(p_conv1, vshape));
+    pk.in_shape = vshape;
+    pk.value = g.value(pk.layout.shape(N), "voxel_packed");
+    const ops::PackedLayout L = pk.layout;
+    const std::array<int64_t, 3> vox{nh, nw, nl};
+    g.step({feat, lgrid, rgrid}, {pk.value}, [this, &g, feat, lgrid, rgrid, pk, L, vox, N](vk::Recorder& r) {
+      const vk::Tensor& f = g.t(feat);
+      ops::grid_sample_packed(ctx_, r, f.slice0(0, N), f.slice0(N, N), g.t(lgrid), g.t(rgrid), vox, g.t(pk.value), L,
+                              false);
+    });
+    fimg = c3("vimg_feat", p_vimg, -1, -1, -1, &pk);
+    v = c3("conv1", p_conv1, -1, -1, -1, &pk);
+  }
   ConvParams p2 = cp(3, dim, dim, 5, 1, 2, Activation::kRelu);
   p2.residual = Residual::kAfterAct;  // v = relu(bn(conv(v))) + v
   v = c3("conv2", p2, v, v);
@@ -341,7 +380,7 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
   g.pin(head);
   if (opt.keep_stages) {
     stages_["feat"] = feat;
-    stages_["voxel"] = voxel;
+    stages_["voxel"] = voxel;  // materialised only with keep_stages
     stages_["trunk"] = trunk;
     stages_["occupancy"] = occ;
     for (Id id : {feat, voxel, trunk, occ}) g.pin(id);

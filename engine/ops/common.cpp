@@ -1,5 +1,7 @@
 #include "snvc/ops/common.hpp"
 
+#include <algorithm>
+
 #include "snvc/error.hpp"
 
 namespace snvc::ops {
@@ -13,6 +15,20 @@ void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& wh
   if (t.shape() != s)
     throw Error(what + ": tensor '" + t.name() + "' has shape " + vk::shape_str(t.shape()) + ", expected " +
                 vk::shape_str(s));
+}
+
+int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_t> per_sample_elems,
+                        const std::string& what) {
+  if (fit >= total) return total;
+  // Samples per 16-byte-aligned step: 4 / gcd(elements, 4) for each tensor; these are powers of two, so their
+  // least common multiple is the largest.
+  int64_t m = 1;
+  for (int64_t e : per_sample_elems) m = std::max(m, e % 4 == 0 ? int64_t{1} : (e % 2 == 0 ? int64_t{2} : int64_t{4}));
+  const int64_t per = fit / m * m;
+  if (per < 1)
+    throw Error(what + ": a batch split under the device's binding limit would start a binding off a 16-byte "
+                "boundary (per-sample sizes not a multiple of 4 elements); use a smaller batch");
+  return per;
 }
 
 uint32_t shuffle_subgroup_size(const vk::Context& ctx) {

@@ -98,7 +98,6 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
       for (int a1 = 0; a1 < p_.stride[1]; ++a1)
         for (int a2 = 0; a2 < p_.stride[2]; ++a2) phases.push_back({a0, a1, a2});
   }
-  bool first = true;
   for (const auto& ph : phases) {
     Part part;
     part.phase = ph;
@@ -120,11 +119,6 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
       if (!hit) continue;
       part.taps.push_back(off);
       tap_index.push_back(t);
-      for (int a = 0; a < 3; ++a) {
-        min_off_[a] = first ? off[a] : std::min(min_off_[a], off[a]);
-        max_off_[a] = first ? off[a] : std::max(max_off_[a], off[a]);
-      }
-      first = false;
     }
     // A phase that no tap reaches still gets its epilogue (bias, shift): one all-zero K block.
     part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), lanes);
@@ -163,26 +157,86 @@ vk::Shape Conv::output_shape(const vk::Shape& in) const {
   return {in[0], p_.cout, eo[0], eo[1], eo[2]};
 }
 
-Conv::PackGeometry Conv::pack_geometry(const std::array<int64_t, 3>& ei) const {
-  // Per axis: iteration step of the input (cs) and of the output (os); the padded extent covers every phase.
-  const auto eo = p_.output_extent(ei);
-  PackGeometry g{};
-  for (int a = 0; a < 3; ++a) {
-    g.cs[a] = p_.transposed ? 1 : p_.stride[a];
-    g.os[a] = p_.transposed ? p_.stride[a] : 1;
-    g.pad_lo[a] = static_cast<uint32_t>(std::max(0, -min_off_[a]));
-    const int64_t jmax = (eo[a] + g.os[a] - 1) / g.os[a];  // the largest phase's iteration extent
-    const int64_t need = g.pad_lo[a] + (jmax - 1) * g.cs[a] + max_off_[a] + 1;
-    g.ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, g.pad_lo[a] + ei[a]));
+PackedLayout PackedLayout::cover(const PackedLayout& a, const PackedLayout& b) {
+  if (a.c4 != b.c4) throw Error("PackedLayout::cover: different channel blocks");
+  PackedLayout c;
+  c.c4 = a.c4;
+  for (int i = 0; i < 3; ++i) {
+    c.pad[i] = std::max(a.pad[i], b.pad[i]);
+    c.ext[i] = std::max(c.pad[i] - a.pad[i] + a.ext[i], c.pad[i] - b.pad[i] + b.ext[i]);
   }
-  g.texels_per_n = static_cast<uint64_t>((p_.cin + 3) / 4) * g.ext[0] * g.ext[1] * g.ext[2];
-  return g;
+  return c;
 }
 
-vk::Shape Conv::scratch_shape(const vk::Shape& in) const {
-  if (static_cast<int>(in.size()) != p_.dims + 2)
-    throw Error(name_ + ": expected a rank-" + std::to_string(p_.dims + 2) + " input, got " + vk::shape_str(in));
-  return {in[0], static_cast<int64_t>(pack_geometry(spatial_extent(in, p_.dims)).texels_per_n * 4)};
+bool PackedLayout::covers(const PackedLayout& need) const {
+  if (c4 != need.c4) return false;
+  for (int i = 0; i < 3; ++i)
+    if (pad[i] < need.pad[i] || ext[i] - pad[i] < need.ext[i] - need.pad[i]) return false;
+  return true;
+}
+
+namespace {
+
+// Range of the input offsets (before padding) that the taps of p read, per axis: forward tap t reads
+// t*dilation - pad relative to j*stride; a transposed conv's phase a reads (a + pad - t*dilation) / stride
+// relative to j, for the taps where that divides exactly.
+void tap_offset_range(const ConvParams& p, std::array<int, 3>& lo, std::array<int, 3>& hi) {
+  for (int a = 0; a < 3; ++a) {
+    const int k = p.dims == 2 && a == 0 ? 1 : p.kernel[a];
+    const int d = p.dims == 2 && a == 0 ? 1 : p.dilation[a], pad = p.dims == 2 && a == 0 ? 0 : p.pad[a];
+    const int s = p.dims == 2 && a == 0 ? 1 : p.stride[a];
+    bool first = true;
+    for (int ph = 0; ph < (p.transposed ? s : 1); ++ph)
+      for (int t = 0; t < k; ++t) {
+        int off;
+        if (!p.transposed) {
+          off = t * d - pad;
+        } else {
+          const int num = ph + pad - t * d;
+          if (((num % s) + s) % s != 0) continue;
+          off = (num - ((num % s) + s) % s) / s;
+        }
+        lo[a] = first ? off : std::min(lo[a], off);
+        hi[a] = first ? off : std::max(hi[a], off);
+        first = false;
+      }
+    if (first) lo[a] = hi[a] = 0;
+  }
+}
+
+}  // namespace
+
+PackedLayout conv_packed_layout(const ConvParams& p, const vk::Shape& in) {
+  if (static_cast<int>(in.size()) != p.dims + 2)
+    throw Error("conv: expected a rank-" + std::to_string(p.dims + 2) + " input, got " + vk::shape_str(in));
+  std::array<int, 3> lo{}, hi{};
+  tap_offset_range(p, lo, hi);
+  ConvParams q = p;
+  if (q.dims == 2) q.kernel[0] = 1, q.stride[0] = 1, q.pad[0] = 0, q.dilation[0] = 1, q.output_padding[0] = 0;
+  const auto ei = spatial_extent(in, q.dims);
+  const auto eo = q.output_extent(ei);
+  PackedLayout L;
+  L.c4 = (static_cast<uint32_t>(q.cin) + 3) / 4;
+  for (int a = 0; a < 3; ++a) {
+    const int64_t cs = q.transposed ? 1 : q.stride[a], os = q.transposed ? q.stride[a] : 1;
+    L.pad[a] = static_cast<uint32_t>(std::max(0, -lo[a]));
+    const int64_t jmax = (eo[a] + os - 1) / os;  // the largest phase's iteration extent
+    const int64_t need = L.pad[a] + (jmax - 1) * cs + hi[a] + 1;
+    L.ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, L.pad[a] + ei[a]));
+  }
+  return L;
+}
+
+PackedLayout Conv::packed_layout(const vk::Shape& in) const { return conv_packed_layout(p_, in); }
+
+vk::Shape Conv::scratch_shape(const vk::Shape& in) const { return packed_layout(in).shape(in[0]); }
+
+int64_t Conv::samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_per_n) const {
+  const uint64_t lim1 = ctx_.max_texels(4), lim4 = ctx_.max_texels(16);
+  const uint64_t worst1 = static_cast<uint64_t>(std::max(in_n, out_n));
+  if (worst1 > lim1 || texels_per_n > lim4)
+    throw Error(name_ + ": one sample exceeds the device's texel-buffer limit; use a smaller grid");
+  return static_cast<int64_t>(std::min(lim1 / worst1, lim4 / texels_per_n));
 }
 
 void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual,
@@ -198,39 +252,65 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
     s2[1] = cb;
     expect_shape(*in2, s2, name_ + " second input");
   }
-  const auto ei = spatial_extent(in.shape(), p_.dims);
-  const auto eo = p_.output_extent(ei);
-  expect_shape(out, output_shape(in.shape()), name_ + " output");
-  if ((p_.residual != Residual::kNone) != (residual != nullptr))
-    throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
-  if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
-
-  const PackGeometry pg = pack_geometry(ei);
-  const uint32_t *cs = pg.cs, *os = pg.os, *pad_lo = pg.pad_lo, *ext = pg.ext;
-  const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
-  const uint64_t texels_per_n = pg.texels_per_n;
+  vk::Shape full = in.shape();
+  full[1] = p_.cin;
+  const PackedLayout L = packed_layout(full);
   vk::Tensor packed;
   if (scratch) {
-    expect_shape(*scratch, scratch_shape(in.shape()), name_ + " scratch");
+    expect_shape(*scratch, L.shape(N), name_ + " scratch");
     packed = *scratch;
   } else {
-    packed = vk::Tensor::create(ctx_, scratch_shape(in.shape()), name_ + ".packed_input");
+    packed = vk::Tensor::create(ctx_, L.shape(N), name_ + ".packed_input");
     rec.keep(packed.allocation());
   }
-  const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
-
-  // Samples per dispatch so that no binding exceeds the device's texel-buffer limits.
-  const int64_t in_n = in.numel() / N, out_n = out.numel() / N;
-  const uint64_t lim1 = ctx_.max_texels(4), lim4 = ctx_.max_texels(16);
-  const uint64_t worst1 = static_cast<uint64_t>(std::max(in_n, out_n));
-  if (worst1 > lim1 || texels_per_n > lim4)
-    throw Error(name_ + ": one sample exceeds the device's texel-buffer limit; use a smaller grid");
-  const int64_t per = static_cast<int64_t>(std::min(lim1 / worst1, lim4 / texels_per_n));
-
+  const auto ei = spatial_extent(full, p_.dims);
+  const int64_t in_n = in.numel() / N, in2_n = in2 ? in2->numel() / N : 0;
+  const int64_t per = aligned_samples(samples_per_dispatch(std::max(in_n, in2_n), 1, L.texels_per_n()), N,
+                                      {in_n, in2 ? in2_n : 4}, name_);
   const auto& pack = ctx_.pipelines().get({"conv_pack",
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
                                            sizeof(PackPush), {}, 0});
+  const uint32_t hw = L.ext[1] * L.ext[2];
+  for (int64_t n0 = 0; n0 < N; n0 += per) {
+    const int64_t cnt = std::min(per, N - n0);
+    PackPush pp{static_cast<uint32_t>(p_.cin), static_cast<uint32_t>(ca), L.c4,
+                static_cast<uint32_t>(ei[0]), static_cast<uint32_t>(ei[1]), static_cast<uint32_t>(ei[2]),
+                L.ext[0], L.ext[1], L.ext[2], L.pad[0], L.pad[1], L.pad[2], 1, 1, 1};
+    const vk::Region a = in.region(n0 * in_n, cnt * in_n);
+    const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
+    const int64_t tpn = static_cast<int64_t>(L.texels_per_n()) * 4;
+    rec.dispatch(pack, {read_texels(a), read_texels(b), write_texels(packed.region(n0 * tpn, cnt * tpn),
+                                                                     VK_FORMAT_R32G32B32A32_SFLOAT)},
+                 &pp, sizeof pp, groups(hw, 64), L.ext[0], static_cast<uint32_t>(cnt * L.c4), name_ + ".pack");
+  }
+  record_packed(rec, packed, L, full, out, residual);
+}
+
+void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
+                         const vk::Tensor& out, const vk::Tensor* residual) const {
+  if (static_cast<int>(in_shape.size()) != p_.dims + 2 || in_shape[1] != p_.cin)
+    throw Error(name_ + ": input shape " + vk::shape_str(in_shape) + " does not fit the layer");
+  const int64_t N = in_shape[0];
+  const auto ei = spatial_extent(in_shape, p_.dims);
+  const auto eo = p_.output_extent(ei);
+  expect_shape(out, output_shape(in_shape), name_ + " output");
+  if ((p_.residual != Residual::kNone) != (residual != nullptr))
+    throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
+  if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
+  if (!L.covers(packed_layout(in_shape))) throw Error(name_ + ": the packed input's layout does not cover the layer");
+  expect_shape(packed, L.shape(N), name_ + " packed input");
+  const uint32_t *pad = L.pad.data(), *ext = L.ext.data();
+  uint32_t cs[3], os[3];
+  for (int a = 0; a < 3; ++a) {
+    cs[a] = p_.transposed ? 1 : p_.stride[a];
+    os[a] = p_.transposed ? p_.stride[a] : 1;
+  }
+  const uint32_t c4 = L.c4;
+  const uint64_t texels_per_n = L.texels_per_n();
+  const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
+  const int64_t out_n = out.numel() / N;
+  const int64_t per = aligned_samples(samples_per_dispatch(1, out_n, texels_per_n), N, {out_n}, name_);
   auto conv_pipeline = [&](uint32_t tm) -> const vk::Pipeline& {
     return ctx_.pipelines().get(
         {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
@@ -245,7 +325,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
     std::vector<uint32_t> koff(part.k4p, 0);
     for (uint32_t kb = 0; kb < part.taps.size() * c4; ++kb) {
       const auto& o = part.taps[kb / c4];
-      koff[kb] = (kb % c4) * plane + (o[0] + pad_lo[0]) * hw + (o[1] + pad_lo[1]) * ext[2] + (o[2] + pad_lo[2]);
+      koff[kb] = (kb % c4) * plane + (o[0] + pad[0]) * hw + (o[1] + pad[1]) * ext[2] + (o[2] + pad[2]);
     }
     koffs.push_back(vk::Tensor::create(ctx_, {static_cast<int64_t>(part.k4p)}, name_ + ".koff"));
     koffs.back().upload_words(ctx_, koff);
@@ -257,16 +337,8 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
   const uint32_t max_gy = 65535;
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
-    const int64_t in2_n = in2 ? in2->numel() / N : 0;
-    PackPush pp{static_cast<uint32_t>(p_.cin), static_cast<uint32_t>(ca), c4,
-                static_cast<uint32_t>(ei[0]), static_cast<uint32_t>(ei[1]), static_cast<uint32_t>(ei[2]),
-                ext[0], ext[1], ext[2], pad_lo[0], pad_lo[1], pad_lo[2], 1, 1, 1};
-    const vk::Region a = in.region(n0 * in_n, cnt * in_n);
-    const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
     const int64_t tpn = static_cast<int64_t>(texels_per_n) * 4;
     const vk::Region xp = packed.region(n0 * tpn, cnt * tpn);
-    rec.dispatch(pack, {read_texels(a), read_texels(b), write_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT)}, &pp,
-                 sizeof pp, groups(hw, 64), ext[0], static_cast<uint32_t>(cnt * c4), name_ + ".pack");
     const vk::Region o = out.region(n0 * out_n, cnt * out_n);
     const vk::Region r = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
     for (size_t pi = 0; pi < parts_.size(); ++pi) {
@@ -298,6 +370,23 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
       }
     }
   }
+}
+
+std::vector<float> pack_reference(const std::vector<float>& in, const vk::Shape& s, int dims, const PackedLayout& L) {
+  const auto e = spatial_extent(s, dims);
+  const int64_t N = s[0], C = s[1];
+  std::vector<float> out(static_cast<size_t>(N) * L.texels_per_n() * 4, 0.0f);
+  for (int64_t n = 0; n < N; ++n)
+    for (int64_t c = 0; c < C; ++c)
+      for (int64_t z = 0; z < e[0]; ++z)
+        for (int64_t y = 0; y < e[1]; ++y)
+          for (int64_t x = 0; x < e[2]; ++x) {
+            const uint64_t texel =
+                (((static_cast<uint64_t>(n) * L.c4 + c / 4) * L.ext[0] + z + L.pad[0]) * L.ext[1] + y + L.pad[1]) *
+                    L.ext[2] + x + L.pad[2];
+            out[texel * 4 + c % 4] = in[static_cast<size_t>((((n * C + c) * e[0] + z) * e[1] + y) * e[2] + x)];
+          }
+  return out;
 }
 
 }  // namespace snvc::ops

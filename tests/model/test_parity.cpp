@@ -58,6 +58,17 @@ void check_case(const std::string& name) {
   }
   const auto coords = net.read("coordinates");
   EXPECT_LE(max_abs_diff(coords, stages.floats("coordinates")), 1e-5) << name;
+  {
+    // Without keep_stages the engine samples the voxel straight into conv1's packed input (no NCDHW voxel):
+    // the same outputs.
+    model::VernierNet fused(ctx, cfg, weights, batch);
+    fused.run(lc, rc, lg, rg);
+    const double err = test::rel_err(fused.read("ncf"), stages.floats("ncf"));
+    std::printf("[ %s ] fused voxel: ncf rel err %.2e, activations %.1f MiB\n", name.c_str(), err,
+                fused.arena_bytes() / 1048576.0);
+    EXPECT_LE(err, 1e-4);
+    EXPECT_LE(max_abs_diff(fused.read("coordinates"), stages.floats("coordinates")), 1e-5) << name;
+  }
   test::expect_no_validation_messages(ctx);
   std::printf("[ %s ] activations %.1f MiB (%.1f MiB without reuse), %zu dispatches\n", name.c_str(),
               net.arena_bytes() / 1048576.0, net.unshared_activation_bytes() / 1048576.0, net.dispatches());

@@ -217,3 +217,23 @@ TEST(Conv, RejectsBadShapes) {
   vk::Recorder rec(ctx);
   EXPECT_THROW(conv.record(rec, in, out), Error);
 }
+
+TEST(Conv, BatchSplitThatWouldMisalignABindingIsAClearError) {
+  // 3 samples of 1x5x7 (35 elements: not a multiple of 4) with room for one sample per binding: a chunk of one
+  // sample would start a texel view off a 16-byte boundary, which Vulkan forbids.
+  vk::ContextOptions o = test::test_options();
+  o.max_bind_range = 1 << 10;
+  auto ctx = test::make_context(o);
+  ConvParams p = conv2(1, 1, 1, 1, 0);
+  ops::Conv conv(*ctx, p, ConvWeights{{2.0f}, {}, {}, {}}, "odd_batch");
+  auto in = vk::Tensor::create(*ctx, {3, 1, 5, 7}), out = vk::Tensor::create(*ctx, {3, 1, 5, 7});
+  vk::Recorder rec(*ctx);
+  try {
+    conv.record(rec, in, out);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("odd_batch"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("16-byte"), std::string::npos) << e.what();
+  }
+  test::expect_no_validation_messages(*ctx);
+}

@@ -169,9 +169,13 @@ int bench_model(const std::vector<std::string>& args) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(-1, 1);
   for (int batch : parse_batches(batches)) {
+    const auto tb = std::chrono::steady_clock::now();
     std::unique_ptr<snvc::model::VernierNet> net =
         st ? std::make_unique<snvc::model::VernierNet>(ctx, cfg, *st, batch)
            : std::make_unique<snvc::model::VernierNet>(ctx, cfg, 1u, batch);
+    std::fprintf(stderr, "batch %d: built in %.1f s (activation arena %.1f MiB, %zu dispatches); warming up...\n", batch,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count(),
+                 net->arena_bytes() / 1048576.0, net->dispatches());
     const size_t crop = static_cast<size_t>(batch) * 3 * cfg.crop * cfg.crop;
     const size_t grid = static_cast<size_t>(batch * net->points() * 2);
     std::vector<float> lc(crop), rc(crop), lg(grid), rg(grid);

@@ -1,6 +1,7 @@
 // Shared op vocabulary: activations, residual placement, and helpers to bind tensors to shaders.
 #pragma once
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 
 #include "snvc/vk/context.hpp"
@@ -19,6 +20,12 @@ vk::Binding read_texels(const vk::Region& r, VkFormat f = VK_FORMAT_R32_SFLOAT);
 // Writes through a storage texel buffer (R32F by default).
 vk::Binding write_texels(const vk::Tensor& t, VkFormat f = VK_FORMAT_R32_SFLOAT);
 vk::Binding write_texels(const vk::Region& r, VkFormat f = VK_FORMAT_R32_SFLOAT);
+
+// Samples per dispatch when a batch must be split so that every binding stays under the device's limits:
+// at most `fit` samples, rounded down so that each chunk starts on a 16-byte boundary of every tensor whose
+// per-sample element count is listed (texel-buffer offsets must be 16-byte aligned). Throws naming `what` when
+// no such chunk exists.
+int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_t> per_sample_elems, const std::string& what);
 
 // Number of workgroups of `size` needed to cover n items.
 inline uint32_t groups(uint64_t n, uint32_t size) { return static_cast<uint32_t>((n + size - 1) / size); }

@@ -38,6 +38,24 @@ std::array<int64_t, 3> spatial_extent(const vk::Shape& s, int dims);
 // Multiply-accumulates of one run (zeros inserted by a transposed conv's stride not counted).
 double conv_macs(const ConvParams& p, const vk::Shape& in);
 
+// The re-laid input a conv reads (shaders/conv_pack.comp): per sample, channel blocks of 4 (one RGBA32F texel
+// per voxel and block), each block a zero-padded (D, H, W) volume: input voxel (z, y, x) sits at
+// (z + pad[0], y + pad[1], x + pad[2]) of an ext[0] x ext[1] x ext[2] box. Several convs (or a producer such as
+// ops::grid_sample_packed) can share one layout that covers all of them.
+struct PackedLayout {
+  std::array<uint32_t, 3> pad{0, 0, 0}, ext{1, 1, 1};
+  uint32_t c4 = 1;  // channel blocks
+  uint64_t texels_per_n() const { return static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2]; }
+  // The tensor shape holding N samples: [N, texels * 4].
+  vk::Shape shape(int64_t n) const { return {n, static_cast<int64_t>(texels_per_n() * 4)}; }
+  // The smallest layout both a and b can read (same channel blocks).
+  static PackedLayout cover(const PackedLayout& a, const PackedLayout& b);
+  bool covers(const PackedLayout& need) const;
+};
+
+// The re-layout a conv with parameters p needs for an input of shape `in` (= Conv::packed_layout).
+PackedLayout conv_packed_layout(const ConvParams& p, const vk::Shape& in);
+
 class Conv {
  public:
   Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const std::string& name);
@@ -50,6 +68,12 @@ class Conv {
               const vk::Tensor* in2 = nullptr, const vk::Tensor* scratch = nullptr) const;
   // The shape of the re-laid input for an input of shape `in` (channels of in ++ in2 counted as cin).
   vk::Shape scratch_shape(const vk::Shape& in) const;
+  // This conv's own re-layout of an input of shape `in`.
+  PackedLayout packed_layout(const vk::Shape& in) const;
+  // The convolution of an input of shape `in_shape` already re-laid into `packed` with `layout` (which must cover
+  // packed_layout(in_shape)).
+  void record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& layout, const vk::Shape& in_shape,
+                     const vk::Tensor& out, const vk::Tensor* residual = nullptr) const;
 
  private:
   // One implicit-GEMM dispatch: a forward conv is one part; a transposed conv has one part per output phase
@@ -68,15 +92,14 @@ class Conv {
   uint32_t co4p_ = 0;
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
-  std::array<int, 3> min_off_{0, 0, 0}, max_off_{0, 0, 0};  // tap offsets over all parts
 
-  // Packed-input geometry per axis (d, h, w) for an input extent.
-  struct PackGeometry {
-    uint32_t cs[3], os[3], pad_lo[3], ext[3];
-    uint64_t texels_per_n;
-  };
-  PackGeometry pack_geometry(const std::array<int64_t, 3>& ei) const;
+  int64_t samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_per_n) const;
 };
+
+// Reference CPU re-layout into a PackedLayout (for tests of producers that write packed inputs directly).
+struct PackedLayout;
+std::vector<float> pack_reference(const std::vector<float>& in, const vk::Shape& in_shape, int dims,
+                                  const PackedLayout& layout);
 
 // CPU reference (plain loops, double accumulation) with the same semantics.
 std::vector<float> conv_reference(const ConvParams& p, const ConvWeights& w, const std::vector<float>& in,

@@ -7,15 +7,24 @@
 // Large tensors run as several dispatches (by samples, channels, points); one channel plane of the feature map
 // must fit one binding (ctx.max_texels(4)), else snvc::Error.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <vector>
 
 #include "snvc/ops/common.hpp"
+#include "snvc/ops/conv.hpp"
 
 namespace snvc::ops {
 
 void grid_sample(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& feat, const vk::Tensor& grid,
                  const vk::Tensor& out, bool align_corners, int64_t c0 = 0);
+
+// Both views at once, straight into a convolution's packed input (the voxel [N, 2C, D, H, W] is never written
+// in NCDHW): feat_left/right [N, C, Hf, Wf] (C a multiple of 4), grids [N, D*H*W, 2], voxel = {D, H, W},
+// out of shape layout.shape(N) with layout.c4 = 2C/4. Equals pack_reference(voxel) of the two grid_samples.
+void grid_sample_packed(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& feat_left, const vk::Tensor& feat_right,
+                        const vk::Tensor& grid_left, const vk::Tensor& grid_right, const std::array<int64_t, 3>& voxel,
+                        const vk::Tensor& out, const PackedLayout& layout, bool align_corners);
 
 // CPU reference: returns [N, C, P] (double arithmetic, PyTorch's formulas).
 std::vector<float> grid_sample_reference(const std::vector<float>& feat, const vk::Shape& feat_shape,
