@@ -71,6 +71,23 @@ uint64_t Graph::unshared_bytes() const {
   return b;
 }
 
+Graph::Peak Graph::peak() const {
+  Peak best;
+  for (int st = 0; st < static_cast<int>(steps_.size()); ++st) {
+    uint64_t sum = 0;
+    for (const auto& v : values_)
+      if (!v.external && v.alias_of < 0 && v.first <= st && st <= (v.pinned ? static_cast<int>(steps_.size()) : v.last))
+        sum += v.bytes;
+    if (sum > best.bytes) best.bytes = sum, best.step = st;
+  }
+  for (const auto& v : values_)
+    if (!v.external && v.alias_of < 0 && v.first <= best.step &&
+        best.step <= (v.pinned ? static_cast<int>(steps_.size()) : v.last))
+      best.live.push_back({v.name, v.bytes});
+  std::sort(best.live.begin(), best.live.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  return best;
+}
+
 void Graph::build(vk::Recorder& rec) {
   if (built_) throw Error("Graph::build called twice");
   built_ = true;

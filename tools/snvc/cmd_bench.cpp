@@ -176,6 +176,13 @@ int bench_model(const std::vector<std::string>& args) {
     std::fprintf(stderr, "batch %d: built in %.1f s (activation arena %.1f MiB, %zu dispatches); warming up...\n", batch,
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count(),
                  net->arena_bytes() / 1048576.0, net->dispatches());
+    {
+      const auto pk = net->activation_peak();
+      std::string live;
+      for (size_t i = 0; i < pk.live.size() && i < 6; ++i)
+        live += (i ? ", " : "") + pk.live[i].first + " " + std::to_string(pk.live[i].second >> 20) + " MiB";
+      std::fprintf(stderr, "  peak of live activations %.1f MiB: %s\n", pk.bytes / 1048576.0, live.c_str());
+    }
     const size_t crop = static_cast<size_t>(batch) * 3 * cfg.crop * cfg.crop;
     const size_t grid = static_cast<size_t>(batch * net->points() * 2);
     std::vector<float> lc(crop), rc(crop), lg(grid), rg(grid);

@@ -39,6 +39,14 @@ class Graph {
   uint64_t arena_bytes() const { return arena_bytes_; }
   // Sum of all activation sizes: what the arena would need without reuse.
   uint64_t unshared_bytes() const;
+  // The step where the most activation bytes are alive, and those values (name, bytes), largest first: the lower
+  // bound for any placement (the arena may exceed it by fragmentation).
+  struct Peak {
+    uint64_t bytes = 0;
+    int step = -1;
+    std::vector<std::pair<std::string, uint64_t>> live;
+  };
+  Peak peak() const;
 
  private:
   struct Value {

@@ -46,6 +46,7 @@ class VernierNet {
 
   uint64_t arena_bytes() const { return graph_.arena_bytes(); }        // peak activations (liveness-shared)
   uint64_t unshared_activation_bytes() const { return graph_.unshared_bytes(); }
+  Graph::Peak activation_peak() const { return graph_.peak(); }
   size_t dispatches() const { return rec_->dispatches(); }
   const std::vector<vk::DispatchTiming>& timings() const { return rec_->timings(); }
   double macs() const { return macs_; }  // convolution MACs of one batch
