@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -202,8 +203,10 @@ TEST(SynthLabels, OcclusionAndTruncationAgreeWithAVisibilityCount) {
       const double thresholds[3] = {0.95, 0.6, 0.2};
       bool near_threshold = false;
       for (double t : thresholds) near_threshold = near_threshold || std::fabs(vis - t) < 0.03;
+      // KITTI's levels from the visible fraction, stated here independently of the generator's code.
+      const int expected = vis >= 0.95 ? 0 : vis >= 0.6 ? 1 : vis >= 0.2 ? 2 : 3;
       if (!near_threshold) {
-        EXPECT_EQ(lab.occluded, occlusion_level(vis)) << "visible " << vis << ": " << snvc::kitti::format_label_line(lab);
+        EXPECT_EQ(lab.occluded, expected) << "visible " << vis << ": " << snvc::kitti::format_label_line(lab);
       }
       EXPECT_GE(vis, kMinVisibleFraction - 0.03);
       occluded += lab.occluded > 0;
@@ -215,14 +218,15 @@ TEST(SynthLabels, OcclusionAndTruncationAgreeWithAVisibilityCount) {
   // The frames must exercise the code: occluded and truncated cars, and DontCare regions.
   EXPECT_GE(labelled, 15);
   EXPECT_GE(occluded, 3);
-  EXPECT_GE(truncated, 1);
+  EXPECT_GE(truncated, 3);
   EXPECT_GE(dontcare, 1);
 }
 
 // ---------------------------------------------------------------- LiDAR and stereo
 
 TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
-  long both = 0, agree = 0, agree_r = 0;
+  long both = 0, agree = 0, agree_r = 0, same_depth = 0;
+  std::vector<double> errs;
   for (const Frame& f : frames()) {
     const auto& c = f.scene.calib;
     const double fb = c.P[2](0, 0) * c.baseline();
@@ -234,19 +238,36 @@ TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
       if (X.z() < 2) continue;
       const Eigen::Vector3d l = c.P[2].leftCols<3>() * X + c.P[2].col(3), r = c.P[3].leftCols<3>() * X + c.P[3].col(3);
       const double ul = l.x() / l.z(), vl = l.y() / l.z(), ur = r.x() / r.z(), vr = r.y() / r.z();
-      const int xl = static_cast<int>(std::lround(ul)), yl = static_cast<int>(std::lround(vl));
-      const int xr = static_cast<int>(std::lround(ur)), yr = static_cast<int>(std::lround(vr));
-      if (xl < 0 || yl < 0 || xl >= f.left.depth.cols || yl >= f.left.depth.rows) continue;
-      if (xr < 0 || yr < 0 || xr >= f.right.depth.cols || yr >= f.right.depth.rows) continue;
-      const float zl = f.left.depth.at<float>(yl, xl), zr = f.right.depth.at<float>(yr, xr);
-      if (zl <= 0 || zr <= 0) continue;  // sky or an object boundary inside the pixel
+      // Inverse depth is affine in the image on a plane: interpolate it bilinearly (all 4 pixels valid).
+      auto inv_depth = [](const cv::Mat& d, double u, double v) {
+        const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(v));
+        if (x0 < 0 || y0 < 0 || x0 + 1 >= d.cols || y0 + 1 >= d.rows) return -1.0;
+        const double a = u - x0, b = v - y0;
+        double s = 0;
+        for (int j = 0; j < 2; ++j)
+          for (int i = 0; i < 2; ++i) {
+            const float z = d.at<float>(y0 + j, x0 + i);
+            if (z <= 0) return -1.0;  // sky or an object boundary inside the pixel
+            s += (i ? a : 1 - a) * (j ? b : 1 - b) / z;
+          }
+        return s;
+      };
+      const double il = inv_depth(f.left.depth, ul, vl), ir = inv_depth(f.right.depth, ur, vr);
+      if (il <= 0 || ir <= 0) continue;
+      const double zl = 1 / il, zr = 1 / ir;
       ++both;
       const double disp = ul - ur;  // the point's disparity
       agree += std::fabs(disp - fb / zl) < 0.5;
       agree_r += std::fabs(disp - fb / zr) < 0.5;
+      // The same surface: the point's depth is the rendered depth (0.2 %).
+      same_depth += std::fabs(X.z() - zl) < 0.002 * zl && std::fabs(X.z() - zr) < 0.002 * zr;
+      errs.push_back(std::fabs(disp - fb / zl));
     }
   }
   ASSERT_GE(both, 20000);
+  std::nth_element(errs.begin(), errs.begin() + static_cast<long>(errs.size() / 2), errs.end());
+  EXPECT_LT(errs[errs.size() / 2], 0.05) << "median disparity error (px)";
+  EXPECT_GE(static_cast<double>(same_depth) / both, 0.97) << same_depth << " / " << both;
   // A few points seen by the LiDAR (27 cm behind the cameras) are hidden from a camera near object edges.
   EXPECT_GE(static_cast<double>(agree) / both, 0.97) << agree << " / " << both;
   EXPECT_GE(static_cast<double>(agree_r) / both, 0.97) << agree_r << " / " << both;

@@ -568,6 +568,9 @@ class SceneSampler {
     }
   }
 
+  // Distance along the road: KITTI's cars are denser near the ego car than far away.
+  double sample_v() { return rng_.chance(0.35) ? rng_.uniform(3, 16) : rng_.uniform(5, 72); }
+
   void add_cars() {
     const Road& r = s_.road;
     int target = 0;
@@ -579,14 +582,14 @@ class SceneSampler {
       if (cat < 0.45) {  // driving in a lane
         const int lane = rng_.integer(0, r.lanes - 1);
         u = -r.half_drive + (lane + 0.5) * r.lane_w + rng_.normal_clipped(0, 0.25, 2);
-        v = rng_.uniform(3, 75);
+        v = sample_v();
         rel = (lane < lanes_opp ? kPi : 0.0) + rng_.normal_clipped(0, 0.03, 3);
       } else if (cat < 0.82) {  // parked at the kerb
         const int side = rng_.integer(0, 1);
         const double sgn = side == 0 ? 1.0 : -1.0;
         u = r.park_w[side] > 0 ? sgn * (r.half_drive + r.park_w[side] / 2) : sgn * (r.half_drive - 1.0);
         u += rng_.normal_clipped(0, 0.12, 2);
-        v = rng_.uniform(3, 75);
+        v = sample_v();
         const bool oncoming_side = side == 1 && r.two_way && r.lanes > 1;
         rel = (oncoming_side != rng_.chance(0.15) ? kPi : 0.0) + rng_.normal_clipped(0, 0.05, 3);
       } else if (cat < 0.92 && r.cross) {  // crossing at the intersection
