@@ -225,7 +225,7 @@ TEST(SynthLabels, OcclusionAndTruncationAgreeWithAVisibilityCount) {
 // ---------------------------------------------------------------- LiDAR and stereo
 
 TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
-  long both = 0, agree = 0, agree_r = 0, same_depth = 0;
+  long both = 0, agree = 0, agree_r = 0, same_depth = 0, hidden = 0;
   std::vector<double> errs;
   for (const Frame& f : frames()) {
     const auto& c = f.scene.calib;
@@ -255,6 +255,13 @@ TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
       const double il = inv_depth(f.left.depth, ul, vl), ir = inv_depth(f.right.depth, ur, vr);
       if (il <= 0 || ir <= 0) continue;
       const double zl = 1 / il, zr = 1 / ir;
+      // Hidden in a view by something nearer (the LiDAR sits 27 cm behind the cameras, the right camera 54 cm to
+      // the right of the left one): not a disagreement. A point in front of the rendered surface is one.
+      const double gap = std::max(0.3, 0.03 * X.z());
+      if (zl < X.z() - gap || zr < X.z() - gap) {
+        ++hidden;
+        continue;
+      }
       ++both;
       const double disp = ul - ur;  // the point's disparity
       agree += std::fabs(disp - fb / zl) < 0.5;
@@ -267,10 +274,10 @@ TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
   ASSERT_GE(both, 20000);
   std::nth_element(errs.begin(), errs.begin() + static_cast<long>(errs.size() / 2), errs.end());
   EXPECT_LT(errs[errs.size() / 2], 0.05) << "median disparity error (px)";
-  EXPECT_GE(static_cast<double>(same_depth) / both, 0.97) << same_depth << " / " << both;
-  // A few points seen by the LiDAR (27 cm behind the cameras) are hidden from a camera near object edges.
-  EXPECT_GE(static_cast<double>(agree) / both, 0.97) << agree << " / " << both;
-  EXPECT_GE(static_cast<double>(agree_r) / both, 0.97) << agree_r << " / " << both;
+  EXPECT_GE(static_cast<double>(same_depth) / both, 0.98) << same_depth << " / " << both;
+  EXPECT_LT(static_cast<double>(hidden) / (both + hidden), 0.15) << hidden << " hidden of " << both + hidden;
+  EXPECT_GE(static_cast<double>(agree) / both, 0.995) << agree << " / " << both;
+  EXPECT_GE(static_cast<double>(agree_r) / both, 0.995) << agree_r << " / " << both;
 }
 
 TEST(SynthLidar, SixtyFourBeamPatternAndCarPoints) {
@@ -314,11 +321,12 @@ TEST(SynthRender, LeftAndRightDepthMapsAgreeThroughDisparity) {
       if (xr < 0) continue;
       const float zr = f.right.depth.at<float>(y, xr);
       if (zr <= 0) continue;
+      if (zr < z - std::max(0.3, 0.03 * z)) continue;  // hidden from the right camera by something nearer
       ++n;
       ok += std::fabs(fb / z - fb / zr) < 0.5;
     }
-  ASSERT_GE(n, 50000);
-  EXPECT_GE(static_cast<double>(ok) / n, 0.97);
+  ASSERT_GE(n, 40000);
+  EXPECT_GE(static_cast<double>(ok) / n, 0.995) << ok << " / " << n;
 }
 
 // ---------------------------------------------------------------- scene statistics and geometry

@@ -97,13 +97,14 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
 
   // Visibility counts at pixel centres: the full scene, and every car alone on an extended canvas.
   const Camera cam1 = make_camera(P2, W, H, 1);
-  VisBuffer vb;
+  static thread_local VisBuffer vb;
   rasterize(s.tris, cam1, vb);
   std::vector<long> visible(s.objs.size(), 0);
   for (int t : vb.tri)
     if (t >= 0) ++visible[static_cast<size_t>(s.tris[static_cast<size_t>(t)].obj)];
   const Camera camx = make_camera(P2, W, H, 1, W, H);
-  std::vector<int> stamp(static_cast<size_t>(camx.width) * camx.height, -1);
+  static thread_local std::vector<int> stamp;
+  stamp.assign(static_cast<size_t>(camx.width) * camx.height, -1);
   std::vector<kitti::Object> cars, dontcare;
   for (size_t ci = 0; ci < s.cars.size(); ++ci) {
     const Car& car = s.cars[ci];

@@ -130,8 +130,9 @@ Surface car_body(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a,
   if (pattern == 2 && ((nl.y() < -0.5 && std::fabs(lz) < 0.16 && std::fabs(lz) > 0.05) ||
                        (std::fabs(nl.z()) > 0.5 && up > car.body_h - 0.3 && up < car.body_h - 0.22)))
     paint = ob.col2;
-  const float flake = fbm2(static_cast<float>(lx * 3 + lz), static_cast<float>(up * 3 + lz * 2), 0.4f, 4, fp);
-  paint *= 0.9f + 0.2f * flake;
+  // Paint texture (dirt, wear, flakes) down to ~1.5 cm, so that even plain cars have detail to match.
+  const float flake = fbm2(static_cast<float>(lx * 3 + lz), static_cast<float>(up * 3 + lz * 2), 0.5f, 6, fp);
+  paint *= 0.82f + 0.36f * flake;
   if (pattern == 3) paint = mix(paint, Vector3f(0.35f, 0.3f, 0.22f), 0.5f * smoothstep(0.45f, 0.7f, fbm2(static_cast<float>(lx), static_cast<float>(up), 0.5f, 4, fp)) * clamp01(static_cast<float>(1.3 - up * 1.5)));
   o.albedo = paint;
   o.spec = 0.35f;
@@ -197,8 +198,9 @@ Surface car_cabin(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a
     glass = std::fabs(lz) < hw - 0.08 && up > yb + 0.05 && up < h - 0.06;
   }
   if (glass) {
-    const float n = fbm2(static_cast<float>(lx * 2 + lz), static_cast<float>(up * 2 - lz), 0.35f, 4, fp);
-    o.albedo = Vector3f(0.03f, 0.035f, 0.045f) * (0.6f + 0.9f * n);
+    // Dark glass with the interior (seats, head rests) showing through as blotches.
+    const float n = fbm2(static_cast<float>(lx * 2 + lz), static_cast<float>(up * 2 - lz), 0.3f, 5, fp);
+    o.albedo = Vector3f(0.03f, 0.035f, 0.045f) * (0.4f + 1.6f * n * n * 2.f);
     o.glass = 1.f;
     o.spec = 0.9f;
     o.shininess = 80.f;
@@ -426,7 +428,7 @@ Vector3f shade(const Scene& s, const Tri& t, const Vector3d& X, const Vector3d& 
     const Vector3f env = R.y() < 0 ? sky(L, R.cast<double>()) : Vector3f(0.12f, 0.12f, 0.12f);
     const float ct = clamp01(n.dot(V));
     const float fres = (0.12f + 0.5f * std::pow(1.f - ct, 3.f)) * sf.glass;
-    col = col * (1.f - fres) + env * (fres * 0.8f);
+    col = col * (1.f - fres) + env * (fres * 0.55f);
   }
   const float k = std::exp(-static_cast<float>((X - C).norm()) / L.haze);
   return col * k + L.sky_horizon * (1.f - k);
@@ -495,64 +497,87 @@ Surface surface_at(const Scene& s, const Tri& t, const Vector3d& X, float fp, fl
 RenderOutput render(const Scene& scene, const Eigen::Matrix<double, 3, 4>& P, int ss) {
   const int W = scene.width, H = scene.height;
   const Camera cam = make_camera(P, W, H, ss);
-  VisBuffer vb;
+  static thread_local VisBuffer vb;  // reused: fresh pages for 30 MB per view cost more than the rasterizing
   rasterize(scene.tris, cam, vb);
-  const int SW = cam.width, SH = cam.height;
-  std::vector<Vector3f> col(static_cast<size_t>(SW) * SH);
-  std::vector<float> zs(static_cast<size_t>(SW) * SH, 0.f);
+  const int SW = cam.width;
   RenderOutput out;
-  out.object = cv::Mat(SH, SW, CV_32S);
-  const double f = cam.P(0, 0);
-  for (int y = 0; y < SH; ++y)
+  out.object = cv::Mat(cam.height, SW, CV_32S);
+  for (int y = 0; y < cam.height; ++y)
     for (int x = 0; x < SW; ++x) {
-      const size_t k = static_cast<size_t>(y) * SW + x;
-      const int ti = vb.tri[k];
-      if (ti < 0) {
-        col[k] = sky(scene.light, cam.Minv * Vector3d(x, y, 1.0));
-        out.object.at<int32_t>(y, x) = -1;
-        continue;
-      }
-      const Tri& t = scene.tris[static_cast<size_t>(ti)];
-      const Vector3d X = ray_hit(cam, t, x, y);
-      const Vector3d ray = X - cam.centre;
-      const double dist = ray.norm();
-      const double cosang = std::fabs(t.n.cast<double>().dot(ray)) / std::max(dist, 1e-9);
-      const float fp = static_cast<float>(dist / f);
-      col[k] = shade(scene, t, X, cam.centre, fp, fp / static_cast<float>(std::max(cosang, 0.08)));
-      zs[k] = static_cast<float>(X.z());
-      out.object.at<int32_t>(y, x) = t.obj;
+      const int ti = vb.tri[static_cast<size_t>(y) * SW + x];
+      out.object.at<int32_t>(y, x) = ti < 0 ? -1 : scene.tris[static_cast<size_t>(ti)].obj;
     }
   out.image = cv::Mat(H, W, CV_8UC3);
   out.depth = cv::Mat(H, W, CV_32F);
-  // Average the samples in linear light, then expose and gamma-encode through a table.
-  const float expo = scene.light.exposure;
+  // Exposure, a soft shoulder (extended Reinhard, white point kWhite: highlights keep their texture instead of
+  // clipping) and gamma encoding, through a table applied to the linear average of a pixel's samples.
+  constexpr float kMaxIn = 4.f, kWhite = 2.5f, kGain = 1.45f;
   static thread_local std::vector<uint8_t> lut;
   static thread_local float lut_gamma = 0.f;
-  constexpr int kLut = 8192;
+  constexpr int kLut = 16384;
   if (lut_gamma != scene.light.gamma) {
     lut.resize(kLut + 1);
-    for (int i = 0; i <= kLut; ++i)
-      lut[static_cast<size_t>(i)] = static_cast<uint8_t>(std::lround(255.0 * std::pow(i / static_cast<double>(kLut), 1.0 / scene.light.gamma)));
+    for (int i = 0; i <= kLut; ++i) {
+      const double x = kGain * kMaxIn * i / static_cast<double>(kLut);
+      const double y = std::min(1.0, x * (1.0 + x / (kWhite * kWhite)) / (1.0 + x));
+      lut[static_cast<size_t>(i)] = static_cast<uint8_t>(std::lround(255.0 * std::pow(y, 1.0 / scene.light.gamma)));
+    }
     lut_gamma = scene.light.gamma;
   }
-  const float norm = expo / static_cast<float>(ss * ss);
+  const float expo = scene.light.exposure;
+  const double f_ss = cam.P(0, 0);
+  // Shades the point of triangle ti seen through canvas position (x, y); pixel footprint from focal length f.
+  auto shade_at = [&](int ti, double x, double y, double f, float& z) -> Vector3f {
+    if (ti < 0) {
+      z = 0.f;
+      return sky(scene.light, cam.Minv * Vector3d(x, y, 1.0));
+    }
+    const Tri& t = scene.tris[static_cast<size_t>(ti)];
+    const Vector3d X = ray_hit(cam, t, x, y);
+    const Vector3d ray = X - cam.centre;
+    const double dist = ray.norm();
+    const double cosang = std::fabs(t.n.cast<double>().dot(ray)) / std::max(dist, 1e-9);
+    const float fp = static_cast<float>(dist / f);
+    z = static_cast<float>(X.z());
+    return shade(scene, t, X, cam.centre, fp, fp / static_cast<float>(std::max(cosang, 0.08)));
+  };
+  const int n = ss * ss;
+  std::vector<int> tis(static_cast<size_t>(n));
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      Vector3f acc(0, 0, 0);
-      double inv_z = 0;
-      bool valid = true;
-      const int o0 = out.object.at<int32_t>(y * ss, x * ss);
+      bool same = true;
       for (int j = 0; j < ss; ++j)
         for (int i = 0; i < ss; ++i) {
-          const size_t k = static_cast<size_t>(y * ss + j) * SW + (x * ss + i);
-          acc += col[k];
-          if (zs[k] <= 0 || out.object.at<int32_t>(y * ss + j, x * ss + i) != o0) valid = false;
-          else inv_z += 1.0 / zs[k];
+          const int ti = vb.tri[static_cast<size_t>(y * ss + j) * SW + (x * ss + i)];
+          tis[static_cast<size_t>(j * ss + i)] = ti;
+          same = same && ti == tis[0];
         }
-      acc *= norm;
+      Vector3f acc(0, 0, 0);
+      float depth = 0.f;
+      if (same) {
+        // All samples on one triangle (or all sky): one shading sample at the pixel centre, band-limited to the
+        // pixel's footprint; the planar depth at the centre equals the harmonic mean of the samples' depths.
+        acc = shade_at(tis[0], x * ss + (ss - 1) / 2.0, y * ss + (ss - 1) / 2.0, f_ss / ss, depth);
+      } else {
+        // Geometry edge inside the pixel: shade every sample (antialiasing).
+        double inv_z = 0;
+        bool valid = true;
+        const int o0 = out.object.at<int32_t>(y * ss, x * ss);
+        for (int j = 0; j < ss; ++j)
+          for (int i = 0; i < ss; ++i) {
+            float z = 0.f;
+            acc += shade_at(tis[static_cast<size_t>(j * ss + i)], x * ss + i, y * ss + j, f_ss, z);
+            if (z <= 0 || out.object.at<int32_t>(y * ss + j, x * ss + i) != o0) valid = false;
+            else inv_z += 1.0 / z;
+          }
+        acc /= static_cast<float>(n);
+        depth = valid ? static_cast<float>(n / inv_z) : 0.f;
+      }
+      acc *= expo;
       auto& px = out.image.at<cv::Vec3b>(y, x);
-      for (int ch = 0; ch < 3; ++ch) px[2 - ch] = lut[static_cast<size_t>(std::lround(clamp01(acc[ch]) * kLut))];
-      out.depth.at<float>(y, x) = valid ? static_cast<float>(ss * ss / inv_z) : 0.f;
+      for (int ch = 0; ch < 3; ++ch)
+        px[2 - ch] = lut[static_cast<size_t>(std::lround(std::min(std::max(acc[ch], 0.f), kMaxIn) / kMaxIn * kLut))];
+      out.depth.at<float>(y, x) = depth;
     }
   return out;
 }

@@ -303,7 +303,7 @@ class SceneSampler {
     r.walk = rgb(w * rng_.uniform(0.95, 1.08), w, w * rng_.uniform(0.9, 1.02));
     r.verge_grass = rng_.chance(0.6);
     r.verge = r.verge_grass ? rgb(rng_.uniform(0.12, 0.22), rng_.uniform(0.2, 0.32), rng_.uniform(0.06, 0.12))
-                            : rgb(rng_.uniform(0.3, 0.42), rng_.uniform(0.27, 0.36), rng_.uniform(0.22, 0.3));
+                            : rgb(rng_.uniform(0.26, 0.34), rng_.uniform(0.25, 0.31), rng_.uniform(0.22, 0.27));  // dirt / gravel
   }
 
   bool in_cross(double v, double margin) const {
