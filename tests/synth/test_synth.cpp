@@ -527,15 +527,25 @@ TEST(SynthSample, IsWhatTheDocumentedCommandGenerates) {
   ASSERT_FALSE(img.empty());
   EXPECT_LE(cv::norm(img, f.left.image, cv::NORM_L1) / static_cast<double>(img.total() * 3), 0.5) << "sample out of date";
   EXPECT_EQ(read_velo(t / "velodyne" / "000000.bin").size(), f.velo.size());
-  // Sample statistics: cars, occlusion levels, DontCare regions.
-  int cars = 0, occl = 0, dc = 0;
+  // Sample statistics: cars, occlusion levels, DontCare regions, and KITTI's difficulty filters (min 2D height
+  // 40 / 25 / 25 px, occlusion <= 0 / 1 / 2, truncation <= 0.15 / 0.3 / 0.5) select growing, non-trivial subsets.
+  int cars = 0, occl = 0, dc = 0, easy = 0, moderate = 0, hard = 0;
   for (const auto& id : ids)
     for (const Object& o : snvc::kitti::read_label_file((t / "label_2" / (id + ".txt")).string())) {
-      cars += o.type == "Car";
-      occl += o.type == "Car" && o.occluded > 0;
       dc += o.type == "DontCare";
+      if (o.type != "Car") continue;
+      ++cars;
+      occl += o.occluded > 0;
+      const double bh = o.box2d[3] - o.box2d[1];
+      easy += bh >= 40 && o.occluded <= 0 && o.truncated <= 0.15;
+      moderate += bh >= 25 && o.occluded <= 1 && o.truncated <= 0.3;
+      hard += bh >= 25 && o.occluded <= 2 && o.truncated <= 0.5;
     }
   EXPECT_GE(cars, 30);
   EXPECT_GE(occl, 3);
   EXPECT_GE(dc, 1);
+  EXPECT_GE(easy, 5);
+  EXPECT_GT(moderate, easy);
+  EXPECT_GT(hard, moderate);
+  EXPECT_LT(hard, cars);
 }
