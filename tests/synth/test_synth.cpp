@@ -549,3 +549,15 @@ TEST(SynthSample, IsWhatTheDocumentedCommandGenerates) {
   EXPECT_GT(hard, moderate);
   EXPECT_LT(hard, cars);
 }
+
+// The generator's calibration is KITTI's own (compared with a real KITTI file where the checkout has one).
+TEST(SynthCalib, IsARealKittiCalibration) {
+  const fs::path real = fs::path(SNVC_SOURCE_DIR) / ".." / "shared" / "data" / "kitti-real" / "training" / "calib" / "000107.txt";
+  if (!fs::exists(real)) GTEST_SKIP() << "real KITTI frames not present (" << real << "): only on the development machines";
+  const auto r = snvc::kitti::read_calib_file(real.string());
+  const auto c = kitti_calibration();
+  for (int i = 0; i < 4; ++i) EXPECT_LT((r.P[i] - c.P[i]).cwiseAbs().maxCoeff(), 1e-9) << "P" << i;
+  EXPECT_LT((r.R0_rect - c.R0_rect).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((r.Tr_velo_to_cam - c.Tr_velo_to_cam).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((r.Tr_imu_to_velo - c.Tr_imu_to_velo).cwiseAbs().maxCoeff(), 1e-12);
+}

@@ -317,8 +317,6 @@ Surface generic(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a, 
       o.reflectance = 0.5f;
       break;
     case Mat::Sign: {
-      const Vector3d nl = to_local_dir(t.n.cast<double>(), 0.0);
-      (void)nl;
       o.albedo = Vector3f(0.85f, 0.85f, 0.85f);
       const double r = std::hypot(a.z(), a.y() + 2.4);
       if (r < 0.22) o.albedo = ob.col2;
