@@ -1,7 +1,6 @@
 // snvc-synth: the synthetic KITTI generator. Labels against the renderer's own pixels, LiDAR against both
 // rendered views, determinism, the files against our KITTI readers, the CLI's errors, and the bundled sample.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -90,7 +89,8 @@ std::string run_output(const std::string& cmd, int& rc) {
 bool bev_overlap(const Car& a, const Car& b) {
   auto corners = [](const Car& c) {
     auto k = box_corners(c.h, c.w, c.l, c.x, c.y, c.z, c.ry);
-    return std::vector<Eigen::Vector2d>{{k[0].x(), k[0].z()}, {k[1].x(), k[1].z()}, {k[2].x(), k[2].z()}, {k[3].x(), k[3].z()}};
+    return std::vector<Eigen::Vector2d>{
+        {k[0].x(), k[0].z()}, {k[1].x(), k[1].z()}, {k[2].x(), k[2].z()}, {k[3].x(), k[3].z()}};
   };
   const auto A = corners(a), B = corners(b);
   for (const auto* P : {&A, &B})
@@ -119,8 +119,11 @@ TEST(SynthLabels, BoxesProjectOntoTheir2DBoxesInTheBundledSample) {
     for (const Object& o : snvc::kitti::read_label_file((tr / "label_2" / (id + ".txt")).string())) {
       if (o.type != "Car") continue;
       std::array<double, 4> b{};
-      ASSERT_TRUE(project_box(calib.P[2], box_corners(o.h, o.w, o.l, o.x, o.y, o.z, o.ry), img.cols, img.rows, b));
-      for (int k = 0; k < 4; ++k) EXPECT_NEAR(b[static_cast<size_t>(k)], o.box2d[static_cast<size_t>(k)], 1.0) << id << " " << snvc::kitti::format_label_line(o);
+      ASSERT_TRUE(
+          project_box(calib.P[2], box_corners(o.h, o.w, o.l, o.x, o.y, o.z, o.ry), img.cols, img.rows, b));
+      for (int k = 0; k < 4; ++k)
+        EXPECT_NEAR(b[static_cast<size_t>(k)], o.box2d[static_cast<size_t>(k)], 1.0)
+            << id << " " << snvc::kitti::format_label_line(o);
       ++checked;
       untruncated += o.truncated == 0;
     }
@@ -158,7 +161,8 @@ TEST(SynthLabels, RenderedCarFillsItsBoxAndStaysInside) {
 }
 
 // Occlusion and truncation recounted independently: visible samples of the antialiased render against the car
-// rasterized alone (z-buffer rasterizer, supersampled), truncation from the car alone on a canvas 3x the image.
+// rasterized alone (z-buffer rasterizer, supersampled), truncation from the car alone on a canvas 3x the
+// image.
 TEST(SynthLabels, OcclusionAndTruncationAgreeWithAVisibilityCount) {
   int occluded = 0, truncated = 0, labelled = 0, dontcare = 0;
   for (const Frame& f : frames()) {
@@ -187,7 +191,8 @@ TEST(SynthLabels, OcclusionAndTruncationAgreeWithAVisibilityCount) {
       for (size_t k = 0; k < alone.tri.size(); ++k) {
         if (alone.tri[k] < 0) continue;
         ++n_alone;
-        n_vis += f.left.object.at<int32_t>(static_cast<int>(k / alone.width), static_cast<int>(k % alone.width)) == car.obj;
+        n_vis += f.left.object.at<int32_t>(static_cast<int>(k / alone.width),
+                                           static_cast<int>(k % alone.width)) == car.obj;
       }
       rasterize(s.tris, cam_x, ext, ob.tri_begin, ob.tri_end);
       long n_tot = 0, n_in = 0;
@@ -198,7 +203,8 @@ TEST(SynthLabels, OcclusionAndTruncationAgreeWithAVisibilityCount) {
         n_in += x >= W && x < 2 * W && y >= H && y < 2 * H;
       }
       ASSERT_GT(n_alone, 0);
-      const double trunc = 1.0 - static_cast<double>(n_in) / n_tot, vis = static_cast<double>(n_vis) / n_alone;
+      const double trunc = 1.0 - static_cast<double>(n_in) / n_tot,
+                   vis = static_cast<double>(n_vis) / n_alone;
       EXPECT_NEAR(lab.truncated, trunc, 0.011) << snvc::kitti::format_label_line(lab);
       const double thresholds[3] = {0.95, 0.6, 0.2};
       bool near_threshold = false;
@@ -236,7 +242,8 @@ TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
     for (size_t i = 0; i < f.velo.size(); i += 4) {
       const Eigen::Vector3d X = R * Eigen::Vector3d(f.velo[i], f.velo[i + 1], f.velo[i + 2]) + t;
       if (X.z() < 2) continue;
-      const Eigen::Vector3d l = c.P[2].leftCols<3>() * X + c.P[2].col(3), r = c.P[3].leftCols<3>() * X + c.P[3].col(3);
+      const Eigen::Vector3d l = c.P[2].leftCols<3>() * X + c.P[2].col(3),
+                            r = c.P[3].leftCols<3>() * X + c.P[3].col(3);
       const double ul = l.x() / l.z(), vl = l.y() / l.z(), ur = r.x() / r.z(), vr = r.y() / r.z();
       // Inverse depth is affine in the image on a plane: interpolate it bilinearly (all 4 pixels valid).
       auto inv_depth = [](const cv::Mat& d, double u, double v) {
@@ -255,8 +262,8 @@ TEST(SynthLidar, PointsLandOnTheRenderedSurfaceInBothViews) {
       const double il = inv_depth(f.left.depth, ul, vl), ir = inv_depth(f.right.depth, ur, vr);
       if (il <= 0 || ir <= 0) continue;
       const double zl = 1 / il, zr = 1 / ir;
-      // Hidden in a view by something nearer (the LiDAR sits 27 cm behind the cameras, the right camera 54 cm to
-      // the right of the left one): not a disagreement. A point in front of the rendered surface is one.
+      // Hidden in a view by something nearer (the LiDAR sits 27 cm behind the cameras, the right camera 54 cm
+      // to the right of the left one): not a disagreement. A point in front of the rendered surface is one.
       const double gap = std::max(0.3, 0.03 * X.z());
       if (zl < X.z() - gap || zr < X.z() - gap) {
         ++hidden;
@@ -294,14 +301,17 @@ TEST(SynthLidar, SixtyFourBeamPatternAndCarPoints) {
   std::set<int> rings;
   for (size_t i = 0; i < f.velo.size(); i += 4) {
     const Eigen::Vector3d pv(f.velo[i], f.velo[i + 1], f.velo[i + 2]);
-    rings.insert(static_cast<int>(std::lround(std::atan2(pv.z(), std::hypot(pv.x(), pv.y())) * 180 / kPi * 6)));
+    rings.insert(
+        static_cast<int>(std::lround(std::atan2(pv.z(), std::hypot(pv.x(), pv.y())) * 180 / kPi * 6)));
     EXPECT_GE(f.velo[i + 3], 0.f);
     EXPECT_LE(f.velo[i + 3], 1.f);
     const Eigen::Vector3d X = R * pv + t;
     for (const Car& car : f.scene.cars) {
       const double dx = X.x() - car.x, dz = X.z() - car.z, cr = std::cos(car.ry), sr = std::sin(car.ry);
       const double lx = cr * dx - sr * dz, lz = sr * dx + cr * dz;
-      if (std::fabs(lx) <= car.l / 2 + 0.01 && std::fabs(lz) <= car.w / 2 + 0.01 && X.y() <= car.y + 0.01 && X.y() >= car.y - car.h - 0.01) ++in_cars;
+      if (std::fabs(lx) <= car.l / 2 + 0.01 && std::fabs(lz) <= car.w / 2 + 0.01 && X.y() <= car.y + 0.01 &&
+          X.y() >= car.y - car.h - 0.01)
+        ++in_cars;
     }
   }
   EXPECT_GE(in_cars, 100);
@@ -348,10 +358,14 @@ TEST(SynthScene, CarSizesHeadingsCountsAndNoIntersections) {
       EXPECT_LE(std::fabs(c.ry), kPi + 1e-9);
       EXPECT_DOUBLE_EQ(c.y, s.ground_y);
       const double rel = std::remainder(c.ry - (s.road.yaw - kPi / 2), 2 * kPi);
-      if (std::fabs(rel) < 0.3) ++along;
-      else if (std::fabs(rel) > kPi - 0.3) ++oncoming;
-      else if (std::fabs(std::fabs(rel) - kPi / 2) < 0.3) ++crossing;
-      for (size_t b = a + 1; b < s.cars.size(); ++b) EXPECT_FALSE(bev_overlap(c, s.cars[b])) << "frame " << i << " cars " << a << "," << b;
+      if (std::fabs(rel) < 0.3)
+        ++along;
+      else if (std::fabs(rel) > kPi - 0.3)
+        ++oncoming;
+      else if (std::fabs(std::fabs(rel) - kPi / 2) < 0.3)
+        ++crossing;
+      for (size_t b = a + 1; b < s.cars.size(); ++b)
+        EXPECT_FALSE(bev_overlap(c, s.cars[b])) << "frame " << i << " cars " << a << "," << b;
       // The car's mesh lies inside its label box.
       const Obj& o = s.objs[static_cast<size_t>(c.obj)];
       for (int t = o.tri_begin; t < o.tri_end; ++t)
@@ -409,8 +423,10 @@ TEST(SynthCli, DatasetLayoutParsesAndFramesDoNotDependOnCountOrJobs) {
   const fs::path A = temp_dir("a"), B = temp_dir("b");
   const std::string exe = SNVC_SYNTH_EXE;
   ASSERT_EQ(run(exe + " --out " + A.string() + " --frames 2 --seed 3 --aa 1 --quiet"), 0);
-  ASSERT_EQ(run(exe + " --out " + B.string() + " --frames 3 --seed 3 --aa 1 --jobs 2 --split-val 0.34 --quiet"), 0);
-  for (const char* sub : {"image_2/000001.png", "image_3/000001.png", "label_2/000001.txt", "calib/000001.txt", "velodyne/000001.bin"}) {
+  ASSERT_EQ(
+      run(exe + " --out " + B.string() + " --frames 3 --seed 3 --aa 1 --jobs 2 --split-val 0.34 --quiet"), 0);
+  for (const char* sub : {"image_2/000001.png", "image_3/000001.png", "label_2/000001.txt",
+                          "calib/000001.txt", "velodyne/000001.bin"}) {
     const std::string a = slurp(A / "training" / sub), b = slurp(B / "training" / sub);
     EXPECT_FALSE(a.empty()) << sub;
     EXPECT_EQ(a, b) << sub;
@@ -453,7 +469,9 @@ TEST(SynthCli, DatasetLayoutParsesAndFramesDoNotDependOnCountOrJobs) {
   EXPECT_EQ(run(exe + " --out " + A.string() + " --frames 1 --aa 1 --quiet --force"), 0);
   // The picture command writes a PNG of the frame's size.
   const fs::path pic = A / "pic.png";
-  ASSERT_EQ(run(exe + " draw --data " + (A / "training").string() + " --frame 1 --out " + pic.string() + " --lidar"), 0);
+  ASSERT_EQ(run(exe + " draw --data " + (A / "training").string() + " --frame 1 --out " + pic.string() +
+                " --lidar"),
+            0);
   EXPECT_EQ(cv::imread(pic.string()).cols, 1242);
   fs::remove_all(A);
   fs::remove_all(B);
@@ -487,9 +505,11 @@ TEST(SynthCli, BadArgumentsFailClearly) {
   int rc = 0;
   const std::string help = run_output(exe + " --help", rc);
   EXPECT_EQ(rc, 0);
-  for (const char* w : {"--out", "--frames", "--seed", "--split-val", "--jobs", "draw", "image_2", "velodyne"})
+  for (const char* w :
+       {"--out", "--frames", "--seed", "--split-val", "--jobs", "draw", "image_2", "velodyne"})
     EXPECT_NE(help.find(w), std::string::npos) << w;
-  const std::string missing = run_output(exe + " draw --data " + d.string() + " --frame 0 --out " + (d / "x.png").string(), rc);
+  const std::string missing =
+      run_output(exe + " draw --data " + d.string() + " --frame 0 --out " + (d / "x.png").string(), rc);
   EXPECT_EQ(rc, 1);
   EXPECT_NE(missing.find("cannot read"), std::string::npos) << missing;
 }
@@ -522,13 +542,16 @@ TEST(SynthSample, IsWhatTheDocumentedCommandGenerates) {
   const auto labels = snvc::kitti::read_label_file((t / "label_2" / "000000.txt").string());
   ASSERT_EQ(labels.size(), f.labels.size()) << "sample out of date";
   for (size_t i = 0; i < labels.size(); ++i)
-    EXPECT_EQ(snvc::kitti::format_label_line(labels[i]), snvc::kitti::format_label_line(f.labels[i])) << "sample out of date";
+    EXPECT_EQ(snvc::kitti::format_label_line(labels[i]), snvc::kitti::format_label_line(f.labels[i]))
+        << "sample out of date";
   const cv::Mat img = cv::imread((t / "image_2" / "000000.png").string());
   ASSERT_FALSE(img.empty());
-  EXPECT_LE(cv::norm(img, f.left.image, cv::NORM_L1) / static_cast<double>(img.total() * 3), 0.5) << "sample out of date";
+  EXPECT_LE(cv::norm(img, f.left.image, cv::NORM_L1) / static_cast<double>(img.total() * 3), 0.5)
+      << "sample out of date";
   EXPECT_EQ(read_velo(t / "velodyne" / "000000.bin").size(), f.velo.size());
-  // Sample statistics: cars, occlusion levels, DontCare regions, and KITTI's difficulty filters (min 2D height
-  // 40 / 25 / 25 px, occlusion <= 0 / 1 / 2, truncation <= 0.15 / 0.3 / 0.5) select growing, non-trivial subsets.
+  // Sample statistics: cars, occlusion levels, DontCare regions, and KITTI's difficulty filters (min 2D
+  // height 40 / 25 / 25 px, occlusion <= 0 / 1 / 2, truncation <= 0.15 / 0.3 / 0.5) select growing,
+  // non-trivial subsets.
   int cars = 0, occl = 0, dc = 0, easy = 0, moderate = 0, hard = 0;
   for (const auto& id : ids)
     for (const Object& o : snvc::kitti::read_label_file((t / "label_2" / (id + ".txt")).string())) {
@@ -552,8 +575,10 @@ TEST(SynthSample, IsWhatTheDocumentedCommandGenerates) {
 
 // The generator's calibration is KITTI's own (compared with a real KITTI file where the checkout has one).
 TEST(SynthCalib, IsARealKittiCalibration) {
-  const fs::path real = fs::path(SNVC_SOURCE_DIR) / ".." / "shared" / "data" / "kitti-real" / "training" / "calib" / "000107.txt";
-  if (!fs::exists(real)) GTEST_SKIP() << "real KITTI frames not present (" << real << "): only on the development machines";
+  const fs::path real = fs::path(SNVC_SOURCE_DIR) / ".." / "shared" / "data" / "kitti-real" / "training" /
+                        "calib" / "000107.txt";
+  if (!fs::exists(real))
+    GTEST_SKIP() << "real KITTI frames not present (" << real << "): only on the development machines";
   const auto r = snvc::kitti::read_calib_file(real.string());
   const auto c = kitti_calibration();
   for (int i = 0; i < 4; ++i) EXPECT_LT((r.P[i] - c.P[i]).cwiseAbs().maxCoeff(), 1e-9) << "P" << i;

@@ -42,7 +42,8 @@ cv::Mat draw_frame(const std::string& split_dir, int id, bool lidar) {
       const Eigen::Vector3d X = R * Eigen::Vector3d(pts[i], pts[i + 1], pts[i + 2]) + t;
       if (X.z() < 1) continue;
       const Eigen::Vector3d q = P2.leftCols<3>() * X + P2.col(3);
-      const int u = static_cast<int>(std::lround(q.x() / q.z())), w = static_cast<int>(std::lround(q.y() / q.z()));
+      const int u = static_cast<int>(std::lround(q.x() / q.z())),
+                w = static_cast<int>(std::lround(q.y() / q.z()));
       if (u < 0 || w < 0 || u >= img.cols || w >= img.rows) continue;
       const double k = std::clamp(std::log(X.z()) / std::log(80.0), 0.0, 1.0);
       cv::Mat c1(1, 1, CV_8UC1, cv::Scalar(static_cast<int>(255 * (1 - k)))), c3;
@@ -52,7 +53,8 @@ cv::Mat draw_frame(const std::string& split_dir, int id, bool lidar) {
   }
   const auto labels = kitti::read_label_file((root / "label_2" / (std::string(name) + ".txt")).string());
   const cv::Scalar occ_col[4] = {{60, 220, 60}, {0, 220, 255}, {0, 140, 255}, {60, 60, 230}};
-  static const int edges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6}, {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+  static const int edges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                   {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
   for (const auto& o : labels) {
     const cv::Point tl(static_cast<int>(o.box2d[0]), static_cast<int>(o.box2d[1]));
     const cv::Point br(static_cast<int>(o.box2d[2]), static_cast<int>(o.box2d[3]));
@@ -72,11 +74,14 @@ cv::Mat draw_frame(const std::string& split_dir, int id, bool lidar) {
     }
     if (front)
       for (int e = 0; e < 12; ++e)
-        cv::line(img, p[static_cast<size_t>(edges[e][0])], p[static_cast<size_t>(edges[e][1])], occ_col[occ], e < 4 ? 2 : 1, cv::LINE_AA);
+        cv::line(img, p[static_cast<size_t>(edges[e][0])], p[static_cast<size_t>(edges[e][1])], occ_col[occ],
+                 e < 4 ? 2 : 1, cv::LINE_AA);
     char txt[64];
     std::snprintf(txt, sizeof txt, "%s o%d t%.2f %.0fm", o.type.c_str(), o.occluded, o.truncated, o.z);
-    cv::putText(img, txt, cv::Point(tl.x, std::max(10, tl.y - 3)), cv::FONT_HERSHEY_SIMPLEX, 0.38, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-    cv::putText(img, txt, cv::Point(tl.x, std::max(10, tl.y - 3)), cv::FONT_HERSHEY_SIMPLEX, 0.38, occ_col[occ], 1, cv::LINE_AA);
+    cv::putText(img, txt, cv::Point(tl.x, std::max(10, tl.y - 3)), cv::FONT_HERSHEY_SIMPLEX, 0.38,
+                cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(img, txt, cv::Point(tl.x, std::max(10, tl.y - 3)), cv::FONT_HERSHEY_SIMPLEX, 0.38,
+                occ_col[occ], 1, cv::LINE_AA);
   }
   return img;
 }

@@ -1,5 +1,6 @@
 // Picture of a KITTI frame with its labels drawn: 3D boxes (projected with P2, coloured by occlusion level),
-// 2D boxes, DontCare regions, and optionally the LiDAR points coloured by depth. Works on any KITTI-layout folder.
+// 2D boxes, DontCare regions, and optionally the LiDAR points coloured by depth. Works on any KITTI-layout
+// folder.
 #pragma once
 #include <opencv2/core.hpp>
 #include <string>

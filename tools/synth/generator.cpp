@@ -48,7 +48,8 @@ void write_file_atomically(const fs::path& p, const void* data, size_t n) {
 
 void write_png(const fs::path& p, const cv::Mat& img, int level) {
   std::vector<uchar> buf;
-  if (!cv::imencode(".png", img, buf, {cv::IMWRITE_PNG_COMPRESSION, level})) throw Error("PNG encoding failed: " + p.string());
+  if (!cv::imencode(".png", img, buf, {cv::IMWRITE_PNG_COMPRESSION, level}))
+    throw Error("PNG encoding failed: " + p.string());
   write_file_atomically(p, buf.data(), buf.size());
 }
 
@@ -58,7 +59,8 @@ int occlusion_level(double vf) { return vf >= 0.95 ? 0 : vf >= 0.6 ? 1 : vf >= 0
 
 bool project_box(const Eigen::Matrix<double, 3, 4>& P, const std::vector<Vector3d>& c, int W, int H,
                  std::array<double, 4>& box, bool clip) {
-  static const int edges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6}, {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+  static const int edges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                   {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
   const double near = 0.1;
   std::vector<Eigen::Vector3d> q;
   for (const auto& p : c) q.push_back(P.leftCols<3>() * p + P.col(3));
@@ -121,13 +123,15 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
     v.visible_px = visible[static_cast<size_t>(car.obj)];
     v.truncation = v.total_px > 0 ? 1.0 - static_cast<double>(v.inside_px) / v.total_px : 1.0;
     v.visible_fraction = v.inside_px > 0 ? static_cast<double>(v.visible_px) / v.inside_px : 0.0;
-    const bool in_front = project_box(P2, box_corners(car.h, car.w, car.l, car.x, car.y, car.z, car.ry), W, H, v.box);
+    const bool in_front =
+        project_box(P2, box_corners(car.h, car.w, car.l, car.x, car.y, car.z, car.ry), W, H, v.box);
     if (v.inside_px > 0 && in_front) {
       v.labelled = true;
       kitti::Object o;
       o.box2d = v.box;
       const double bh = v.box[3] - v.box[1];
-      v.dont_care = v.visible_px < kMinVisiblePx || v.visible_fraction < kMinVisibleFraction || bh < kMinBoxHeight;
+      v.dont_care =
+          v.visible_px < kMinVisiblePx || v.visible_fraction < kMinVisibleFraction || bh < kMinBoxHeight;
       if (v.dont_care) {
         o.type = "DontCare";
         o.truncated = -1;
@@ -168,12 +172,14 @@ void write_frame(const std::string& training_dir, int frame, const Frame& f, int
     write_file_atomically(root / "velodyne" / (id + ".bin"), f.velo.data(), f.velo.size() * sizeof(float));
 }
 
-void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train, std::vector<int>& val) {
+void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train,
+               std::vector<int>& val) {
   if (!(val_fraction >= 0.0 && val_fraction <= 1.0)) throw Error("the val fraction must be in [0, 1]");
   std::vector<int> ids(static_cast<size_t>(frames));
   for (int i = 0; i < frames; ++i) ids[static_cast<size_t>(i)] = i;
   Rng r(seed ^ 0x5A17u);
-  for (int i = frames - 1; i > 0; --i) std::swap(ids[static_cast<size_t>(i)], ids[static_cast<size_t>(r.integer(0, i))]);
+  for (int i = frames - 1; i > 0; --i)
+    std::swap(ids[static_cast<size_t>(i)], ids[static_cast<size_t>(r.integer(0, i))]);
   const int nv = static_cast<int>(std::lround(frames * val_fraction));
   val.assign(ids.begin(), ids.begin() + nv);
   train.assign(ids.begin() + nv, ids.end());
@@ -207,8 +213,8 @@ void generate_dataset(const DatasetOptions& opt, const std::function<void(int, i
   {
     std::string info = "snvc-synth synthetic KITTI-layout dataset\ncommand: " + opt.command_line +
                        "\nseed: " + std::to_string(opt.seed) + "\nframes: " + std::to_string(opt.frames) +
-                       "\nsupersample: " + std::to_string(opt.frame.supersample) + "\nval_fraction: " +
-                       std::to_string(opt.val_fraction) + "\n";
+                       "\nsupersample: " + std::to_string(opt.frame.supersample) +
+                       "\nval_fraction: " + std::to_string(opt.val_fraction) + "\n";
     write_file_atomically(out / "synth_info.txt", info.data(), info.size());
   }
   std::atomic<int> next{0}, done{0};

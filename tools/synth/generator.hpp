@@ -49,8 +49,8 @@ constexpr double kMinVisibleFraction = 0.08;
 
 // Bounding box of the projection of a 3D box (clipped at the camera's near plane), then clipped to the image;
 // returns false when nothing of it is in front of the camera.
-bool project_box(const Eigen::Matrix<double, 3, 4>& P, const std::vector<Eigen::Vector3d>& corners, int W, int H,
-                 std::array<double, 4>& box, bool clip_to_image = true);
+bool project_box(const Eigen::Matrix<double, 3, 4>& P, const std::vector<Eigen::Vector3d>& corners, int W,
+                 int H, std::array<double, 4>& box, bool clip_to_image = true);
 
 Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt = {});
 
@@ -58,7 +58,8 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt = {});
 void write_frame(const std::string& training_dir, int frame, const Frame& f, int png_level = 6);
 
 // Train / val ids for N frames: a seeded shuffle, round(N * val_fraction) of them in val; both sorted.
-void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train, std::vector<int>& val);
+void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train,
+               std::vector<int>& val);
 
 struct DatasetOptions {
   std::string out;

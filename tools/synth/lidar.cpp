@@ -19,7 +19,8 @@ std::vector<double> hdl64_elevations() {
 
 namespace {
 
-bool ray_aabb(const Vector3d& o, const Vector3d& inv_d, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, double tmax) {
+bool ray_aabb(const Vector3d& o, const Vector3d& inv_d, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+              double tmax) {
   double t0 = 0, t1 = tmax;
   for (int i = 0; i < 3; ++i) {
     double a = (lo[i] - 1e-4 - o[i]) * inv_d[i], b = (hi[i] + 1e-4 - o[i]) * inv_d[i];
@@ -63,7 +64,8 @@ std::vector<float> cast_lidar(const Scene& s, const LidarPattern& pat) {
   for (double el : hdl64_elevations()) {
     for (int ia = 0; ia < n_az; ++ia) {
       const double az = (pat.az_half_deg - ia * pat.az_step_deg) * deg;  // left to right
-      const Vector3d dv(std::cos(el * deg) * std::cos(az), std::cos(el * deg) * std::sin(az), std::sin(el * deg));
+      const Vector3d dv(std::cos(el * deg) * std::cos(az), std::cos(el * deg) * std::sin(az),
+                        std::sin(el * deg));
       const Vector3d d = R * dv;
       const double dn = d.norm();
       const Vector3d inv_d(1.0 / d.x(), 1.0 / d.y(), 1.0 / d.z());
@@ -91,7 +93,8 @@ std::vector<float> cast_lidar(const Scene& s, const LidarPattern& pat) {
       }
       if (best_tri < 0) continue;
       const Vector3d X = origin + best * d;
-      const Surface sf = surface_at(s, s.tris[static_cast<size_t>(best_tri)], X, static_cast<float>(best * dn * 0.003));
+      const Surface sf =
+          surface_at(s, s.tris[static_cast<size_t>(best_tri)], X, static_cast<float>(best * dn * 0.003));
       const Vector3d pv = dv * best;
       out.push_back(static_cast<float>(pv.x()));
       out.push_back(static_cast<float>(pv.y()));

@@ -21,12 +21,14 @@ const char* kUsage =
     "  snvc-synth --out DIR --frames N [--seed S] [--split-val FRACTION] [options]\n"
     "  snvc-synth draw --data DIR/training --frame ID --out PICTURE.png [--lidar]\n"
     "\n"
-    "generate (writes DIR/training/{image_2,image_3,label_2,calib,velodyne}, DIR/ImageSets/{train,val,trainval}.txt,\n"
+    "generate (writes DIR/training/{image_2,image_3,label_2,calib,velodyne}, "
+    "DIR/ImageSets/{train,val,trainval}.txt,\n"
     "DIR/synth_info.txt); frame i depends only on the seed and i, never on N or --jobs:\n"
     "  --out DIR            output folder (created; refuses an existing DIR/training unless --force)\n"
     "  --frames N           number of frames, 1..1000000\n"
     "  --seed S             random seed, a non-negative integer (default 0)\n"
-    "  --split-val F        fraction of the frames listed in val.txt, 0..1 (default 0.5, like KITTI's split);\n"
+    "  --split-val F        fraction of the frames listed in val.txt, 0..1 (default 0.5, like KITTI's "
+    "split);\n"
     "                       the others are in train.txt\n"
     "  --aa K               antialiasing: K x K samples per pixel, 1..4 (default 2)\n"
     "  --jobs J             frames generated in parallel, 1..64 (default 1)\n"
@@ -35,7 +37,8 @@ const char* kUsage =
     "  --force              overwrite frames in an existing DIR/training\n"
     "  --quiet              no progress output\n"
     "\n"
-    "draw (a picture of a left image with its labels: 3D boxes coloured by occlusion level 0 green, 1 yellow,\n"
+    "draw (a picture of a left image with its labels: 3D boxes coloured by occlusion level 0 green, 1 "
+    "yellow,\n"
     "2 orange, 3 red; 2D boxes cyan; DontCare grey; --lidar adds the LiDAR points coloured by depth):\n"
     "  --data DIR           a KITTI split folder (with image_2, calib, label_2 [, velodyne])\n"
     "  --frame ID           frame number (000007 or 7)\n"
@@ -52,7 +55,8 @@ long long parse_int(const std::string& opt, const std::string& v, long long lo, 
   errno = 0;
   const long long x = std::strtoll(v.c_str(), &end, 10);
   if (v.empty() || *end != '\0' || errno != 0 || x < lo || x > hi)
-    throw ArgError(opt + " needs an integer in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + v + "'");
+    throw ArgError(opt + " needs an integer in " + std::to_string(lo) + ".." + std::to_string(hi) +
+                   ", got '" + v + "'");
   return x;
 }
 
@@ -60,7 +64,8 @@ double parse_double(const std::string& opt, const std::string& v, double lo, dou
   char* end = nullptr;
   const double x = std::strtod(v.c_str(), &end);
   if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
-    throw ArgError(opt + " needs a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + v + "'");
+    throw ArgError(opt + " needs a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                   "], got '" + v + "'");
   return x;
 }
 
@@ -73,11 +78,16 @@ int run_draw(const std::vector<std::string>& a) {
       if (i + 1 >= a.size()) throw ArgError(a[i] + " needs a value");
       return a[++i];
     };
-    if (a[i] == "--data") data = value();
-    else if (a[i] == "--frame") frame = static_cast<int>(parse_int("--frame", value(), 0, 999999));
-    else if (a[i] == "--out") out = value();
-    else if (a[i] == "--lidar") lidar = true;
-    else throw ArgError("unknown option for draw: '" + a[i] + "'");
+    if (a[i] == "--data")
+      data = value();
+    else if (a[i] == "--frame")
+      frame = static_cast<int>(parse_int("--frame", value(), 0, 999999));
+    else if (a[i] == "--out")
+      out = value();
+    else if (a[i] == "--lidar")
+      lidar = true;
+    else
+      throw ArgError("unknown option for draw: '" + a[i] + "'");
   }
   if (data.empty() || out.empty() || frame < 0) throw ArgError("draw needs --data, --frame and --out");
   const cv::Mat img = snvc::synth::draw_frame(data, frame, lidar);
@@ -96,17 +106,28 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
       return a[++i];
     };
     const std::string& o = a[i];
-    if (o == "--out") opt.out = value();
-    else if (o == "--frames") opt.frames = static_cast<int>(parse_int(o, value(), 1, 1000000)), have_frames = true;
-    else if (o == "--seed") opt.seed = static_cast<uint64_t>(parse_int(o, value(), 0, 9223372036854775807LL));
-    else if (o == "--split-val") opt.val_fraction = parse_double(o, value(), 0.0, 1.0);
-    else if (o == "--aa") opt.frame.supersample = static_cast<int>(parse_int(o, value(), 1, 4));
-    else if (o == "--jobs") opt.jobs = static_cast<int>(parse_int(o, value(), 1, 64));
-    else if (o == "--png-level") opt.png_level = static_cast<int>(parse_int(o, value(), 0, 9));
-    else if (o == "--no-lidar") opt.frame.lidar = false;
-    else if (o == "--force") opt.force = true;
-    else if (o == "--quiet") quiet = true;
-    else throw ArgError("unknown option '" + o + "' (see --help)");
+    if (o == "--out")
+      opt.out = value();
+    else if (o == "--frames")
+      opt.frames = static_cast<int>(parse_int(o, value(), 1, 1000000)), have_frames = true;
+    else if (o == "--seed")
+      opt.seed = static_cast<uint64_t>(parse_int(o, value(), 0, 9223372036854775807LL));
+    else if (o == "--split-val")
+      opt.val_fraction = parse_double(o, value(), 0.0, 1.0);
+    else if (o == "--aa")
+      opt.frame.supersample = static_cast<int>(parse_int(o, value(), 1, 4));
+    else if (o == "--jobs")
+      opt.jobs = static_cast<int>(parse_int(o, value(), 1, 64));
+    else if (o == "--png-level")
+      opt.png_level = static_cast<int>(parse_int(o, value(), 0, 9));
+    else if (o == "--no-lidar")
+      opt.frame.lidar = false;
+    else if (o == "--force")
+      opt.force = true;
+    else if (o == "--quiet")
+      quiet = true;
+    else
+      throw ArgError("unknown option '" + o + "' (see --help)");
   }
   if (opt.out.empty()) throw ArgError("--out DIR is required (see --help)");
   if (!have_frames) throw ArgError("--frames N is required (see --help)");
@@ -118,10 +139,12 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
     if (done < total && el - last < 2.0) return;
     last = el;
     const double eta = el / done * (total - done);
-    std::fprintf(stderr, "snvc-synth: %d/%d frames, %.2f s/frame, elapsed %.0f s, ETA %.0f s\n", done, total, el / done, el, eta);
+    std::fprintf(stderr, "snvc-synth: %d/%d frames, %.2f s/frame, elapsed %.0f s, ETA %.0f s\n", done, total,
+                 el / done, el, eta);
   });
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!quiet) std::fprintf(stderr, "snvc-synth: wrote %d frames to %s in %.1f s\n", opt.frames, opt.out.c_str(), el);
+  if (!quiet)
+    std::fprintf(stderr, "snvc-synth: wrote %d frames to %s in %.1f s\n", opt.frames, opt.out.c_str(), el);
   return 0;
 }
 
@@ -141,7 +164,10 @@ int main(int argc, char** argv) {
     if (args[0] == "draw") return run_draw(std::vector<std::string>(args.begin() + 1, args.end()));
     return run_generate(args, cmdline);
   } catch (const ArgError& e) {
-    std::fprintf(stderr, "snvc-synth: %s\nusage: snvc-synth --out DIR --frames N [--seed S] [--split-val F] (--help for all)\n", e.what());
+    std::fprintf(stderr,
+                 "snvc-synth: %s\nusage: snvc-synth --out DIR --frames N [--seed S] [--split-val F] (--help "
+                 "for all)\n",
+                 e.what());
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "snvc-synth: error: %s\n", e.what());

@@ -66,7 +66,8 @@ Surface ground(const Scene& s, const Vector3d& X, float fp, float fpm) {
         if (r.park_w[side] > 0) {
           paint = std::max(paint, band(u - sg * r.half_drive, 0.06, fp));
           const double a = sg * u - r.half_drive;
-          if (a > 0 && a < r.park_w[side] * 0.8) paint = std::max(paint, band(pmod(v, 5.5) - 0.05, 0.05, fpm));
+          if (a > 0 && a < r.park_w[side] * 0.8)
+            paint = std::max(paint, band(pmod(v, 5.5) - 0.05, 0.05, fpm));
         } else {
           paint = std::max(paint, band(u - sg * (r.half_drive - 0.25), 0.06, fp));
         }
@@ -76,7 +77,8 @@ Surface ground(const Scene& s, const Vector3d& X, float fp, float fpm) {
         if (r.zebra && v > v0 - 4.5 && v < v0 - 0.8 && std::fabs(u) < r.half_drive)
           paint = std::max(paint, band(pmod(u + 100.0, 1.0) - 0.5, 0.25, fp));
         if (v > v0 - 5.6 && v < v0 - 5.1 && u > (r.two_way ? 0.0 : -r.half_drive) && u < r.half_drive)
-          paint = std::max(paint, clamp01(static_cast<float>(std::min(v - (v0 - 5.6), (v0 - 5.1) - v) / fpm + 0.5)));
+          paint = std::max(paint,
+                           clamp01(static_cast<float>(std::min(v - (v0 - 5.6), (v0 - 5.1) - v) / fpm + 0.5)));
       }
     }
     const float wear = 0.65f + 0.35f * noise2(x * 1.3f, z * 1.3f);
@@ -91,10 +93,14 @@ Surface ground(const Scene& s, const Vector3d& X, float fp, float fpm) {
                  (1.f - 0.3f * band(pmod(v, 1.0), 0.01, fpm));
     } else {
       const double tile = 0.3;
-      const float joint = std::max(band(pmod(au, tile) - tile / 2, tile / 2 - 0.012, fp) < 1.f ? 1.f - band(pmod(au, tile) - tile / 2, tile / 2 - 0.012, fp) : 0.f,
+      const float joint = std::max(band(pmod(au, tile) - tile / 2, tile / 2 - 0.012, fp) < 1.f
+                                       ? 1.f - band(pmod(au, tile) - tile / 2, tile / 2 - 0.012, fp)
+                                       : 0.f,
                                    1.f - band(pmod(v, tile) - tile / 2, tile / 2 - 0.012, fpm));
-      const float hv = hash01(static_cast<uint64_t>(std::floor(au / tile) + 1000), static_cast<uint64_t>(std::floor(v / tile) + 100000));
-      o.albedo = r.walk * ((0.9f + 0.2f * hv) * (0.85f + 0.3f * fbm2(x, z, 1.5f, 4, fpm)) * (1.f - 0.35f * joint));
+      const float hv = hash01(static_cast<uint64_t>(std::floor(au / tile) + 1000),
+                              static_cast<uint64_t>(std::floor(v / tile) + 100000));
+      o.albedo =
+          r.walk * ((0.9f + 0.2f * hv) * (0.85f + 0.3f * fbm2(x, z, 1.5f, 4, fpm)) * (1.f - 0.35f * joint));
     }
     o.reflectance = 0.3f;
     return o;
@@ -133,7 +139,11 @@ Surface car_body(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a,
   // Paint texture (dirt, wear, flakes) down to ~1.5 cm, so that even plain cars have detail to match.
   const float flake = fbm2(static_cast<float>(lx * 3 + lz), static_cast<float>(up * 3 + lz * 2), 0.5f, 6, fp);
   paint *= 0.82f + 0.36f * flake;
-  if (pattern == 3) paint = mix(paint, Vector3f(0.35f, 0.3f, 0.22f), 0.5f * smoothstep(0.45f, 0.7f, fbm2(static_cast<float>(lx), static_cast<float>(up), 0.5f, 4, fp)) * clamp01(static_cast<float>(1.3 - up * 1.5)));
+  if (pattern == 3)
+    paint = mix(
+        paint, Vector3f(0.35f, 0.3f, 0.22f),
+        0.5f * smoothstep(0.45f, 0.7f, fbm2(static_cast<float>(lx), static_cast<float>(up), 0.5f, 4, fp)) *
+            clamp01(static_cast<float>(1.3 - up * 1.5)));
   o.albedo = paint;
   o.spec = 0.35f;
   o.shininess = 40.f;
@@ -142,32 +152,41 @@ Surface car_body(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a,
   const Vector3f black(0.04f, 0.04f, 0.045f);
   if (nl.x() > 0.55) {  // front
     if (up < c + 0.1) o.albedo = black, o.spec = 0.05f;
-    if (std::fabs(lz) > hw - 0.48 && std::fabs(lz) < hw - 0.07 && up > car.hood_h - 0.3 && up < car.hood_h - 0.12)
+    if (std::fabs(lz) > hw - 0.48 && std::fabs(lz) < hw - 0.07 && up > car.hood_h - 0.3 &&
+        up < car.hood_h - 0.12)
       o.albedo = Vector3f(0.85f, 0.85f, 0.8f), o.spec = 0.8f, o.reflectance = 0.7f;
     else if (std::fabs(lz) < hw - 0.55 && up > c + 0.3 && up < car.hood_h - 0.12)
       o.albedo = black * (pmod(up, 0.05) < 0.025 ? 1.f : 2.5f), o.spec = 0.1f;
     if (std::fabs(lz) < 0.26 && up > c + 0.1 && up < c + 0.22) {
-      o.albedo = plate_ink((lz + 0.26) / 0.52, (up - c - 0.1) / 0.12, ob.hash) > 0 ? black : Vector3f(0.85f, 0.85f, 0.82f);
+      o.albedo = plate_ink((lz + 0.26) / 0.52, (up - c - 0.1) / 0.12, ob.hash) > 0
+                     ? black
+                     : Vector3f(0.85f, 0.85f, 0.82f);
       o.reflectance = 0.9f;
     }
   } else if (nl.x() < -0.55) {  // rear
     if (up < c + 0.12) o.albedo = black, o.spec = 0.05f;
-    if (std::fabs(lz) > hw - 0.42 && std::fabs(lz) < hw - 0.05 && up > car.body_h - 0.32 && up < car.body_h - 0.1)
-      o.albedo = (std::fabs(lz) > hw - 0.16 && up < car.body_h - 0.25) ? Vector3f(0.8f, 0.6f, 0.2f) : Vector3f(0.55f, 0.04f, 0.03f),
+    if (std::fabs(lz) > hw - 0.42 && std::fabs(lz) < hw - 0.05 && up > car.body_h - 0.32 &&
+        up < car.body_h - 0.1)
+      o.albedo = (std::fabs(lz) > hw - 0.16 && up < car.body_h - 0.25) ? Vector3f(0.8f, 0.6f, 0.2f)
+                                                                       : Vector3f(0.55f, 0.04f, 0.03f),
       o.spec = 0.7f, o.reflectance = 0.8f;
     if (std::fabs(lz) < 0.26 && up > c + 0.28 && up < c + 0.4) {
-      o.albedo = plate_ink((lz + 0.26) / 0.52, (up - c - 0.28) / 0.12, ob.hash + 1) > 0 ? black : Vector3f(0.85f, 0.85f, 0.82f);
+      o.albedo = plate_ink((lz + 0.26) / 0.52, (up - c - 0.28) / 0.12, ob.hash + 1) > 0
+                     ? black
+                     : Vector3f(0.85f, 0.85f, 0.82f);
       o.reflectance = 0.9f;
     }
   } else if (std::fabs(nl.z()) > 0.5) {  // sides
     for (double ax : {car.axle_f, car.axle_r})
-      if (std::hypot(lx - ax, up - car.wheel_r) < car.wheel_r + 0.07) o.albedo = Vector3f(0.02f, 0.02f, 0.02f), o.spec = 0.f;
+      if (std::hypot(lx - ax, up - car.wheel_r) < car.wheel_r + 0.07)
+        o.albedo = Vector3f(0.02f, 0.02f, 0.02f), o.spec = 0.f;
     const double off = ob.p[3] * 0.1;
     const double seams[2] = {car.cab_fb - 0.05 + off, (car.cab_fb + car.cab_rb) / 2 + off};
     if (up > c + 0.08 && up < car.body_h - 0.02)
       for (double sx : seams) {
         o.albedo *= 1.f - 0.6f * band(lx - sx, 0.006, fp);
-        if (std::fabs(lx - (sx - 0.3)) < 0.1 && std::fabs(up - (car.body_h - 0.13)) < 0.02) o.albedo = black * 2.f;
+        if (std::fabs(lx - (sx - 0.3)) < 0.1 && std::fabs(up - (car.body_h - 0.13)) < 0.02)
+          o.albedo = black * 2.f;
       }
     if (up < c + 0.07) o.albedo = black * 1.5f;
     if (std::fabs(up - (c + 0.36)) < 0.025) o.albedo *= 0.55f;  // rubbing strip
@@ -180,7 +199,8 @@ Surface car_cabin(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a
   const Vector3d nl = to_local_dir(t.n.cast<double>(), car.ry);
   const double lx = a.x(), up = -a.y(), lz = a.z();
   Surface o;
-  o.albedo = ob.col * (0.9f + 0.2f * fbm2(static_cast<float>(lx * 3 + lz), static_cast<float>(up * 3 + lz), 0.4f, 4, fp));
+  o.albedo = ob.col * (0.9f + 0.2f * fbm2(static_cast<float>(lx * 3 + lz), static_cast<float>(up * 3 + lz),
+                                          0.4f, 4, fp));
   o.spec = 0.35f;
   o.shininess = 40.f;
   o.reflectance = 0.3f;
@@ -188,7 +208,8 @@ Surface car_cabin(const Scene& s, const Obj& ob, const Tri& t, const Vector3d& a
   if (nl.y() < -0.9) return o;  // roof
   const double yb = car.hood_h - 0.02, h = car.h;
   const double sfrac = std::clamp((up - yb) / (h - yb), 0.0, 1.0);
-  const double xf = car.cab_fb + (car.cab_ft - car.cab_fb) * sfrac, xr = car.cab_rb + (car.cab_rt - car.cab_rb) * sfrac;
+  const double xf = car.cab_fb + (car.cab_ft - car.cab_fb) * sfrac,
+               xr = car.cab_rb + (car.cab_rt - car.cab_rb) * sfrac;
   const double hw = car.cab_hw_b + (car.cab_hw_t - car.cab_hw_b) * sfrac;
   bool glass = false;
   if (std::fabs(nl.z()) > 0.5) {
@@ -213,7 +234,9 @@ Surface car_wheel(const Obj& ob, const Tri& t, const Vector3d& a, const Scene& s
   const Car& car = s.cars[static_cast<size_t>(ob.car)];
   const Vector3d nl = to_local_dir(t.n.cast<double>(), car.ry);
   Surface o;
-  o.albedo = Vector3f(0.035f, 0.035f, 0.037f) * (0.8f + 0.4f * fbm2(static_cast<float>(a.x() * 5), static_cast<float>(a.y() * 5 + a.z()), 0.2f, 3, fp));
+  o.albedo =
+      Vector3f(0.035f, 0.035f, 0.037f) *
+      (0.8f + 0.4f * fbm2(static_cast<float>(a.x() * 5), static_cast<float>(a.y() * 5 + a.z()), 0.2f, 3, fp));
   o.reflectance = 0.08f;
   if (std::fabs(nl.z()) > 0.9) {
     const double rr = std::hypot(a.x(), a.y()) / car.wheel_r;
@@ -238,8 +261,11 @@ Surface facade(const Obj& ob, const Vector3d& a, float fp) {
   if (style == 1) {  // brick
     const double row = std::floor(hgt / 0.075);
     const double bu = pmod(u + (static_cast<int>(row) % 2) * 0.125, 0.25);
-    const float mortar = std::max(1.f - band(pmod(hgt, 0.075) - 0.0375, 0.03, fp), 1.f - band(bu - 0.125, 0.115, fp));
-    const float hv = hash01(static_cast<uint64_t>(row + 10000), static_cast<uint64_t>(std::floor((u + (static_cast<int>(row) % 2) * 0.125) / 0.25) + 10000), ob.hash);
+    const float mortar =
+        std::max(1.f - band(pmod(hgt, 0.075) - 0.0375, 0.03, fp), 1.f - band(bu - 0.125, 0.115, fp));
+    const float hv = hash01(
+        static_cast<uint64_t>(row + 10000),
+        static_cast<uint64_t>(std::floor((u + (static_cast<int>(row) % 2) * 0.125) / 0.25) + 10000), ob.hash);
     wall = wall * (0.85f + 0.3f * hv);
     wall = mix(wall, Vector3f(0.6f, 0.58f, 0.55f), mortar * 0.7f);
   } else if (style == 3) {
@@ -273,8 +299,10 @@ Surface facade(const Obj& ob, const Vector3d& a, float fp) {
     win = du > 0 && du < ww && dv > 0 && dv < wh;
   }
   if (win) {
-    const float hv = hash01(static_cast<uint64_t>(col_i + 5000), static_cast<uint64_t>(floor_i + 5000), ob.hash);
-    const bool frame = du < 0.06 || du > wwid - 0.06 || dv < 0.06 || dv > whgt - 0.06 || std::fabs(du - wwid / 2) < 0.03;
+    const float hv =
+        hash01(static_cast<uint64_t>(col_i + 5000), static_cast<uint64_t>(floor_i + 5000), ob.hash);
+    const bool frame =
+        du < 0.06 || du > wwid - 0.06 || dv < 0.06 || dv > whgt - 0.06 || std::fabs(du - wwid / 2) < 0.03;
     if (frame && style != 2) {
       o.albedo = Vector3f(0.75f, 0.75f, 0.72f);
     } else {
@@ -380,7 +408,8 @@ float car_contact(const Scene& s, const Vector3d& X) {
     const double dx0 = X.x() - c.x, dz0 = X.z() - c.z;
     if (std::fabs(dx0) > c.l + 1 || std::fabs(dz0) > c.l + 1) continue;
     const Vector3d d = to_local_dir(Vector3d(dx0, 0, dz0), c.ry);
-    const double ex = std::max(0.0, std::fabs(d.x()) - c.l / 2 + 0.1), ez = std::max(0.0, std::fabs(d.z()) - c.w / 2 + 0.1);
+    const double ex = std::max(0.0, std::fabs(d.x()) - c.l / 2 + 0.1),
+                 ez = std::max(0.0, std::fabs(d.z()) - c.w / 2 + 0.1);
     const double dist = std::hypot(ex, ez);
     ao = std::min(ao, static_cast<float>(1.0 - 0.75 * std::exp(-dist / 0.22)));
   }
@@ -416,7 +445,8 @@ Vector3f shade(const Scene& s, const Tri& t, const Vector3d& X, const Vector3d& 
   }
   const float ndl = std::max(0.f, n.dot(L.sun_dir));
   const float hemi = 0.6f + 0.4f * (-n.y());
-  Vector3f col = sf.albedo.cwiseProduct(L.ambient * (hemi * ao) + L.sun * (ndl * shadow * std::min(1.f, ao * 1.3f)));
+  Vector3f col =
+      sf.albedo.cwiseProduct(L.ambient * (hemi * ao) + L.sun * (ndl * shadow * std::min(1.f, ao * 1.3f)));
   if (sf.spec > 0 && ndl > 0) {
     const Vector3f H = (L.sun_dir + V).normalized();
     col += L.sun * (sf.spec * 0.25f * std::pow(std::max(0.f, n.dot(H)), sf.shininess) * shadow);
@@ -478,17 +508,25 @@ Surface surface_at(const Scene& s, const Tri& t, const Vector3d& X, float fp, fl
   if (t.mat == Mat::Ground) return ground(s, X, fp, fp_max);
   fp = fp_max;
   // Barycentric interpolation of the material coordinates at X.
-  const Vector3d p0 = t.p[0].cast<double>(), v0 = t.p[1].cast<double>() - p0, v1 = t.p[2].cast<double>() - p0, v2 = X - p0;
+  const Vector3d p0 = t.p[0].cast<double>(), v0 = t.p[1].cast<double>() - p0, v1 = t.p[2].cast<double>() - p0,
+                 v2 = X - p0;
   const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1), d20 = v2.dot(v0), d21 = v2.dot(v1);
   const double den = d00 * d11 - d01 * d01;
-  const double b1 = den != 0 ? (d11 * d20 - d01 * d21) / den : 0, b2 = den != 0 ? (d00 * d21 - d01 * d20) / den : 0;
-  const Vector3d a = (t.a[0].cast<double>() * (1 - b1 - b2) + t.a[1].cast<double>() * b1 + t.a[2].cast<double>() * b2);
+  const double b1 = den != 0 ? (d11 * d20 - d01 * d21) / den : 0,
+               b2 = den != 0 ? (d00 * d21 - d01 * d20) / den : 0;
+  const Vector3d a =
+      (t.a[0].cast<double>() * (1 - b1 - b2) + t.a[1].cast<double>() * b1 + t.a[2].cast<double>() * b2);
   switch (t.mat) {
-    case Mat::CarBody: return car_body(s, ob, t, a, fp);
-    case Mat::CarCabin: return car_cabin(s, ob, t, a, fp);
-    case Mat::CarWheel: return car_wheel(ob, t, a, s, fp);
-    case Mat::Facade: return facade(ob, a, fp);
-    default: return generic(s, ob, t, a, fp);
+    case Mat::CarBody:
+      return car_body(s, ob, t, a, fp);
+    case Mat::CarCabin:
+      return car_cabin(s, ob, t, a, fp);
+    case Mat::CarWheel:
+      return car_wheel(ob, t, a, s, fp);
+    case Mat::Facade:
+      return facade(ob, a, fp);
+    default:
+      return generic(s, ob, t, a, fp);
   }
 }
 
@@ -507,8 +545,8 @@ RenderOutput render(const Scene& scene, const Eigen::Matrix<double, 3, 4>& P, in
     }
   out.image = cv::Mat(H, W, CV_8UC3);
   out.depth = cv::Mat(H, W, CV_32F);
-  // Exposure, a soft shoulder (extended Reinhard, white point kWhite: highlights keep their texture instead of
-  // clipping) and gamma encoding, through a table applied to the linear average of a pixel's samples.
+  // Exposure, a soft shoulder (extended Reinhard, white point kWhite: highlights keep their texture instead
+  // of clipping) and gamma encoding, through a table applied to the linear average of a pixel's samples.
   constexpr float kMaxIn = 4.f, kWhite = 2.5f, kGain = 1.45f;
   static thread_local std::vector<uint8_t> lut;
   static thread_local float lut_gamma = 0.f;
@@ -518,7 +556,8 @@ RenderOutput render(const Scene& scene, const Eigen::Matrix<double, 3, 4>& P, in
     for (int i = 0; i <= kLut; ++i) {
       const double x = kGain * kMaxIn * i / static_cast<double>(kLut);
       const double y = std::min(1.0, x * (1.0 + x / (kWhite * kWhite)) / (1.0 + x));
-      lut[static_cast<size_t>(i)] = static_cast<uint8_t>(std::lround(255.0 * std::pow(y, 1.0 / scene.light.gamma)));
+      lut[static_cast<size_t>(i)] =
+          static_cast<uint8_t>(std::lround(255.0 * std::pow(y, 1.0 / scene.light.gamma)));
     }
     lut_gamma = scene.light.gamma;
   }
@@ -553,8 +592,9 @@ RenderOutput render(const Scene& scene, const Eigen::Matrix<double, 3, 4>& P, in
       Vector3f acc(0, 0, 0);
       float depth = 0.f;
       if (same) {
-        // All samples on one triangle (or all sky): one shading sample at the pixel centre, band-limited to the
-        // pixel's footprint; the planar depth at the centre equals the harmonic mean of the samples' depths.
+        // All samples on one triangle (or all sky): one shading sample at the pixel centre, band-limited to
+        // the pixel's footprint; the planar depth at the centre equals the harmonic mean of the samples'
+        // depths.
         acc = shade_at(tis[0], x * ss + (ss - 1) / 2.0, y * ss + (ss - 1) / 2.0, f_ss / ss, depth);
       } else {
         // Geometry edge inside the pixel: shade every sample (antialiasing).
@@ -565,8 +605,10 @@ RenderOutput render(const Scene& scene, const Eigen::Matrix<double, 3, 4>& P, in
           for (int i = 0; i < ss; ++i) {
             float z = 0.f;
             acc += shade_at(tis[static_cast<size_t>(j * ss + i)], x * ss + i, y * ss + j, f_ss, z);
-            if (z <= 0 || out.object.at<int32_t>(y * ss + j, x * ss + i) != o0) valid = false;
-            else inv_z += 1.0 / z;
+            if (z <= 0 || out.object.at<int32_t>(y * ss + j, x * ss + i) != o0)
+              valid = false;
+            else
+              inv_z += 1.0 / z;
           }
         acc /= static_cast<float>(n);
         depth = valid ? static_cast<float>(n / inv_z) : 0.f;
@@ -574,7 +616,8 @@ RenderOutput render(const Scene& scene, const Eigen::Matrix<double, 3, 4>& P, in
       acc *= expo;
       auto& px = out.image.at<cv::Vec3b>(y, x);
       for (int ch = 0; ch < 3; ++ch)
-        px[2 - ch] = lut[static_cast<size_t>(std::lround(std::min(std::max(acc[ch], 0.f), kMaxIn) / kMaxIn * kLut))];
+        px[2 - ch] =
+            lut[static_cast<size_t>(std::lround(std::min(std::max(acc[ch], 0.f), kMaxIn) / kMaxIn * kLut))];
       out.depth.at<float>(y, x) = depth;
     }
   return out;

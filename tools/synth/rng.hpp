@@ -57,7 +57,8 @@ const float* noise_lattice();
 inline float noise2(float u, float v) {
   static const float* L = noise_lattice();
   const float fu = std::floor(u), fv = std::floor(v);
-  const int iu = static_cast<int>(static_cast<int64_t>(fu) & 255), iv = static_cast<int>(static_cast<int64_t>(fv) & 255);
+  const int iu = static_cast<int>(static_cast<int64_t>(fu) & 255),
+            iv = static_cast<int>(static_cast<int64_t>(fv) & 255);
   const int iu1 = (iu + 1) & 255, iv1 = (iv + 1) & 255;
   float tu = u - fu, tv = v - fv;
   tu = tu * tu * (3.f - 2.f * tu);
@@ -67,9 +68,9 @@ inline float noise2(float u, float v) {
   return ab + (cd - ab) * tv;
 }
 
-// Fractal sum of `octaves` noise layers starting at wavelength `wavelength` (same units as u, v), halving each
-// octave; layers whose wavelength is below 2*footprint (the size of a pixel on the surface) are faded out, so
-// distant surfaces do not alias. Result roughly in [0, 1], mean 0.5.
+// Fractal sum of `octaves` noise layers starting at wavelength `wavelength` (same units as u, v), halving
+// each octave; layers whose wavelength is below 2*footprint (the size of a pixel on the surface) are faded
+// out, so distant surfaces do not alias. Result roughly in [0, 1], mean 0.5.
 inline float fbm2(float u, float v, float wavelength, int octaves, float footprint) {
   float sum = 0.f, norm = 0.f, amp = 1.f, wl = wavelength;
   const float fp = footprint > 1e-6f ? footprint : 1e-6f;

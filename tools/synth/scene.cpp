@@ -11,8 +11,8 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <functional>
 
 #include "rng.hpp"
@@ -64,10 +64,12 @@ class Builder {
   int obj() const { return obj_; }
   Obj& o() { return s_.objs[static_cast<size_t>(obj_)]; }
 
-  void poly(const Pose& pose, const std::vector<Vector3d>& pts, const Vector3d& inside, Mat m, const AttrFn& attr) {
+  void poly(const Pose& pose, const std::vector<Vector3d>& pts, const Vector3d& inside, Mat m,
+            const AttrFn& attr) {
     if (pts.size() < 3) return;
     Vector3d n(0, 0, 0);
-    for (size_t i = 1; i + 1 < pts.size() && n.norm() < 1e-12; ++i) n = (pts[i] - pts[0]).cross(pts[i + 1] - pts[0]);
+    for (size_t i = 1; i + 1 < pts.size() && n.norm() < 1e-12; ++i)
+      n = (pts[i] - pts[0]).cross(pts[i + 1] - pts[0]);
     if (n.norm() < 1e-12) return;
     n.normalize();
     if (n.dot(pts[0] - inside) < 0) n = -n;
@@ -110,9 +112,10 @@ class Builder {
   }
 
   // Frustum (cylinder when r0 == r1) from `base` along unit axis `ax`, length `len`, `seg` sides.
-  void frustum(const Pose& pose, const Vector3d& base, const Vector3d& ax, double r0, double r1, double len, int seg,
-               Mat m, const AttrFn& attr) {
-    Vector3d e1 = std::fabs(ax.x()) < 0.9 ? ax.cross(Vector3d::UnitX()).normalized() : ax.cross(Vector3d::UnitY()).normalized();
+  void frustum(const Pose& pose, const Vector3d& base, const Vector3d& ax, double r0, double r1, double len,
+               int seg, Mat m, const AttrFn& attr) {
+    Vector3d e1 = std::fabs(ax.x()) < 0.9 ? ax.cross(Vector3d::UnitX()).normalized()
+                                          : ax.cross(Vector3d::UnitY()).normalized();
     Vector3d e2 = ax.cross(e1);
     const Vector3d top = base + ax * len;
     const Vector3d inside = base + ax * (len * 0.5);
@@ -137,19 +140,24 @@ class Builder {
   // Axis-aligned box in local coordinates.
   void box(const Pose& pose, const Vector3d& lo, const Vector3d& hi, Mat m, const AttrFn& attr) {
     const Vector3d inside = (lo + hi) * 0.5;
-    auto P = [&](int i) { return Vector3d(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z()); };
-    const int faces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4}, {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+    auto P = [&](int i) {
+      return Vector3d(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+    };
+    const int faces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                             {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
     for (auto& f : faces) poly(pose, {P(f[0]), P(f[1]), P(f[2]), P(f[3])}, inside, m, attr);
   }
 
   // Icosphere (one subdivision, 80 faces) with radii (rx, ry, rz) and radial jitter.
-  void blob(const Pose& pose, const Vector3d& c, const Vector3d& r, double jitter, Rng& rng, Mat m, const AttrFn& attr) {
+  void blob(const Pose& pose, const Vector3d& c, const Vector3d& r, double jitter, Rng& rng, Mat m,
+            const AttrFn& attr) {
     const double t = (1 + std::sqrt(5.0)) / 2;
-    std::vector<Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                               {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-    std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                                         {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-                                         {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    std::vector<Vector3d> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                               {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+    std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                         {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                         {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                         {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
     for (auto& x : v) x.normalize();
     std::vector<std::array<int, 3>> g;
     for (auto& tri : f) {
@@ -209,7 +217,8 @@ bool overlap(const Footprint& a, const Footprint& b, double margin) {
   const Vector2d ca(a.cx, a.cz), cb(b.cx, b.cz);
   const Vector2d ua(std::cos(a.ry), -std::sin(a.ry)), wa(std::sin(a.ry), std::cos(a.ry));
   const Vector2d ub(std::cos(b.ry), -std::sin(b.ry)), wb(std::sin(b.ry), std::cos(b.ry));
-  const double ahl = a.hl + margin / 2, ahw = a.hw + margin / 2, bhl = b.hl + margin / 2, bhw = b.hw + margin / 2;
+  const double ahl = a.hl + margin / 2, ahw = a.hw + margin / 2, bhl = b.hl + margin / 2,
+               bhw = b.hw + margin / 2;
   const Vector2d d = cb - ca;
   for (const Vector2d& ax : {ua, wa, ub, wb}) {
     const double ra = ahl * std::fabs(ua.dot(ax)) + ahw * std::fabs(wa.dot(ax));
@@ -219,12 +228,15 @@ bool overlap(const Footprint& a, const Footprint& b, double margin) {
   return true;
 }
 
-Vector3f rgb(double r, double g, double b) { return Vector3f(static_cast<float>(r), static_cast<float>(g), static_cast<float>(b)); }
+Vector3f rgb(double r, double g, double b) {
+  return Vector3f(static_cast<float>(r), static_cast<float>(g), static_cast<float>(b));
+}
 
 Vector3f car_paint(Rng& r) {
-  static const float pal[][3] = {{0.80f, 0.80f, 0.80f}, {0.55f, 0.56f, 0.58f}, {0.30f, 0.31f, 0.33f}, {0.05f, 0.05f, 0.06f},
-                                 {0.08f, 0.12f, 0.30f}, {0.50f, 0.05f, 0.05f}, {0.60f, 0.55f, 0.42f}, {0.10f, 0.25f, 0.12f},
-                                 {0.70f, 0.70f, 0.72f}, {0.20f, 0.30f, 0.55f}, {0.75f, 0.45f, 0.10f}, {0.35f, 0.12f, 0.20f}};
+  static const float pal[][3] = {{0.80f, 0.80f, 0.80f}, {0.55f, 0.56f, 0.58f}, {0.30f, 0.31f, 0.33f},
+                                 {0.05f, 0.05f, 0.06f}, {0.08f, 0.12f, 0.30f}, {0.50f, 0.05f, 0.05f},
+                                 {0.60f, 0.55f, 0.42f}, {0.10f, 0.25f, 0.12f}, {0.70f, 0.70f, 0.72f},
+                                 {0.20f, 0.30f, 0.55f}, {0.75f, 0.45f, 0.10f}, {0.35f, 0.12f, 0.20f}};
   const int i = r.integer(0, 11);
   const float v = static_cast<float>(r.uniform(0.85, 1.12));
   return Vector3f(pal[i][0], pal[i][1], pal[i][2]) * v;
@@ -232,7 +244,8 @@ Vector3f car_paint(Rng& r) {
 
 class SceneSampler {
  public:
-  SceneSampler(uint64_t seed, int frame) : rng_(mix64(seed) ^ mix64(static_cast<uint64_t>(frame) + 0x1234567ull)) {}
+  SceneSampler(uint64_t seed, int frame)
+      : rng_(mix64(seed) ^ mix64(static_cast<uint64_t>(frame) + 0x1234567ull)) {}
 
   Scene run() {
     s_.calib = kitti_calibration();
@@ -264,7 +277,8 @@ class SceneSampler {
   void sample_light() {
     Light& L = s_.light;
     const double el = rng_.uniform(0.30, 1.15), az = rng_.uniform(0, 2 * kPi);
-    L.sun_dir = Vector3d(std::cos(el) * std::sin(az), -std::sin(el), std::cos(el) * std::cos(az)).cast<float>();
+    L.sun_dir =
+        Vector3d(std::cos(el) * std::sin(az), -std::sin(el), std::cos(el) * std::cos(az)).cast<float>();
     L.clouds = static_cast<float>(rng_.uniform(0, 1));
     const double warm = rng_.uniform(-0.05, 0.1);
     const double is = (1.0 - 0.7 * L.clouds) * rng_.uniform(0.85, 1.25);
@@ -303,7 +317,8 @@ class SceneSampler {
     r.walk = rgb(w * rng_.uniform(0.95, 1.08), w, w * rng_.uniform(0.9, 1.02));
     r.verge_grass = rng_.chance(0.6);
     r.verge = r.verge_grass ? rgb(rng_.uniform(0.12, 0.22), rng_.uniform(0.2, 0.32), rng_.uniform(0.06, 0.12))
-                            : rgb(rng_.uniform(0.26, 0.34), rng_.uniform(0.25, 0.31), rng_.uniform(0.22, 0.27));  // dirt / gravel
+                            : rgb(rng_.uniform(0.26, 0.34), rng_.uniform(0.25, 0.31),
+                                  rng_.uniform(0.22, 0.27));  // dirt / gravel
   }
 
   bool in_cross(double v, double margin) const {
@@ -318,7 +333,9 @@ class SceneSampler {
       for (double z = -20; z < 400; z += step) {
         const double x1 = x + step, z1 = z + step;
         b.poly(id, {{x, y, z}, {x1, y, z}, {x1, y, z1}, {x, y, z1}}, Vector3d(x, y + 1, z), Mat::Ground,
-               [](const Vector3d& p, const Vector3d&) { return Vector3f(static_cast<float>(p.x()), static_cast<float>(p.z()), 0.f); });
+               [](const Vector3d& p, const Vector3d&) {
+                 return Vector3f(static_cast<float>(p.x()), static_cast<float>(p.z()), 0.f);
+               });
       }
     b.finish();
   }
@@ -336,12 +353,14 @@ class SceneSampler {
       const double d0 = dist + 15 * std::sin(u * 0.01), d1 = dist + 15 * std::sin((u + 20) * 0.01);
       const Vector2d p0 = world(u, d0), p1 = world(u + 20, d1);
       const double ua = u, ub = u + 20;
-      const Vector3d A(p0.x(), y, p0.y()), B(p1.x(), y, p1.y()), C(p1.x(), y - h1, p1.y()), D(p0.x(), y - hgt, p0.y());
+      const Vector3d A(p0.x(), y, p0.y()), B(p1.x(), y, p1.y()), C(p1.x(), y - h1, p1.y()),
+          D(p0.x(), y - hgt, p0.y());
       // The "inside" lies beyond the strip, so the normal faces the camera.
       const Vector3d far = (A + B) * 0.5 + Vector3d(std::sin(s_.road.yaw), 0, std::cos(s_.road.yaw)) * 10.0;
       b.poly(Pose(), {A, B, C, D}, far, Mat::Backdrop, [&](const Vector3d& p, const Vector3d&) {
         const double t = (p - A).norm() / std::max(1e-9, (B - A).norm());
-        return Vector3f(static_cast<float>(ua + (ub - ua) * std::clamp(t, 0.0, 1.0)), static_cast<float>(y - p.y()), 0.f);
+        return Vector3f(static_cast<float>(ua + (ub - ua) * std::clamp(t, 0.0, 1.0)),
+                        static_cast<float>(y - p.y()), 0.f);
       });
       hgt = h1;
     }
@@ -353,7 +372,8 @@ class SceneSampler {
     for (int side = 0; side < 2; ++side) {
       if (!rng_.chance(0.75)) continue;
       const double sgn = side == 0 ? 1.0 : -1.0;
-      const double base_setback = r.half_total(side) + r.sidewalk_w + (rng_.chance(0.5) ? rng_.uniform(0.0, 1.0) : rng_.uniform(2, 9));
+      const double base_setback = r.half_total(side) + r.sidewalk_w +
+                                  (rng_.chance(0.5) ? rng_.uniform(0.0, 1.0) : rng_.uniform(2, 9));
       double v = rng_.uniform(-15, 0);
       const int style_bias = rng_.integer(0, 3);
       while (v < 170) {
@@ -382,38 +402,40 @@ class SceneSampler {
   void add_building(double uc, double vc, double len, double depth, double height, int style) {
     Builder b(s_, Kind::Building);
     Obj& o = b.o();
-    static const float walls[][3] = {{0.62f, 0.58f, 0.50f}, {0.75f, 0.73f, 0.68f}, {0.45f, 0.45f, 0.47f}, {0.55f, 0.30f, 0.22f},
-                                     {0.70f, 0.62f, 0.42f}, {0.50f, 0.55f, 0.55f}, {0.66f, 0.50f, 0.40f}, {0.35f, 0.33f, 0.30f}};
+    static const float walls[][3] = {{0.62f, 0.58f, 0.50f}, {0.75f, 0.73f, 0.68f}, {0.45f, 0.45f, 0.47f},
+                                     {0.55f, 0.30f, 0.22f}, {0.70f, 0.62f, 0.42f}, {0.50f, 0.55f, 0.55f},
+                                     {0.66f, 0.50f, 0.40f}, {0.35f, 0.33f, 0.30f}};
     const int wi = rng_.integer(0, 7);
     o.col = Vector3f(walls[wi][0], walls[wi][1], walls[wi][2]) * static_cast<float>(rng_.uniform(0.85, 1.1));
     o.col2 = rgb(0.25, 0.25, 0.27) * static_cast<float>(rng_.uniform(0.7, 1.3));
-    o.p[0] = static_cast<float>(rng_.uniform(2.8, 3.6));   // floor height
-    o.p[1] = static_cast<float>(rng_.uniform(0.8, 1.8));   // window width
-    o.p[2] = static_cast<float>(rng_.uniform(2.2, 4.0));   // window spacing
-    o.p[3] = static_cast<float>(rng_.uniform(1.1, 1.8));   // window height
-    o.p[4] = static_cast<float>(style);                     // 0 plaster, 1 brick, 2 office glass, 3 panels
-    o.p[5] = rng_.chance(0.4) ? 1.f : 0.f;                  // shop front on the ground floor
+    o.p[0] = static_cast<float>(rng_.uniform(2.8, 3.6));  // floor height
+    o.p[1] = static_cast<float>(rng_.uniform(0.8, 1.8));  // window width
+    o.p[2] = static_cast<float>(rng_.uniform(2.2, 4.0));  // window spacing
+    o.p[3] = static_cast<float>(rng_.uniform(1.1, 1.8));  // window height
+    o.p[4] = static_cast<float>(style);                   // 0 plaster, 1 brick, 2 office glass, 3 panels
+    o.p[5] = rng_.chance(0.4) ? 1.f : 0.f;                // shop front on the ground floor
     if (o.p[2] < o.p[1] + 0.6f) o.p[2] = o.p[1] + 0.6f;
     const Vector2d c = world(uc, vc);
     Pose pose;
     pose.t = Vector3d(c.x(), s_.ground_y, c.y());
     pose.ry = road_ry();
     const double hl = len / 2, hd = depth / 2;
-    b.box(pose, Vector3d(-hl, -height, -hd), Vector3d(hl, 0, hd), Mat::Facade, [=](const Vector3d& p, const Vector3d& n) {
-      int face = 0;
-      float u = 0;
-      if (std::fabs(n.x()) > 0.5) {
-        face = n.x() > 0 ? 0 : 1;
-        u = static_cast<float>(p.z() + hd);
-      } else if (std::fabs(n.z()) > 0.5) {
-        face = n.z() > 0 ? 2 : 3;
-        u = static_cast<float>(p.x() + hl);
-      } else {
-        face = n.y() < 0 ? 4 : 5;
-        return Vector3f(static_cast<float>(p.x()), static_cast<float>(p.z()), static_cast<float>(face));
-      }
-      return Vector3f(u, static_cast<float>(-p.y()), static_cast<float>(face));
-    });
+    b.box(pose, Vector3d(-hl, -height, -hd), Vector3d(hl, 0, hd), Mat::Facade,
+          [=](const Vector3d& p, const Vector3d& n) {
+            int face = 0;
+            float u = 0;
+            if (std::fabs(n.x()) > 0.5) {
+              face = n.x() > 0 ? 0 : 1;
+              u = static_cast<float>(p.z() + hd);
+            } else if (std::fabs(n.z()) > 0.5) {
+              face = n.z() > 0 ? 2 : 3;
+              u = static_cast<float>(p.x() + hl);
+            } else {
+              face = n.y() < 0 ? 4 : 5;
+              return Vector3f(static_cast<float>(p.x()), static_cast<float>(p.z()), static_cast<float>(face));
+            }
+            return Vector3f(u, static_cast<float>(-p.y()), static_cast<float>(face));
+          });
     // Roof: retag the top face triangles.
     for (int i = o.tri_begin; i < static_cast<int>(s_.tris.size()); ++i)
       if (s_.tris[static_cast<size_t>(i)].a[0].z() == 4.f) s_.tris[static_cast<size_t>(i)].mat = Mat::Roof;
@@ -461,7 +483,8 @@ class SceneSampler {
     Pose pose;
     pose.t = Vector3d(c.x(), s_.ground_y, c.y());
     pose.ry = rng_.uniform(0, 2 * kPi);
-    b.frustum(pose, Vector3d(0, 0, 0), Vector3d(0, -1, 0), tr, tr * 0.7, trunk_h + cr * 0.5, 7, Mat::Bark, local_attr);
+    b.frustum(pose, Vector3d(0, 0, 0), Vector3d(0, -1, 0), tr, tr * 0.7, trunk_h + cr * 0.5, 7, Mat::Bark,
+              local_attr);
     const Vector3d cc(0, -(trunk_h + cr * 0.9), 0);
     b.blob(pose, cc, Vector3d(cr, cr * rng_.uniform(0.8, 1.2), cr), 0.18, rng_, Mat::Foliage, local_attr);
     b.finish();
@@ -481,7 +504,8 @@ class SceneSampler {
       const double sgn = side == 0 ? 1.0 : -1.0;
       const int type = rng_.integer(0, 6);  // 0 lamp, 1 sign, 2 bollard, 3 bin, 4 cone, 5 barrier, 6 crate
       double u = sgn * (r.half_total(side) + rng_.uniform(0.3, std::max(0.4, r.sidewalk_w - 0.3)));
-      if ((type == 4 || type == 5) && rng_.chance(0.6)) u = sgn * (r.half_total(side) - rng_.uniform(0.4, 1.2));
+      if ((type == 4 || type == 5) && rng_.chance(0.6))
+        u = sgn * (r.half_total(side) - rng_.uniform(0.4, 1.2));
       const double v = rng_.uniform(3, 75);
       const Vector2d c = world(u, v);
       Footprint fp{c.x(), c.y(), 0.35, 0.35, road_ry()};
@@ -508,9 +532,10 @@ class SceneSampler {
         o.col = rgb(0.35, 0.37, 0.38);
         b.frustum(pose, Vector3d(0, 0, 0), up, 0.09, 0.06, h, 8, Mat::Metal, local_attr);
         const double side = (c.x() > 0 ? -1.0 : 1.0);
-        b.box(pose, Vector3d(-0.05, -h - 0.08, std::min(0.0, side * 1.4)), Vector3d(0.05, -h + 0.02, std::max(0.0, side * 1.4)),
-              Mat::Metal, local_attr);
-        b.box(pose, Vector3d(-0.15, -h - 0.12, side * 1.4 - 0.3), Vector3d(0.15, -h + 0.05, side * 1.4 + 0.3), Mat::Plastic, local_attr);
+        b.box(pose, Vector3d(-0.05, -h - 0.08, std::min(0.0, side * 1.4)),
+              Vector3d(0.05, -h + 0.02, std::max(0.0, side * 1.4)), Mat::Metal, local_attr);
+        b.box(pose, Vector3d(-0.15, -h - 0.12, side * 1.4 - 0.3), Vector3d(0.15, -h + 0.05, side * 1.4 + 0.3),
+              Mat::Plastic, local_attr);
         break;
       }
       case 1: {  // traffic sign: pole and plate facing the road
@@ -525,7 +550,8 @@ class SceneSampler {
       case 2:  // bollard
         o.col = rgb(0.55, 0.55, 0.5);
         o.col2 = rgb(0.7, 0.1, 0.05);
-        b.frustum(pose, Vector3d(0, 0, 0), up, 0.1, 0.09, rng_.uniform(0.7, 1.1), 8, Mat::Plastic, local_attr);
+        b.frustum(pose, Vector3d(0, 0, 0), up, 0.1, 0.09, rng_.uniform(0.7, 1.1), 8, Mat::Plastic,
+                  local_attr);
         break;
       case 3: {  // wheelie bin
         o.col = rng_.chance(0.5) ? rgb(0.1, 0.3, 0.12) : rgb(0.2, 0.2, 0.22);
@@ -537,7 +563,8 @@ class SceneSampler {
       case 4:  // traffic cone
         o.col = rgb(0.85, 0.3, 0.03);
         o.col2 = rgb(0.9, 0.9, 0.9);
-        b.frustum(pose, Vector3d(0, 0, 0), up, 0.17, 0.03, rng_.uniform(0.5, 0.8), 10, Mat::Plastic, local_attr);
+        b.frustum(pose, Vector3d(0, 0, 0), up, 0.17, 0.03, rng_.uniform(0.5, 0.8), 10, Mat::Plastic,
+                  local_attr);
         o.p[1] = 1;  // striped
         break;
       case 5: {  // construction barrier
@@ -553,7 +580,8 @@ class SceneSampler {
         const double s = rng_.uniform(0.4, 0.9);
         o.col = rng_.chance(0.5) ? rgb(0.45, 0.35, 0.2) : rgb(0.5, 0.52, 0.5);
         o.col2 = o.col * 0.5f;
-        b.box(pose, Vector3d(-s / 2, -rng_.uniform(0.6, 1.4), -s / 2), Vector3d(s / 2, 0, s / 2), Mat::Plastic, local_attr);
+        b.box(pose, Vector3d(-s / 2, -rng_.uniform(0.6, 1.4), -s / 2), Vector3d(s / 2, 0, s / 2),
+              Mat::Plastic, local_attr);
         break;
       }
     }
@@ -574,7 +602,8 @@ class SceneSampler {
   void add_cars() {
     const Road& r = s_.road;
     int target = 0;
-    if (!rng_.chance(0.04)) target = static_cast<int>(std::lround(std::clamp(rng_.normal(6.5, 3.5), 1.0, 15.0)));
+    if (!rng_.chance(0.04))
+      target = static_cast<int>(std::lround(std::clamp(rng_.normal(6.5, 3.5), 1.0, 15.0)));
     const int lanes_opp = (r.two_way && r.lanes > 1) ? r.lanes / 2 : 0;
     for (int attempt = 0; attempt < target * 30 && static_cast<int>(s_.cars.size()) < target; ++attempt) {
       double u = 0, v = 0, rel = 0;  // rel: heading relative to the road direction
@@ -646,8 +675,11 @@ class SceneSampler {
     const double l = car.l, h = car.h, w = car.w, L = l / 2;
     const double sc = l / 3.88;
     car.clearance = car.shape >= 3 ? rng_.uniform(0.19, 0.25) : rng_.uniform(0.13, 0.2);
-    car.wheel_r = std::clamp(car.shape >= 3 ? rng_.uniform(0.34, 0.38) : rng_.uniform(0.29, 0.33), car.clearance * 0.7, h * 0.3);
-    double cab_frac = car.shape == 4 ? rng_.uniform(0.42, 0.5) : car.shape == 3 ? rng_.uniform(0.33, 0.38) : rng_.uniform(0.34, 0.40);
+    car.wheel_r = std::clamp(car.shape >= 3 ? rng_.uniform(0.34, 0.38) : rng_.uniform(0.29, 0.33),
+                             car.clearance * 0.7, h * 0.3);
+    double cab_frac = car.shape == 4   ? rng_.uniform(0.42, 0.5)
+                      : car.shape == 3 ? rng_.uniform(0.33, 0.38)
+                                       : rng_.uniform(0.34, 0.40);
     const double ch = h * cab_frac;
     car.body_h = h - ch;
     car.axle_f = L - rng_.uniform(0.72, 0.92) * sc;
@@ -692,10 +724,11 @@ class SceneSampler {
     o.car = static_cast<int>(s_.cars.size());
     o.col = car_paint(rng_);
     o.col2 = rng_.chance(0.5) ? rgb(0.04, 0.04, 0.045) : o.col * 0.55f;
-    o.p[0] = static_cast<float>(rng_.uniform() < 0.6 ? 0 : rng_.integer(1, 3));  // pattern: plain, two-tone, stripe, dirty
-    o.p[1] = rng_.chance(0.15) ? 1.f : 0.f;                                          // black roof
-    o.p[2] = static_cast<float>(rng_.integer(4, 7));                                  // rim spokes
-    o.p[3] = static_cast<float>(rng_.uniform(-0.25, 0.25));                           // door seam offset
+    o.p[0] = static_cast<float>(
+        rng_.uniform() < 0.6 ? 0 : rng_.integer(1, 3));      // pattern: plain, two-tone, stripe, dirty
+    o.p[1] = rng_.chance(0.15) ? 1.f : 0.f;                  // black roof
+    o.p[2] = static_cast<float>(rng_.integer(4, 7));         // rim spokes
+    o.p[3] = static_cast<float>(rng_.uniform(-0.25, 0.25));  // door seam offset
     car.obj = b.obj();
     Pose pose;
     pose.t = Vector3d(car.x, car.y, car.z);
@@ -704,12 +737,14 @@ class SceneSampler {
     car.hood_h = hf;
     const double nose = std::max(c + 0.22, hf - rng_.uniform(0.1, 0.2));
     const double tail = std::max(c + 0.22, hb - rng_.uniform(0.06, 0.14));
-    const std::vector<Vector2d> body = {{-L + 0.1, -c}, {L - 0.12, -c}, {L, -c - 0.16}, {L, -nose}, {L - rng_.uniform(0.15, 0.35), -hf},
-                                        {-L + 0.2, -hb}, {-L, -tail}, {-L, -c - 0.16}};
+    const std::vector<Vector2d> body = {
+        {-L + 0.1, -c},  {L - 0.12, -c}, {L, -c - 0.16}, {L, -nose}, {L - rng_.uniform(0.15, 0.35), -hf},
+        {-L + 0.2, -hb}, {-L, -tail},    {-L, -c - 0.16}};
     const double taper = 0.05;
     b.profile_solid(pose, body, w / 2 + taper * c / (hb - c), taper / (hb - c), Mat::CarBody, local_attr);
     const double yb = -(hf - 0.02);  // sunk into the body top, which slopes from hf (front) to hb
-    const std::vector<Vector2d> cab = {{car.cab_rb, yb}, {car.cab_fb, yb}, {car.cab_ft, -h}, {car.cab_rt, -h}};
+    const std::vector<Vector2d> cab = {
+        {car.cab_rb, yb}, {car.cab_fb, yb}, {car.cab_ft, -h}, {car.cab_rt, -h}};
     const double slope = (car.cab_hw_t - car.cab_hw_b) / (-h - yb);
     b.profile_solid(pose, cab, car.cab_hw_b - slope * yb, slope, Mat::CarCabin, local_attr);
     const double wz = w / 2 - 0.03, ww = 0.21;
@@ -752,12 +787,12 @@ kitti::Calib kitti_calibration() {
   c.P[1] << f, 0, cx, -3.875744e+02, 0, f, cy, 0, 0, 0, 1, 0;
   c.P[2] << f, 0, cx, 4.485728e+01, 0, f, cy, 2.163791e-01, 0, 0, 1, 2.745884e-03;
   c.P[3] << f, 0, cx, -3.395242e+02, 0, f, cy, 2.199936e+00, 0, 0, 1, 2.729905e-03;
-  c.R0_rect << 9.999239e-01, 9.837760e-03, -7.445048e-03, -9.869795e-03, 9.999421e-01, -4.278459e-03, 7.402527e-03,
-      4.351614e-03, 9.999631e-01;
-  c.Tr_velo_to_cam << 7.533745e-03, -9.999714e-01, -6.166020e-04, -4.069766e-03, 1.480249e-02, 7.280733e-04, -9.998902e-01,
-      -7.631618e-02, 9.998621e-01, 7.523790e-03, 1.480755e-02, -2.717806e-01;
-  c.Tr_imu_to_velo << 9.999976e-01, 7.553071e-04, -2.035826e-03, -8.086759e-01, -7.854027e-04, 9.998898e-01, -1.482298e-02,
-      3.195559e-01, 2.024406e-03, 1.482454e-02, 9.998881e-01, -7.997231e-01;
+  c.R0_rect << 9.999239e-01, 9.837760e-03, -7.445048e-03, -9.869795e-03, 9.999421e-01, -4.278459e-03,
+      7.402527e-03, 4.351614e-03, 9.999631e-01;
+  c.Tr_velo_to_cam << 7.533745e-03, -9.999714e-01, -6.166020e-04, -4.069766e-03, 1.480249e-02, 7.280733e-04,
+      -9.998902e-01, -7.631618e-02, 9.998621e-01, 7.523790e-03, 1.480755e-02, -2.717806e-01;
+  c.Tr_imu_to_velo << 9.999976e-01, 7.553071e-04, -2.035826e-03, -8.086759e-01, -7.854027e-04, 9.998898e-01,
+      -1.482298e-02, 3.195559e-01, 2.024406e-03, 1.482454e-02, 9.998881e-01, -7.997231e-01;
   c.has_velo = true;
   c.has_imu = true;
   return c;
@@ -771,7 +806,8 @@ std::vector<Vector3d> box_corners(double h, double w, double l, double x, double
   const double zs[8] = {w / 2, -w / 2, -w / 2, w / 2, w / 2, -w / 2, -w / 2, w / 2};
   const double c = std::cos(ry), s = std::sin(ry);
   std::vector<Vector3d> out;
-  for (int i = 0; i < 8; ++i) out.emplace_back(x + c * xs[i] + s * zs[i], y + ys[i], z - s * xs[i] + c * zs[i]);
+  for (int i = 0; i < 8; ++i)
+    out.emplace_back(x + c * xs[i] + s * zs[i], y + ys[i], z - s * xs[i] + c * zs[i]);
   return out;
 }
 
