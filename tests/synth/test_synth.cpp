@@ -467,6 +467,12 @@ TEST(SynthCli, DatasetLayoutParsesAndFramesDoNotDependOnCountOrJobs) {
   EXPECT_EQ(rc, 1);
   EXPECT_NE(msg.find("--force"), std::string::npos) << msg;
   EXPECT_EQ(run(exe + " --out " + A.string() + " --frames 1 --aa 1 --quiet --force"), 0);
+  // --no-lidar leaves velodyne/ out.
+  const fs::path C = temp_dir("c");
+  ASSERT_EQ(run(exe + " --out " + C.string() + " --frames 1 --aa 1 --no-lidar --quiet"), 0);
+  EXPECT_TRUE(fs::exists(C / "training" / "image_2" / "000000.png"));
+  EXPECT_FALSE(fs::exists(C / "training" / "velodyne"));
+  fs::remove_all(C);
   // The picture command writes a PNG of the frame's size.
   const fs::path pic = A / "pic.png";
   ASSERT_EQ(run(exe + " draw --data " + (A / "training").string() + " --frame 1 --out " + pic.string() +

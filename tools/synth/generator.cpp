@@ -157,7 +157,10 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
   std::stable_sort(cars.begin(), cars.end(), [](const auto& a, const auto& b) { return a.z < b.z; });
   f.labels = cars;
   f.labels.insert(f.labels.end(), dontcare.begin(), dontcare.end());
-  if (opt.lidar) f.velo = cast_lidar(s);
+  if (opt.lidar) {
+    f.velo = cast_lidar(s);
+    f.has_lidar = true;
+  }
   return f;
 }
 
@@ -168,7 +171,7 @@ void write_frame(const std::string& training_dir, int frame, const Frame& f, int
   if (!f.right.image.empty()) write_png(root / "image_3" / (id + ".png"), f.right.image, png_level);
   kitti::write_calib_file((root / "calib" / (id + ".txt")).string(), f.scene.calib);
   kitti::write_label_file((root / "label_2" / (id + ".txt")).string(), f.labels);
-  if (!f.velo.empty() || fs::exists(root / "velodyne"))
+  if (f.has_lidar)
     write_file_atomically(root / "velodyne" / (id + ".bin"), f.velo.data(), f.velo.size() * sizeof(float));
 }
 

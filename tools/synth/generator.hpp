@@ -38,6 +38,7 @@ struct Frame {
   std::vector<kitti::Object> labels;
   std::vector<CarVisibility> vis;
   std::vector<float> velo;  // x y z r
+  bool has_lidar = false;   // velo was cast (it may be empty: nothing in range)
 };
 
 // Occlusion level from the visible fraction of the in-image part: 0 (>= 95 %), 1 (>= 60 %), 2 (>= 20 %), 3.
