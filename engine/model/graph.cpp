@@ -92,7 +92,6 @@ void Graph::build(vk::Recorder& rec) {
   if (built_) throw Error("Graph::build called twice");
   built_ = true;
   const int end = static_cast<int>(steps_.size());
-  // Greedy placement, largest first: the lowest offset that overlaps no placed value alive at the same time.
   std::vector<size_t> order;
   for (size_t i = 0; i < values_.size(); ++i) {
     auto& v = values_[i];
@@ -101,27 +100,43 @@ void Graph::build(vk::Recorder& rec) {
     if (v.pinned) v.last = end;
     order.push_back(i);
   }
-  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+  // Greedy placement: each value at the lowest offset that overlaps no placed value alive at the same time.
+  // Two orders (largest first; by first use, larger first on ties); the smaller arena wins.
+  auto place = [&](const std::vector<size_t>& ord, std::vector<uint64_t>& offset) {
+    uint64_t total = 0;
+    std::vector<size_t> placed;
+    for (size_t i : ord) {
+      const auto& v = values_[i];
+      std::vector<std::pair<uint64_t, uint64_t>> busy;
+      for (size_t j : placed) {
+        const auto& u = values_[j];
+        if (u.first <= v.last && v.first <= u.last) busy.push_back({offset[j], offset[j] + u.bytes});
+      }
+      std::sort(busy.begin(), busy.end());
+      uint64_t off = 0;
+      for (const auto& [b, e] : busy) {
+        if (off + v.bytes <= b) break;
+        off = std::max(off, e);
+      }
+      offset[i] = off;
+      total = std::max(total, off + v.bytes);
+      placed.push_back(i);
+    }
+    return total;
+  };
+  std::vector<size_t> by_size = order, by_time = order;
+  std::sort(by_size.begin(), by_size.end(), [&](size_t a, size_t b) {
     return values_[a].bytes != values_[b].bytes ? values_[a].bytes > values_[b].bytes : a < b;
   });
-  std::vector<size_t> placed;
-  for (size_t i : order) {
-    auto& v = values_[i];
-    std::vector<std::pair<uint64_t, uint64_t>> busy;
-    for (size_t j : placed) {
-      const auto& u = values_[j];
-      if (u.first <= v.last && v.first <= u.last) busy.push_back({u.offset, u.offset + u.bytes});
-    }
-    std::sort(busy.begin(), busy.end());
-    uint64_t off = 0;
-    for (const auto& [b, e] : busy) {
-      if (off + v.bytes <= b) break;
-      off = std::max(off, e);
-    }
-    v.offset = off;
-    arena_bytes_ = std::max(arena_bytes_, off + v.bytes);
-    placed.push_back(i);
-  }
+  std::sort(by_time.begin(), by_time.end(), [&](size_t a, size_t b) {
+    const auto &x = values_[a], &y = values_[b];
+    return x.first != y.first ? x.first < y.first : (x.bytes != y.bytes ? x.bytes > y.bytes : a < b);
+  });
+  std::vector<uint64_t> off_size(values_.size(), 0), off_time(values_.size(), 0);
+  const uint64_t a_size = place(by_size, off_size), a_time = place(by_time, off_time);
+  const auto& chosen = a_size <= a_time ? off_size : off_time;
+  arena_bytes_ = std::min(a_size, a_time);
+  for (size_t i : order) values_[i].offset = chosen[i];
   if (arena_bytes_ > 0) {
     arena_ = ctx_.pools().allocate(vk::PoolKind::kActivations, arena_bytes_, "activation arena");
     rec.keep(arena_);

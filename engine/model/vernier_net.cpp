@@ -83,13 +83,18 @@ struct Builder {
         c->record_packed(r, g.t(pk.value), pk.layout, pk.in_shape, g.t(out), fused_res ? &g.t(residual) : nullptr);
       });
     } else {
-      const Id scratch = g.value(c->scratch_shape(ishape), label + ".packed_input");  // lives for this step only
+      // Two steps, so that the inputs can die once re-laid and the output need not coexist with them.
+      const Id scratch = g.value(c->scratch_shape(ishape), label + ".packed_input");
       std::vector<Id> reads{in};
       if (in2 >= 0) reads.push_back(in2);
-      if (fused_res) reads.push_back(residual);
-      g.step(reads, {out, scratch}, [this, c, in, in2, out, fused_res, residual, scratch](vk::Recorder& r) {
-        c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr,
-                  &g.t(scratch));
+      g.step(reads, {scratch}, [this, c, in, in2, scratch](vk::Recorder& r) {
+        c->pack(r, g.t(in), in2 >= 0 ? &g.t(in2) : nullptr, g.t(scratch));
+      });
+      std::vector<Id> reads2{scratch};
+      if (fused_res) reads2.push_back(residual);
+      const ops::PackedLayout L = c->packed_layout(ishape);
+      g.step(reads2, {out}, [this, c, L, ishape, out, fused_res, residual, scratch](vk::Recorder& r) {
+        c->record_packed(r, g.t(scratch), L, ishape, g.t(out), fused_res ? &g.t(residual) : nullptr);
       });
     }
     if (norm != Norm::kGroup) return out;

@@ -241,6 +241,21 @@ int64_t Conv::samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_
 
 void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual,
                   const vk::Tensor* in2, const vk::Tensor* scratch) const {
+  if (in.rank() != p_.dims + 2) throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()));
+  vk::Shape full = in.shape();
+  full[1] = in.dim(1) + (in2 ? in2->dim(1) : 0);
+  vk::Tensor packed;
+  if (scratch) {
+    packed = *scratch;
+  } else {
+    packed = vk::Tensor::create(ctx_, scratch_shape(full), name_ + ".packed_input");
+    rec.keep(packed.allocation());
+  }
+  pack(rec, in, in2, packed);
+  record_packed(rec, packed, packed_layout(full), full, out, residual);
+}
+
+void Conv::pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed) const {
   const int rank = p_.dims + 2;
   if (in.rank() != rank) throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()));
   const int64_t N = in.dim(0);
@@ -255,19 +270,12 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
   vk::Shape full = in.shape();
   full[1] = p_.cin;
   const PackedLayout L = packed_layout(full);
-  vk::Tensor packed;
-  if (scratch) {
-    expect_shape(*scratch, L.shape(N), name_ + " scratch");
-    packed = *scratch;
-  } else {
-    packed = vk::Tensor::create(ctx_, L.shape(N), name_ + ".packed_input");
-    rec.keep(packed.allocation());
-  }
+  expect_shape(packed, L.shape(N), name_ + " packed input");
   const auto ei = spatial_extent(full, p_.dims);
   const int64_t in_n = in.numel() / N, in2_n = in2 ? in2->numel() / N : 0;
   const int64_t per = aligned_samples(samples_per_dispatch(std::max(in_n, in2_n), 1, L.texels_per_n()), N,
                                       {in_n, in2 ? in2_n : 4}, name_);
-  const auto& pack = ctx_.pipelines().get({"conv_pack",
+  const auto& pipe = ctx_.pipelines().get({"conv_pack",
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
                                            sizeof(PackPush), {}, 0});
@@ -280,11 +288,10 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
     const vk::Region a = in.region(n0 * in_n, cnt * in_n);
     const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
     const int64_t tpn = static_cast<int64_t>(L.texels_per_n()) * 4;
-    rec.dispatch(pack, {read_texels(a), read_texels(b), write_texels(packed.region(n0 * tpn, cnt * tpn),
+    rec.dispatch(pipe, {read_texels(a), read_texels(b), write_texels(packed.region(n0 * tpn, cnt * tpn),
                                                                      VK_FORMAT_R32G32B32A32_SFLOAT)},
                  &pp, sizeof pp, groups(hw, 64), L.ext[0], static_cast<uint32_t>(cnt * L.c4), name_ + ".pack");
   }
-  record_packed(rec, packed, L, full, out, residual);
 }
 
 void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,

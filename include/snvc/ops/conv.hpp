@@ -68,6 +68,9 @@ class Conv {
               const vk::Tensor* in2 = nullptr, const vk::Tensor* scratch = nullptr) const;
   // The shape of the re-laid input for an input of shape `in` (channels of in ++ in2 counted as cin).
   vk::Shape scratch_shape(const vk::Shape& in) const;
+  // Re-lays `in` (++ `in2`) into `packed` (shape scratch_shape of the concatenated input): the first half of
+  // record(); record_packed() is the second.
+  void pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed) const;
   // This conv's own re-layout of an input of shape `in`.
   PackedLayout packed_layout(const vk::Shape& in) const;
   // The convolution of an input of shape `in_shape` already re-laid into `packed` with `layout` (which must cover
