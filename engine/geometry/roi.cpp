@@ -1,0 +1,174 @@
+#include "snvc/geometry/roi.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+
+#include "snvc/error.hpp"
+
+namespace snvc::geometry {
+
+Eigen::Vector3d roi_centre(const Box3d& b) { return {b.x, b.y - b.h / 2, b.z}; }
+
+Eigen::Matrix3d roi_basis(double ry) {
+  const double s = std::sin(ry), c = std::cos(ry);
+  Eigen::Matrix3d B;
+  B << -s, 0, c,  //
+      0, 1, 0,    //
+      -c, 0, -s;
+  return B;
+}
+
+std::array<Eigen::Vector3d, 9> box_points(const Box3d& b) {
+  // Object frame: x along the length, y down from the bottom centre, z along the width (§4.3 table).
+  const double l2 = b.l / 2, w2 = b.w / 2;
+  const double xo[9] = {0, l2, l2, l2, l2, -l2, -l2, -l2, -l2};
+  const double yo[9] = {-b.h / 2, -b.h, 0, -b.h, 0, -b.h, 0, -b.h, 0};
+  const double zo[9] = {0, w2, w2, -w2, -w2, w2, w2, -w2, -w2};
+  const double s = std::sin(b.ry), c = std::cos(b.ry);
+  std::array<Eigen::Vector3d, 9> out;
+  for (int p = 0; p < 9; ++p)
+    out[p] = Eigen::Vector3d(c * xo[p] + s * zo[p] + b.x, yo[p] + b.y, -s * xo[p] + c * zo[p] + b.z);
+  return out;
+}
+
+Box3d crop_cuboid(const Box3d& b, const model::Config& cfg) {
+  const Eigen::Vector3d c = roi_centre(b);
+  Box3d q;
+  q.h = cfg.grid_range[0], q.w = cfg.grid_range[1], q.l = cfg.grid_range[2];
+  q.x = c.x(), q.y = c.y() + q.h / 2, q.z = c.z(), q.ry = b.ry;
+  return q;
+}
+
+double linspace_at(double lo, double hi, int n, int i) {
+  if (n == 1) return lo;
+  if (i == n - 1) return hi;
+  return lo + i * ((hi - lo) / (n - 1));
+}
+
+Eigen::Vector3d grid_point(const Box3d& b, const model::Config& cfg, int i, int j, int k) {
+  const Eigen::Matrix3d B = roi_basis(b.ry);
+  const double xj = linspace_at(cfg.x_range[0], cfg.x_range[1], cfg.grid[1], j);
+  const double yi = linspace_at(cfg.y_range[0], cfg.y_range[1], cfg.grid[0], i);
+  const double zk = linspace_at(cfg.z_range[0], cfg.z_range[1], cfg.grid[2], k);
+  return roi_centre(b) + B * Eigen::Vector3d(xj, yi, zk);
+}
+
+Projected project(const Mat34& P, const Eigen::Vector3d& X) {
+  const Eigen::Vector3d h = P.leftCols<3>() * X + P.col(3);
+  return {Eigen::Vector2d(h.x() / h.z(), h.y() / h.z()), h.z()};
+}
+
+cv::Mat CropAffine::matrix() const {
+  cv::Mat m(2, 3, CV_64F);
+  m.at<double>(0, 0) = a, m.at<double>(0, 1) = 0, m.at<double>(0, 2) = tx;
+  m.at<double>(1, 0) = 0, m.at<double>(1, 1) = a, m.at<double>(1, 2) = ty;
+  return m;
+}
+
+CropAffine crop_affine(const std::vector<Eigen::Vector2d>& uv, int out_w, int out_h, double enlarge) {
+  double u0 = std::numeric_limits<double>::infinity(), v0 = u0, u1 = -u0, v1 = -u0;
+  for (const auto& p : uv) {
+    u0 = std::min(u0, p.x()), u1 = std::max(u1, p.x());
+    v0 = std::min(v0, p.y()), v1 = std::max(v1, p.y());
+  }
+  const double cu = (u0 + u1) / 2, cv = (v0 + v1) / 2;
+  double sw = enlarge * (u1 - u0), sh = enlarge * (v1 - v0);
+  const double r = static_cast<double>(out_h) / out_w;
+  if (sh / sw > r) {
+    sw = sh / r;
+  } else {
+    sh = sw * r;
+  }
+  if (!(sw > 0) || !std::isfinite(sw)) throw Error("crop affine: the projected points have no extent");
+  CropAffine m;
+  m.a = out_w / sw;
+  m.tx = out_w / 2.0 - m.a * cu;
+  m.ty = out_h / 2.0 - m.a * cv;
+  return m;
+}
+
+ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34& P) {
+  ViewGeometry g;
+  const auto pts = box_points(crop_cuboid(b, cfg));
+  std::vector<Eigen::Vector2d> uv(9);
+  g.min_depth = std::numeric_limits<double>::infinity();
+  for (int p = 0; p < 9; ++p) {
+    g.cuboid[p] = project(P, pts[p]);
+    uv[p] = g.cuboid[p].uv;
+    g.min_depth = std::min(g.min_depth, g.cuboid[p].depth);
+  }
+  g.bbox = {uv[0].x(), uv[0].y(), uv[0].x(), uv[0].y()};
+  for (const auto& p : uv) {
+    g.bbox[0] = std::min(g.bbox[0], p.x()), g.bbox[1] = std::min(g.bbox[1], p.y());
+    g.bbox[2] = std::max(g.bbox[2], p.x()), g.bbox[3] = std::max(g.bbox[3], p.y());
+  }
+  if (g.min_depth >= kMinDepth) g.affine = crop_affine(uv, cfg.crop, cfg.crop);
+  return g;
+}
+
+ViewStatus check_view(const ViewGeometry& g, int image_width, int image_height) {
+  if (!(g.min_depth >= kMinDepth)) return ViewStatus::kBehindCamera;
+  const bool overlap = g.bbox[2] >= 0 && g.bbox[0] < image_width && g.bbox[3] >= 0 && g.bbox[1] < image_height;
+  return overlap ? ViewStatus::kOk : ViewStatus::kOutsideImage;
+}
+
+const char* view_status_name(ViewStatus s) {
+  switch (s) {
+    case ViewStatus::kOk:
+      return "ok";
+    case ViewStatus::kBehindCamera:
+      return "behind the camera";
+    case ViewStatus::kOutsideImage:
+      return "outside the image";
+  }
+  return "?";
+}
+
+void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, const CropAffine& M, float* out) {
+  const int nh = cfg.grid[0], nw = cfg.grid[1], nl = cfg.grid[2];
+  const Eigen::Matrix3d B = roi_basis(b.ry);
+  const Eigen::Vector3d c = roi_centre(b);
+  const Eigen::Matrix3d PB = P.leftCols<3>() * B;
+  const Eigen::Vector3d Pc = P.leftCols<3>() * c + P.col(3);
+  std::vector<double> xs(nw), ys(nh), zs(nl);
+  for (int j = 0; j < nw; ++j) xs[j] = linspace_at(cfg.x_range[0], cfg.x_range[1], nw, j);
+  for (int i = 0; i < nh; ++i) ys[i] = linspace_at(cfg.y_range[0], cfg.y_range[1], nh, i);
+  for (int k = 0; k < nl; ++k) zs[k] = linspace_at(cfg.z_range[0], cfg.z_range[1], nl, k);
+  const double S = cfg.crop;
+  size_t p = 0;
+  for (int i = 0; i < nh; ++i) {
+    for (int j = 0; j < nw; ++j) {
+      const Eigen::Vector3d base = Pc + PB.col(0) * xs[j] + PB.col(1) * ys[i];
+      for (int k = 0; k < nl; ++k, ++p) {
+        const Eigen::Vector3d h = base + PB.col(2) * zs[k];
+        const double xc = M.a * (h.x() / h.z()) + M.tx, yc = M.a * (h.y() / h.z()) + M.ty;
+        out[2 * p] = static_cast<float>(xc / S * 2 - 1);
+        out[2 * p + 1] = static_cast<float>(yc / S * 2 - 1);
+      }
+    }
+  }
+}
+
+cv::Mat crop_image(const cv::Mat& rgb, const CropAffine& M, int size) {
+  cv::Mat out;
+  cv::warpAffine(rgb, out, M.matrix(), cv::Size(size, size), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
+  return out;
+}
+
+void normalise_crop(const cv::Mat& crop_rgb, const model::Config& cfg, float* out) {
+  const int S = crop_rgb.rows, W = crop_rgb.cols;
+  const size_t plane = static_cast<size_t>(S) * W;
+  float mean[3], sd[3];
+  for (int c = 0; c < 3; ++c) mean[c] = static_cast<float>(cfg.img_mean[c]), sd[c] = static_cast<float>(cfg.img_std[c]);
+  for (int y = 0; y < S; ++y) {
+    const uint8_t* row = crop_rgb.ptr<uint8_t>(y);
+    for (int x = 0; x < W; ++x) {
+      for (int c = 0; c < 3; ++c)
+        out[c * plane + static_cast<size_t>(y) * W + x] = (row[3 * x + c] / 255.0f - mean[c]) / sd[c];
+    }
+  }
+}
+
+}  // namespace snvc::geometry
