@@ -24,7 +24,8 @@ namespace fs = std::filesystem;
 
 namespace snvc::refine {
 
-std::string refined_line(const std::vector<std::string>& tokens, double alpha, double x, double z, double ry) {
+std::string refined_line(const std::vector<std::string>& tokens, double alpha, double x, double z, double ry,
+                         bool new_ry) {
   auto f6 = [](double v) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.6f", v);
@@ -36,7 +37,7 @@ std::string refined_line(const std::vector<std::string>& tokens, double alpha, d
     if (i == 3) s += f6(alpha);
     else if (i == 11) s += f6(x);
     else if (i == 13) s += f6(z);
-    else if (i == 14) s += f6(ry);
+    else if (i == 14 && new_ry) s += f6(ry);
     else s += tokens[i];
   }
   return s;
@@ -249,7 +250,9 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
       Line& ln = f.lines[sl.line];
       const auto r = refine_box(sl.box, cfg, ncf.data() + s * map_n, coords.data() + s * 18, opt.parts);
       if (r.kept) {
-        ln.out = refined_line(ln.tokens, alpha_of(r.x, r.z, r.ry), r.x, r.z, r.ry);
+        // --parts center keeps ry: its token stays as it was (alpha from the input's ry).
+        const bool all = opt.parts == PartsMode::kAll;
+        ln.out = refined_line(ln.tokens, alpha_of(r.x, r.z, all ? r.ry : sl.box.ry), r.x, r.z, r.ry, all);
         ++sum.refined;
       } else {
         ++sum.filtered;

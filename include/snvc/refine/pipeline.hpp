@@ -57,7 +57,9 @@ using WarnFn = std::function<void(const std::string&)>;
 // Throws snvc::Error (InputError naming file and line for malformed input) on any failure.
 Summary run(const Options& opt, const ProgressFn& progress = {}, const WarnFn& warn = {});
 
-// Output line of a refined proposal: the input's tokens with alpha (3), x (11), z (13), ry (14) replaced ("%.6f").
-std::string refined_line(const std::vector<std::string>& tokens, double alpha, double x, double z, double ry);
+// Output line of a refined proposal: the input's tokens with alpha (3), x (11), z (13) and, when `new_ry`, ry (14)
+// replaced ("%.6f"); the other tokens are copied as they are.
+std::string refined_line(const std::vector<std::string>& tokens, double alpha, double x, double z, double ry,
+                         bool new_ry = true);
 
 }  // namespace snvc::refine
