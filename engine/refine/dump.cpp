@@ -66,7 +66,7 @@ void draw_view(const std::string& path, const DumpInput& d, int v) {
 void draw_parts(const std::string& path, const DumpInput& d) {
   const int nl = d.cfg.grid[2], nw = d.cfg.grid[1];
   const int t = std::max(1, (192 + nl - 1) / nl);
-  const int tw = nw * t, th = nl * t, gap = 4, head = 18;
+  const int tw = nw * t, th = nl * t, gap = 4, head = 30;
   cv::Mat canvas(3 * (th + head + gap) + gap, 3 * (tw + gap) + gap, CV_8UC3, cv::Scalar(40, 40, 40));
   for (int p = 0; p < 9; ++p) {
     cv::Mat m(nl, nw, CV_32F, const_cast<float*>(d.ncf + static_cast<size_t>(p) * nl * nw));
@@ -85,10 +85,12 @@ void draw_parts(const std::string& path, const DumpInput& d) {
              cv::LINE_AA, kShift);
     cv::line(canvas, fixed(q - Eigen::Vector2d(r, -r)), fixed(q + Eigen::Vector2d(r, -r)), cv::Scalar(255, 255, 255), 2,
              cv::LINE_AA, kShift);
-    char label[96];
-    std::snprintf(label, sizeof label, "part %d conf %.2f [%.2f,%.2f]", p, d.result.conf[p], lo, hi);
-    cv::putText(canvas, label, cv::Point(x0, y0 + head - 5), cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(255, 255, 255), 1,
-                cv::LINE_AA);
+    char label[2][64];
+    std::snprintf(label[0], sizeof label[0], "part %d  conf %.3g", p, d.result.conf[p]);
+    std::snprintf(label[1], sizeof label[1], "map %.3g .. %.3g", lo, hi);
+    for (int k = 0; k < 2; ++k)
+      cv::putText(canvas, label[k], cv::Point(x0, y0 + 11 + 13 * k), cv::FONT_HERSHEY_SIMPLEX, 0.35,
+                  cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
   write_png(path, canvas);
 }

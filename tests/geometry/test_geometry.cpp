@@ -260,3 +260,44 @@ TEST(GeometryRealFrames, LidarPointsInsideLabelsProjectInsideTheirCrops) {
   EXPECT_GE(cars, 1) << "no labelled car of 000107 has LiDAR points inside";
   std::printf("000107: %d labelled cars with >= 20 LiDAR points, all inside both crops\n", cars);
 }
+
+// Every labelled car of 000107 and 007322: its 3D box projected with P2 agrees with its 2D label box, and both lie
+// inside the left crop; in the right view the projected box lies inside the right crop.
+TEST(GeometryRealFrames, LabelledCarsSitInsideBothCrops) {
+  const std::string root = kitti_real() + "/training";
+  if (!std::filesystem::exists(root + "/label_2/007322.txt"))
+    GTEST_SKIP() << "real KITTI frames not found at " << kitti_real() << " (absent outside the development machines)";
+  const model::Config cfg = model::Config::preset_named("paper");
+  int cars = 0;
+  for (const char* id : {"000107", "007322"}) {
+    const auto calib = kitti::read_calib_file(root + "/calib/" + id + ".txt");
+    const cv::Mat img = cv::imread(root + "/image_2/" + id + ".png");
+    for (const auto& o : kitti::read_label_file(root + "/label_2/" + id + ".txt")) {
+      if (o.type != "Car") continue;
+      SCOPED_TRACE(std::string(id) + " car at z=" + std::to_string(o.z));
+      const geometry::Box3d b{o.h, o.w, o.l, o.x, o.y, o.z, o.ry};
+      const auto pts = geometry::box_points(b);
+      for (int v = 0; v < 2; ++v) {
+        const auto g = geometry::view_geometry(b, cfg, calib.P[2 + v]);
+        ASSERT_EQ(geometry::check_view(g, img.cols, img.rows), geometry::ViewStatus::kOk);
+        double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+        for (int p = 1; p < 9; ++p) {
+          const auto uv = geometry::project(calib.P[2 + v], pts[p]).uv;
+          const auto xy = g.affine.apply(uv);
+          EXPECT_TRUE(xy.x() > 0 && xy.x() < cfg.crop && xy.y() > 0 && xy.y() < cfg.crop) << "corner " << p;
+          u0 = std::min(u0, uv.x()), u1 = std::max(u1, uv.x()), v0 = std::min(v0, uv.y()), v1 = std::max(v1, uv.y());
+        }
+        if (v == 1) continue;
+        // Clipped to the image, the projected box and the label's 2D box overlap (IoU) by more than 0.7.
+        u0 = std::max(u0, 0.0), v0 = std::max(v0, 0.0), u1 = std::min(u1, img.cols - 1.0), v1 = std::min(v1, img.rows - 1.0);
+        const double iw = std::min(u1, o.box2d[2]) - std::max(u0, o.box2d[0]);
+        const double ih = std::min(v1, o.box2d[3]) - std::max(v0, o.box2d[1]);
+        const double inter = std::max(0.0, iw) * std::max(0.0, ih);
+        const double uni = (u1 - u0) * (v1 - v0) + (o.box2d[2] - o.box2d[0]) * (o.box2d[3] - o.box2d[1]) - inter;
+        EXPECT_GT(inter / uni, 0.7);
+      }
+      ++cars;
+    }
+  }
+  EXPECT_EQ(cars, 8);
+}
