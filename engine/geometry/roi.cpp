@@ -110,7 +110,8 @@ ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34
 
 ViewStatus check_view(const ViewGeometry& g, int image_width, int image_height) {
   if (!(g.min_depth >= kMinDepth)) return ViewStatus::kBehindCamera;
-  const bool overlap = g.bbox[2] >= 0 && g.bbox[0] < image_width && g.bbox[3] >= 0 && g.bbox[1] < image_height;
+  const bool overlap =
+      g.bbox[2] >= 0 && g.bbox[0] < image_width && g.bbox[3] >= 0 && g.bbox[1] < image_height;
   return overlap ? ViewStatus::kOk : ViewStatus::kOutsideImage;
 }
 
@@ -126,7 +127,8 @@ const char* view_status_name(ViewStatus s) {
   return "?";
 }
 
-void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, const CropAffine& M, float* out) {
+void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, const CropAffine& M,
+                      float* out) {
   const int nh = cfg.grid[0], nw = cfg.grid[1], nl = cfg.grid[2];
   const Eigen::Matrix3d B = roi_basis(b.ry);
   const Eigen::Vector3d c = roi_centre(b);
@@ -153,7 +155,8 @@ void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, 
 
 cv::Mat crop_image(const cv::Mat& rgb, const CropAffine& M, int size) {
   cv::Mat out;
-  cv::warpAffine(rgb, out, M.matrix(), cv::Size(size, size), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar());
+  cv::warpAffine(rgb, out, M.matrix(), cv::Size(size, size), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                 cv::Scalar());
   return out;
 }
 
@@ -161,7 +164,8 @@ void normalise_crop(const cv::Mat& crop_rgb, const model::Config& cfg, float* ou
   const int S = crop_rgb.rows, W = crop_rgb.cols;
   const size_t plane = static_cast<size_t>(S) * W;
   float mean[3], sd[3];
-  for (int c = 0; c < 3; ++c) mean[c] = static_cast<float>(cfg.img_mean[c]), sd[c] = static_cast<float>(cfg.img_std[c]);
+  for (int c = 0; c < 3; ++c)
+    mean[c] = static_cast<float>(cfg.img_mean[c]), sd[c] = static_cast<float>(cfg.img_std[c]);
   for (int y = 0; y < S; ++y) {
     const uint8_t* row = crop_rgb.ptr<uint8_t>(y);
     for (int x = 0; x < W; ++x) {

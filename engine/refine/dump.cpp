@@ -15,16 +15,18 @@ namespace {
 constexpr int kShift = 4;  // sub-pixel bits for cv::line
 
 cv::Point fixed(const Eigen::Vector2d& p) {
-  return {static_cast<int>(std::lround(p.x() * (1 << kShift))), static_cast<int>(std::lround(p.y() * (1 << kShift)))};
+  return {static_cast<int>(std::lround(p.x() * (1 << kShift))),
+          static_cast<int>(std::lround(p.y() * (1 << kShift)))};
 }
 
 void write_png(const std::string& path, const cv::Mat& img) {
   if (!cv::imwrite(path, img)) throw InputError(path, 0, "cannot write the dump image");
 }
 
-// The 8 corners of a box given as the 9 points of §4.3 (index 0, the centre, unused): the 12 edges and a front cross.
-const int kBoxEdges[][2] = {{1, 2}, {3, 4}, {5, 6}, {7, 8}, {1, 3}, {3, 7}, {7, 5}, {5, 1},
-                            {2, 4}, {4, 8}, {8, 6}, {6, 2}, {1, 4}, {2, 3}};
+// The 8 corners of a box given as the 9 points of §4.3 (index 0, the centre, unused): the 12 edges and a
+// front cross.
+const int kBoxEdges[][2] = {{1, 2}, {3, 4}, {5, 6}, {7, 8}, {1, 3}, {3, 7}, {7, 5},
+                            {5, 1}, {2, 4}, {4, 8}, {8, 6}, {6, 2}, {1, 4}, {2, 3}};
 
 void draw_view(const std::string& path, const DumpInput& d, int v) {
   const int S = d.cfg.crop;
@@ -47,10 +49,12 @@ void draw_view(const std::string& path, const DumpInput& d, int v) {
   }
   for (int a = 0; a < 8; ++a)
     for (int b = a + 1; b < 8; ++b)
-      if (__builtin_popcount(a ^ b) == 1) cv::line(img, roi[a], roi[b], cv::Scalar(0, 220, 0), 1, cv::LINE_AA, kShift);
+      if (__builtin_popcount(a ^ b) == 1)
+        cv::line(img, roi[a], roi[b], cv::Scalar(0, 220, 0), 1, cv::LINE_AA, kShift);
   auto draw_box = [&](const geometry::Box3d& box, const cv::Scalar& colour) {
     const auto pts = geometry::box_points(box);
-    for (const auto& e : kBoxEdges) cv::line(img, to_img(pts[e[0]]), to_img(pts[e[1]]), colour, 1, cv::LINE_AA, kShift);
+    for (const auto& e : kBoxEdges)
+      cv::line(img, to_img(pts[e[0]]), to_img(pts[e[1]]), colour, 1, cv::LINE_AA, kShift);
   };
   draw_box(d.box, cv::Scalar(0, 230, 255));
   if (d.result.kept) {
@@ -58,8 +62,8 @@ void draw_view(const std::string& path, const DumpInput& d, int v) {
     r.x = d.result.x, r.z = d.result.z, r.ry = d.result.ry;
     draw_box(r, cv::Scalar(0, 0, 255));
   }
-  cv::putText(img, v == 0 ? "left" : "right", cv::Point(4, 14), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255),
-              1, cv::LINE_AA);
+  cv::putText(img, v == 0 ? "left" : "right", cv::Point(4, 14), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   write_png(path, img);
 }
 
@@ -81,10 +85,10 @@ void draw_parts(const std::string& path, const DumpInput& d) {
     const double px = d.coords[2 * p] * (nw - 1), pz = d.coords[2 * p + 1] * (nl - 1);
     const Eigen::Vector2d q(x0 + (px + 0.5) * t - 0.5, y0 + head + (pz + 0.5) * t - 0.5);
     const double r = 5;
-    cv::line(canvas, fixed(q - Eigen::Vector2d(r, r)), fixed(q + Eigen::Vector2d(r, r)), cv::Scalar(255, 255, 255), 2,
-             cv::LINE_AA, kShift);
-    cv::line(canvas, fixed(q - Eigen::Vector2d(r, -r)), fixed(q + Eigen::Vector2d(r, -r)), cv::Scalar(255, 255, 255), 2,
-             cv::LINE_AA, kShift);
+    cv::line(canvas, fixed(q - Eigen::Vector2d(r, r)), fixed(q + Eigen::Vector2d(r, r)),
+             cv::Scalar(255, 255, 255), 2, cv::LINE_AA, kShift);
+    cv::line(canvas, fixed(q - Eigen::Vector2d(r, -r)), fixed(q + Eigen::Vector2d(r, -r)),
+             cv::Scalar(255, 255, 255), 2, cv::LINE_AA, kShift);
     char label[2][64];
     std::snprintf(label[0], sizeof label[0], "part %d  conf %.3g", p, d.result.conf[p]);
     std::snprintf(label[1], sizeof label[1], "map %.3g .. %.3g", lo, hi);

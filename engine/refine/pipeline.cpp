@@ -34,11 +34,16 @@ std::string refined_line(const std::vector<std::string>& tokens, double alpha, d
   std::string s;
   for (size_t i = 0; i < tokens.size(); ++i) {
     if (i) s += ' ';
-    if (i == 3) s += f6(alpha);
-    else if (i == 11) s += f6(x);
-    else if (i == 13) s += f6(z);
-    else if (i == 14 && new_ry) s += f6(ry);
-    else s += tokens[i];
+    if (i == 3)
+      s += f6(alpha);
+    else if (i == 11)
+      s += f6(x);
+    else if (i == 13)
+      s += f6(z);
+    else if (i == 14 && new_ry)
+      s += f6(ry);
+    else
+      s += tokens[i];
   }
   return s;
 }
@@ -61,8 +66,8 @@ struct Frame {
   bool has_proposals = false;
   kitti::Calib calib;
   std::vector<Line> lines;
-  size_t pending = 0;  // lines waiting for a network result
-  bool queued = false; // every line handled or in a batch
+  size_t pending = 0;   // lines waiting for a network result
+  bool queued = false;  // every line handled or in a batch
   bool written = false;
 };
 
@@ -74,7 +79,8 @@ struct Slot {
 };
 
 std::string trim_right(std::string s) {
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r' || s.back() == '\n')) s.pop_back();
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r' || s.back() == '\n'))
+    s.pop_back();
   return s;
 }
 
@@ -106,7 +112,8 @@ std::vector<std::string> read_split(const std::string& path) {
     const auto t = kitti::detail::split_ws(lines[i]);
     if (t.empty()) continue;
     if (t.size() != 1 || t[0].find('/') != std::string::npos || t[0] == "." || t[0] == "..")
-      throw InputError(path, static_cast<int>(i + 1), "expected one frame id per line, found '" + trim_right(lines[i]) + "'");
+      throw InputError(path, static_cast<int>(i + 1),
+                       "expected one frame id per line, found '" + trim_right(lines[i]) + "'");
     ids.push_back(t[0]);
   }
   if (ids.empty()) throw InputError(path, 0, "the split file lists no frames");
@@ -130,7 +137,8 @@ void read_proposals(Frame& f, const Options& opt) {
       const double dims[3] = {ln.obj.h, ln.obj.w, ln.obj.l};
       for (int d = 0; d < 3; ++d)
         if (!(dims[d] > 0))
-          throw InputError(f.proposal_path, ln.lineno, std::string(names[d]) + " must be positive, found " + ln.tokens[8 + d]);
+          throw InputError(f.proposal_path, ln.lineno,
+                           std::string(names[d]) + " must be positive, found " + ln.tokens[8 + d]);
     }
     ln.kind = selected && !low ? LineKind::kNetwork : LineKind::kCopy;
     ln.out = ln.raw;
@@ -142,7 +150,9 @@ void read_proposals(Frame& f, const Options& opt) {
 
 Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) {
   const auto t0 = std::chrono::steady_clock::now();
-  auto seconds_since = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };
+  auto seconds_since = [](auto t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
   auto say = [&](const std::string& m) {
     if (warn) warn(m);
   };
@@ -151,8 +161,9 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   // ---- 1. inputs
   for (const char* sub : {"image_2", "image_3", "calib"})
     if (!fs::is_directory(fs::path(opt.data) / sub))
-      throw InputError((fs::path(opt.data) / sub).string(), 0,
-                       "folder not found (--data is a KITTI split folder with image_2/, image_3/ and calib/)");
+      throw InputError(
+          (fs::path(opt.data) / sub).string(), 0,
+          "folder not found (--data is a KITTI split folder with image_2/, image_3/ and calib/)");
   if (!fs::is_directory(opt.proposals)) throw InputError(opt.proposals, 0, "proposal folder not found");
   if (opt.batch < 1) throw Error("--max-proposals-per-batch must be at least 1");
   std::vector<std::string> ids;
@@ -180,13 +191,14 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
     if (!needs_images) continue;
     for (const auto& p : {f.left_path, f.right_path})
       if (!fs::is_regular_file(p)) throw InputError(p, 0, "image not found (frame " + f.id + ")");
-    if (!fs::is_regular_file(f.calib_path)) throw InputError(f.calib_path, 0, "calibration not found (frame " + f.id + ")");
+    if (!fs::is_regular_file(f.calib_path))
+      throw InputError(f.calib_path, 0, "calibration not found (frame " + f.id + ")");
     f.calib = kitti::read_calib_file(f.calib_path);
     int lw, lh, rw, rh;
     if (png_size(f.left_path, lw, lh) && png_size(f.right_path, rw, rh) && (lw != rw || lh != rh))
       throw InputError(f.right_path, 0,
-                       "left and right images differ in size (" + std::to_string(lw) + "x" + std::to_string(lh) +
-                           " vs " + std::to_string(rw) + "x" + std::to_string(rh) + ")");
+                       "left and right images differ in size (" + std::to_string(lw) + "x" +
+                           std::to_string(lh) + " vs " + std::to_string(rw) + "x" + std::to_string(rh) + ")");
     for (const auto& ln : f.lines) candidates += ln.kind == LineKind::kNetwork;
   }
 
@@ -214,8 +226,10 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   const int S = cfg.crop;
   const size_t crop_n = 3 * static_cast<size_t>(S) * S, grid_n = 2 * static_cast<size_t>(net->points());
   const size_t map_n = 9 * static_cast<size_t>(cfg.grid[1]) * cfg.grid[2];
-  std::vector<float> crops[2] = {std::vector<float>(batch * crop_n, 0.0f), std::vector<float>(batch * crop_n, 0.0f)};
-  std::vector<float> grids[2] = {std::vector<float>(batch * grid_n, 0.0f), std::vector<float>(batch * grid_n, 0.0f)};
+  std::vector<float> crops[2] = {std::vector<float>(batch * crop_n, 0.0f),
+                                 std::vector<float>(batch * crop_n, 0.0f)};
+  std::vector<float> grids[2] = {std::vector<float>(batch * grid_n, 0.0f),
+                                 std::vector<float>(batch * grid_n, 0.0f)};
   std::vector<Slot> slots;
   std::vector<std::string> written;
   Progress prog;
@@ -258,8 +272,14 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
         ++sum.filtered;
       }
       if (!opt.dump.empty()) {
-        DumpInput d{cfg, sl.box, r, {sl.view[0], sl.view[1]}, {sl.crop[0], sl.crop[1]}, ncf.data() + s * map_n,
-                    coords.data() + s * 18, {f.calib.P[2], f.calib.P[3]}};
+        DumpInput d{cfg,
+                    sl.box,
+                    r,
+                    {sl.view[0], sl.view[1]},
+                    {sl.crop[0], sl.crop[1]},
+                    ncf.data() + s * map_n,
+                    coords.data() + s * 18,
+                    {f.calib.P[2], f.calib.P[3]}};
         dump_proposal((fs::path(opt.dump) / (f.id + "_" + std::to_string(ln.lineno))).string(), d);
       }
       ++sum.network_proposals;
@@ -306,7 +326,8 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
         for (int v = 0; v < 2; ++v) {
           cv::Mat crop = geometry::crop_image(rgb[v], sl.view[v].affine, S);
           geometry::normalise_crop(crop, cfg, crops[v].data() + s * crop_n);
-          geometry::grid_coordinates(sl.box, cfg, f.calib.P[2 + v], sl.view[v].affine, grids[v].data() + s * grid_n);
+          geometry::grid_coordinates(sl.box, cfg, f.calib.P[2 + v], sl.view[v].affine,
+                                     grids[v].data() + s * grid_n);
           if (!opt.dump.empty()) sl.crop[v] = crop;
         }
         ++f.pending;

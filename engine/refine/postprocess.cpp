@@ -13,10 +13,12 @@ double wrap_pi(double a) {
   return a;
 }
 
-double alpha_of(double x, double z, double ry) { return wrap_pi(ry - std::atan2(-z, x) - std::numbers::pi / 2); }
+double alpha_of(double x, double z, double ry) {
+  return wrap_pi(ry - std::atan2(-z, x) - std::numbers::pi / 2);
+}
 
-Refinement refine_box(const geometry::Box3d& b, const model::Config& cfg, const float* ncf, const float* coords,
-                      PartsMode mode) {
+Refinement refine_box(const geometry::Box3d& b, const model::Config& cfg, const float* ncf,
+                      const float* coords, PartsMode mode) {
   Refinement r;
   r.x = b.x, r.z = b.z, r.ry = b.ry;
   const size_t map = static_cast<size_t>(cfg.grid[2]) * cfg.grid[1];

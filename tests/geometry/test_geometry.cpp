@@ -1,6 +1,6 @@
 // Geometry and post-processing against the Python reference of the official pre/post-processing
-// (tools/snvc_ref_geometry, fixtures written by tools/snvc_ref_geometry/make_fixtures.py), and the geometry on real
-// KITTI frames (skipped when ../shared/data/kitti-real is absent).
+// (tools/snvc_ref_geometry, fixtures written by tools/snvc_ref_geometry/make_fixtures.py), and the geometry
+// on real KITTI frames (skipped when ../shared/data/kitti-real is absent).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,7 +20,9 @@ using nlohmann::json;
 
 namespace {
 
-std::string fixture(const std::string& name) { return std::string(SNVC_SOURCE_DIR) + "/tests/geometry/fixtures/" + name; }
+std::string fixture(const std::string& name) {
+  return std::string(SNVC_SOURCE_DIR) + "/tests/geometry/fixtures/" + name;
+}
 
 json load(const std::string& name) {
   std::ifstream in(fixture(name));
@@ -39,7 +41,8 @@ model::Config config_of(const json& j) {
   model::Config c;
   c.crop = j["crop"];
   for (int a = 0; a < 3; ++a) c.grid[a] = j["grid"][a], c.grid_range[a] = j["grid_range"][a];
-  for (int a = 0; a < 2; ++a) c.x_range[a] = j["x_range"][a], c.y_range[a] = j["y_range"][a], c.z_range[a] = j["z_range"][a];
+  for (int a = 0; a < 2; ++a)
+    c.x_range[a] = j["x_range"][a], c.y_range[a] = j["y_range"][a], c.z_range[a] = j["z_range"][a];
   return c;
 }
 
@@ -103,8 +106,8 @@ TEST(Geometry, CropAffineAndGridCoordinatesMatchReference) {
           worst_grid = std::max(worst_grid, std::fabs(grid[2 * p + k] - ref["grid"][p][k].get<double>()));
     }
   }
-  std::printf("max |diff|: projected uv %.2e px, affine %.2e, grid coordinates %.2e\n", worst_uv, worst_affine,
-              worst_grid);
+  std::printf("max |diff|: projected uv %.2e px, affine %.2e, grid coordinates %.2e\n", worst_uv,
+              worst_affine, worst_grid);
   EXPECT_LE(worst_uv, 1e-5);
   EXPECT_LE(worst_affine, 1e-5);
   EXPECT_LE(worst_grid, 1e-5);
@@ -126,12 +129,14 @@ TEST(Geometry, CropMatchesOpenCvReferenceAndNormalises) {
     ASSERT_EQ(crop.rows, S);
     ASSERT_EQ(crop.type(), CV_8UC3);
     int worst = 0;
-    for (int i = 0; i < S * S * 3; ++i) worst = std::max(worst, std::abs(crop.data[i] - c["crop"][i].get<int>()));
+    for (int i = 0; i < S * S * 3; ++i)
+      worst = std::max(worst, std::abs(crop.data[i] - c["crop"][i].get<int>()));
     EXPECT_EQ(worst, 0) << "crop differs from cv2.warpAffine";
     std::vector<float> norm(3 * S * S);
     geometry::normalise_crop(crop, cfg, norm.data());
     double worst_n = 0;
-    for (size_t i = 0; i < norm.size(); ++i) worst_n = std::max(worst_n, std::fabs(norm[i] - c["normalised"][i].get<double>()));
+    for (size_t i = 0; i < norm.size(); ++i)
+      worst_n = std::max(worst_n, std::fabs(norm[i] - c["normalised"][i].get<double>()));
     EXPECT_LE(worst_n, 1e-6);
   }
 }
@@ -162,27 +167,31 @@ TEST(Postprocess, RefinedBoxesMatchReference) {
     ASSERT_EQ(ncf.size(), 9u * cfg.grid[1] * cfg.grid[2]);
     for (const char* mode : {"all", "center"}) {
       const json& ref = c[mode];
-      const auto r = refine::refine_box(b, cfg, ncf.data(), coords.data(),
-                                        std::string(mode) == "all" ? refine::PartsMode::kAll : refine::PartsMode::kCenter);
+      const auto r = refine::refine_box(
+          b, cfg, ncf.data(), coords.data(),
+          std::string(mode) == "all" ? refine::PartsMode::kAll : refine::PartsMode::kCenter);
       ASSERT_EQ(r.kept, ref["kept"].get<bool>());
       for (int p = 0; p < 9; ++p) EXPECT_NEAR(r.conf[p], ref["conf"][p].get<double>(), 1e-7);
-      worst = std::max({worst, std::fabs(r.x - ref["x"].get<double>()), std::fabs(r.z - ref["z"].get<double>()),
-                        std::fabs(refine::wrap_pi(r.ry - ref["ry"].get<double>())),
-                        std::fabs(refine::wrap_pi(refine::alpha_of(r.x, r.z, r.ry) - ref["alpha"].get<double>()))});
+      worst = std::max(
+          {worst, std::fabs(r.x - ref["x"].get<double>()), std::fabs(r.z - ref["z"].get<double>()),
+           std::fabs(refine::wrap_pi(r.ry - ref["ry"].get<double>())),
+           std::fabs(refine::wrap_pi(refine::alpha_of(r.x, r.z, r.ry) - ref["alpha"].get<double>()))});
       (r.kept ? kept : rejected)++;
       if (!r.kept) {
         EXPECT_TRUE(r.x == b.x && r.z == b.z && r.ry == b.ry);
       }
     }
   }
-  std::printf("max |diff| x, z, ry, alpha vs the repo's SVD path: %.2e (%d kept, %d filtered)\n", worst, kept, rejected);
+  std::printf("max |diff| x, z, ry, alpha vs the repo's SVD path: %.2e (%d kept, %d filtered)\n", worst, kept,
+              rejected);
   EXPECT_GT(kept, 0);
   EXPECT_GT(rejected, 0);
   EXPECT_LE(worst, 1e-5);
 }
 
 TEST(Postprocess, RegistrationRecoversAKnownRigidMotion) {
-  // Predicted parts = the proposal's parts rotated by delta about a shifted centre: the result must be that box.
+  // Predicted parts = the proposal's parts rotated by delta about a shifted centre: the result must be that
+  // box.
   model::Config cfg;
   cfg.grid = {4, 8, 12};
   geometry::Box3d b{1.5, 1.8, 4.2, 3.0, 1.7, 25.0, 2.9};
@@ -221,7 +230,8 @@ TEST(Postprocess, AlphaIsRyMinusViewingAngle) {
 TEST(GeometryRealFrames, LidarPointsInsideLabelsProjectInsideTheirCrops) {
   const std::string root = kitti_real() + "/training";
   if (!std::filesystem::exists(root + "/velodyne/000107.bin"))
-    GTEST_SKIP() << "real KITTI frames not found at " << kitti_real() << " (absent outside the development machines)";
+    GTEST_SKIP() << "real KITTI frames not found at " << kitti_real()
+                 << " (absent outside the development machines)";
   const auto calib = kitti::read_calib_file(root + "/calib/000107.txt");
   const auto labels = kitti::read_label_file(root + "/label_2/000107.txt");
   std::vector<float> raw;
@@ -236,7 +246,8 @@ TEST(GeometryRealFrames, LidarPointsInsideLabelsProjectInsideTheirCrops) {
   for (const auto& o : labels) {
     if (o.type != "Car" && o.type != "Van") continue;
     geometry::Box3d b{o.h, o.w, o.l, o.x, o.y, o.z, o.ry};
-    geometry::ViewGeometry g[2] = {geometry::view_geometry(b, cfg, calib.P[2]), geometry::view_geometry(b, cfg, calib.P[3])};
+    geometry::ViewGeometry g[2] = {geometry::view_geometry(b, cfg, calib.P[2]),
+                                   geometry::view_geometry(b, cfg, calib.P[3])};
     if (geometry::check_view(g[0], 1242, 375) != geometry::ViewStatus::kOk) continue;
     const Eigen::Matrix3d Rinv = geometry::roi_basis(b.ry).transpose();
     int inside = 0, in_crop[2] = {0, 0};
@@ -244,7 +255,8 @@ TEST(GeometryRealFrames, LidarPointsInsideLabelsProjectInsideTheirCrops) {
       const Eigen::Vector4d v(raw[i], raw[i + 1], raw[i + 2], 1.0);
       const Eigen::Vector3d cam = calib.R0_rect * (calib.Tr_velo_to_cam * v);
       const Eigen::Vector3d loc = Rinv * (cam - geometry::roi_centre(b));  // (w, h, l) local
-      if (std::fabs(loc.x()) > o.w / 2 || std::fabs(loc.y()) > o.h / 2 || std::fabs(loc.z()) > o.l / 2) continue;
+      if (std::fabs(loc.x()) > o.w / 2 || std::fabs(loc.y()) > o.h / 2 || std::fabs(loc.z()) > o.l / 2)
+        continue;
       ++inside;
       for (int view = 0; view < 2; ++view) {
         const auto uv = geometry::project(calib.P[2 + view], cam).uv;
@@ -261,12 +273,13 @@ TEST(GeometryRealFrames, LidarPointsInsideLabelsProjectInsideTheirCrops) {
   std::printf("000107: %d labelled cars with >= 20 LiDAR points, all inside both crops\n", cars);
 }
 
-// Every labelled car of 000107 and 007322: its 3D box projected with P2 agrees with its 2D label box, and both lie
-// inside the left crop; in the right view the projected box lies inside the right crop.
+// Every labelled car of 000107 and 007322: its 3D box projected with P2 agrees with its 2D label box, and
+// both lie inside the left crop; in the right view the projected box lies inside the right crop.
 TEST(GeometryRealFrames, LabelledCarsSitInsideBothCrops) {
   const std::string root = kitti_real() + "/training";
   if (!std::filesystem::exists(root + "/label_2/007322.txt"))
-    GTEST_SKIP() << "real KITTI frames not found at " << kitti_real() << " (absent outside the development machines)";
+    GTEST_SKIP() << "real KITTI frames not found at " << kitti_real()
+                 << " (absent outside the development machines)";
   const model::Config cfg = model::Config::preset_named("paper");
   int cars = 0;
   for (const char* id : {"000107", "007322"}) {
@@ -285,15 +298,18 @@ TEST(GeometryRealFrames, LabelledCarsSitInsideBothCrops) {
           const auto uv = geometry::project(calib.P[2 + v], pts[p]).uv;
           const auto xy = g.affine.apply(uv);
           EXPECT_TRUE(xy.x() > 0 && xy.x() < cfg.crop && xy.y() > 0 && xy.y() < cfg.crop) << "corner " << p;
-          u0 = std::min(u0, uv.x()), u1 = std::max(u1, uv.x()), v0 = std::min(v0, uv.y()), v1 = std::max(v1, uv.y());
+          u0 = std::min(u0, uv.x()), u1 = std::max(u1, uv.x()), v0 = std::min(v0, uv.y()),
+          v1 = std::max(v1, uv.y());
         }
         if (v == 1) continue;
         // Clipped to the image, the projected box and the label's 2D box overlap (IoU) by more than 0.7.
-        u0 = std::max(u0, 0.0), v0 = std::max(v0, 0.0), u1 = std::min(u1, img.cols - 1.0), v1 = std::min(v1, img.rows - 1.0);
+        u0 = std::max(u0, 0.0), v0 = std::max(v0, 0.0), u1 = std::min(u1, img.cols - 1.0),
+        v1 = std::min(v1, img.rows - 1.0);
         const double iw = std::min(u1, o.box2d[2]) - std::max(u0, o.box2d[0]);
         const double ih = std::min(v1, o.box2d[3]) - std::max(v0, o.box2d[1]);
         const double inter = std::max(0.0, iw) * std::max(0.0, ih);
-        const double uni = (u1 - u0) * (v1 - v0) + (o.box2d[2] - o.box2d[0]) * (o.box2d[3] - o.box2d[1]) - inter;
+        const double uni =
+            (u1 - u0) * (v1 - v0) + (o.box2d[2] - o.box2d[0]) * (o.box2d[3] - o.box2d[1]) - inter;
         EXPECT_GT(inter / uni, 0.7);
       }
       ++cars;

@@ -1,6 +1,7 @@
-// `snvc refine` end to end (the program itself, run as a child process): usage errors, strict parsing of broken
-// inputs (each error names the file and line and leaves no output file behind), empty inputs, and a run on a small
-// KITTI-layout sample whose every output line must parse with every unchanged field byte-identical to its input.
+// `snvc refine` end to end (the program itself, run as a child process): usage errors, strict parsing of
+// broken inputs (each error names the file and line and leaves no output file behind), empty inputs, and a
+// run on a small KITTI-layout sample whose every output line must parse with every unchanged field
+// byte-identical to its input.
 //
 // Runs that reach the network use the random-weight parity fixture tiny_bn (tests/model/fixtures, written by
 // /usr/bin/python3 tools/make_parity_fixtures.py; SNVC_FIXTURE_DIR overrides the folder).
@@ -105,12 +106,14 @@ struct Sample {
       cv::imwrite((data() / (v ? "image_3" : "image_2") / (id + ".png")).string(), img);
     }
   }
-  void proposals(const std::string& id, const std::string& text) const { write_text(props() / (id + ".txt"), text); }
+  void proposals(const std::string& id, const std::string& text) const {
+    write_text(props() / (id + ".txt"), text);
+  }
 
   Result run(const std::string& extra, const std::string& weights = tiny_weights()) const {
     const fs::path so = root / "stdout.txt", se = root / "stderr.txt";
-    std::string cmd = snvc_binary() + " refine --data '" + data().string() + "' --proposals '" + props().string() +
-                      "' --out '" + out().string() + "'";
+    std::string cmd = snvc_binary() + " refine --data '" + data().string() + "' --proposals '" +
+                      props().string() + "' --out '" + out().string() + "'";
     if (!weights.empty()) cmd += " --weights '" + weights + "'";
     cmd += " " + extra + " >'" + so.string() + "' 2>'" + se.string() + "'";
     const int st = std::system(cmd.c_str());
@@ -134,13 +137,14 @@ const std::vector<std::string> kCars = {
 };
 
 bool weights_present() { return fs::exists(tiny_weights()); }
-#define REQUIRE_WEIGHTS()                                                                                     \
-  ASSERT_TRUE(weights_present()) << "missing " << tiny_weights()                                             \
-                                 << " (generate with: /usr/bin/python3 tools/make_parity_fixtures.py, or set " \
-                                    "SNVC_FIXTURE_DIR)"
+#define REQUIRE_WEIGHTS()                                                           \
+  ASSERT_TRUE(weights_present())                                                    \
+      << "missing " << tiny_weights()                                               \
+      << " (generate with: /usr/bin/python3 tools/make_parity_fixtures.py, or set " \
+         "SNVC_FIXTURE_DIR)"
 
-// tiny_bn with the last part-map conv scaled down so that the raw maps pass the filter (random weights give values
-// far outside [-1, 2]) and the registration path runs; written once per test process.
+// tiny_bn with the last part-map conv scaled down so that the raw maps pass the filter (random weights give
+// values far outside [-1, 2]) and the registration path runs; written once per test process.
 std::string filter_passing_weights() {
   static std::string path;
   if (!path.empty()) return path;
@@ -152,14 +156,16 @@ std::string filter_passing_weights() {
       for (auto& x : v) x *= 1e-3f;
     t[name] = model::NamedTensor{info.shape, std::move(v)};
   }
-  path = (fs::temp_directory_path() / ("snvc_refine_" + std::to_string(::getpid()) + "_weights.safetensors")).string();
+  path = (fs::temp_directory_path() / ("snvc_refine_" + std::to_string(::getpid()) + "_weights.safetensors"))
+             .string();
   model::write_safetensors(path, t, st.metadata());
   return path;
 }
 
 struct WeightsCleanup : ::testing::Environment {
   void TearDown() override {
-    fs::remove(fs::temp_directory_path() / ("snvc_refine_" + std::to_string(::getpid()) + "_weights.safetensors"));
+    fs::remove(fs::temp_directory_path() /
+               ("snvc_refine_" + std::to_string(::getpid()) + "_weights.safetensors"));
   }
 };
 const auto* kCleanup = ::testing::AddGlobalTestEnvironment(new WeightsCleanup);
@@ -202,11 +208,16 @@ TEST(RefineErrors, MalformedProposalsNameFileAndLine) {
   };
   const std::vector<Case> cases = {
       {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 -0.85 1.72 14.60", "has 15 fields"},
-      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 abc 1.72 14.60 -1.63 0.9", "x: 'abc' is not a"},
-      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 -0.85 nan 14.60 -1.63 0.9", "y: 'nan' is not a"},
-      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 -0.85 1.72 inf -1.63 0.9", "z: 'inf' is not a"},
-      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 -1.63 3.88 -0.85 1.72 14.60 -1.63 0.9", "width must be positive"},
-      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 0 1.63 3.88 -0.85 1.72 14.60 -1.63 0.9", "height must be positive"},
+      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 abc 1.72 14.60 -1.63 0.9",
+       "x: 'abc' is not a"},
+      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 -0.85 nan 14.60 -1.63 0.9",
+       "y: 'nan' is not a"},
+      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 -0.85 1.72 inf -1.63 0.9",
+       "z: 'inf' is not a"},
+      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 -1.63 3.88 -0.85 1.72 14.60 -1.63 0.9",
+       "width must be positive"},
+      {"Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 0 1.63 3.88 -0.85 1.72 14.60 -1.63 0.9",
+       "height must be positive"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.line);
@@ -235,7 +246,8 @@ TEST(RefineErrors, MissingOrBrokenFrameFiles) {
   expect_error(s, s.run("", nw), "left and right images differ in size (320x96 vs 322x96)");
   s.add_frame("000001", 1, 320, 96);
   write_text(s.root / "split.txt", "000001\n000002 000003\n");
-  expect_error(s, s.run("--split '" + (s.root / "split.txt").string() + "'", nw), "split.txt:2: expected one frame id");
+  expect_error(s, s.run("--split '" + (s.root / "split.txt").string() + "'", nw),
+               "split.txt:2: expected one frame id");
   fs::remove_all(s.data() / "image_2");
   expect_error(s, s.run("", nw), "image_2: folder not found");
 }
@@ -284,12 +296,14 @@ TEST(RefineRun, EmptyProposalFileAndFrameWithoutProposals) {
   s.add_frame("000001", 1, 320, 96);
   s.proposals("000001", "");
   s.proposals("000002", "\r\n  \n");
-  s.proposals("000003", "Pedestrian 0.00 0 0.50 100.00 120.00 140.00 200.00 1.70 0.60 0.80 1.00 1.70 9.00 0.40\n"
-                        "DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10 \r\n");
+  s.proposals("000003",
+              "Pedestrian 0.00 0 0.50 100.00 120.00 140.00 200.00 1.70 0.60 0.80 1.00 1.70 9.00 0.40\n"
+              "DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10 \r\n");
   write_text(s.root / "split.txt", "000001\n000002\n000003\n000004\n");
   const Result r = s.run("--split '" + (s.root / "split.txt").string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* id : {"000001", "000002", "000004"}) EXPECT_EQ(read_text(s.out() / (std::string(id) + ".txt")), "") << id;
+  for (const char* id : {"000001", "000002", "000004"})
+    EXPECT_EQ(read_text(s.out() / (std::string(id) + ".txt")), "") << id;
   EXPECT_EQ(read_text(s.out() / "000003.txt"),
             "Pedestrian 0.00 0 0.50 100.00 120.00 140.00 200.00 1.70 0.60 0.80 1.00 1.70 9.00 0.40\n"
             "DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10\n");
@@ -305,23 +319,31 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
   s.add_frame("000002", 2);
   s.add_frame("000003", 3);
   // CRLF, extra spaces, blank trailing lines; classes not selected; behind the camera; outside the image.
-  const std::string behind = "Car 0.00 0 0.00 600.00 150.00 700.00 250.00 1.50 1.60 3.90 0.50 1.60 1.20 0.00 0.5000";
-  const std::string outside = "Car 0.00 0 0.00 0.00 0.00 10.00 10.00 1.50 1.60 3.90 -90.00 1.60 20.00 0.00 0.4000";
-  const std::string ped = "Pedestrian 0.00 0 0.50 100.00 120.00 140.00 200.00 1.70 0.60 0.80 1.00 1.70 9.00 0.40 0.7700";
+  const std::string behind =
+      "Car 0.00 0 0.00 600.00 150.00 700.00 250.00 1.50 1.60 3.90 0.50 1.60 1.20 0.00 0.5000";
+  const std::string outside =
+      "Car 0.00 0 0.00 0.00 0.00 10.00 10.00 1.50 1.60 3.90 -90.00 1.60 20.00 0.00 0.4000";
+  const std::string ped =
+      "Pedestrian 0.00 0 0.50 100.00 120.00 140.00 200.00 1.70 0.60 0.80 1.00 1.70 9.00 0.40 0.7700";
   s.proposals("000001", kCars[0] + "\r\n" + ped + "\r\n  " + kCars[1] + "   \r\n\r\n\r\n");
   s.proposals("000002", behind + "\n" + kCars[2] + "\n" + outside + "\n");
-  s.proposals("000003", kCars[3] + "\n" + "DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10\n");
+  s.proposals(
+      "000003",
+      kCars[3] + "\n" + "DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10\n");
   const std::string weights = filter_passing_weights();
   const Result r = s.run("--max-proposals-per-batch 3 --dump '" + (s.root / "dump").string() + "'", weights);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("refined 3 frames: 4 proposals refined, 2 passed through (0 failed the filter, 2 behind a camera "
-                       "or outside an image), 2 skipped"),
-            std::string::npos)
+  EXPECT_NE(
+      r.out.find(
+          "refined 3 frames: 4 proposals refined, 2 passed through (0 failed the filter, 2 behind a camera "
+          "or outside an image), 2 skipped"),
+      std::string::npos)
       << r.out;
   EXPECT_NE(r.err.find("000002.txt:1: Car proposal behind the camera (left view): copied through unchanged"),
             std::string::npos)
       << r.err;
-  EXPECT_NE(r.err.find("000002.txt:3: Car proposal outside the image (left view)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("000002.txt:3: Car proposal outside the image (left view)"), std::string::npos)
+      << r.err;
 
   int refined = 0;
   for (const char* id : {"000001", "000002", "000003"}) {
@@ -381,7 +403,8 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
   EXPECT_EQ(read_text(s.out() / "000002.txt"), first[1]);
   EXPECT_EQ(read_text(s.out() / "000003.txt"), first[2]);
 
-  // --parts center keeps ry (its token too); --classes Van refines only the Van; --min-score skips low scores.
+  // --parts center keeps ry (its token too); --classes Van refines only the Van; --min-score skips low
+  // scores.
   const Result rc = s.run("--parts center --classes Van", weights);
   ASSERT_EQ(rc.code, 0) << rc.err;
   const auto van = kitti::detail::split_ws(kitti::detail::read_lines((s.out() / "000002.txt").string())[1]);

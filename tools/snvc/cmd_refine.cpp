@@ -80,8 +80,10 @@ int usage_error(const std::string& m) {
 std::string eta_text(double s) {
   char buf[32];
   if (!std::isfinite(s) || s < 0) return "--";
-  if (s >= 3600) std::snprintf(buf, sizeof buf, "%dh%02dm", static_cast<int>(s / 3600), static_cast<int>(s / 60) % 60);
-  else std::snprintf(buf, sizeof buf, "%dm%02ds", static_cast<int>(s / 60), static_cast<int>(s) % 60);
+  if (s >= 3600)
+    std::snprintf(buf, sizeof buf, "%dh%02dm", static_cast<int>(s / 3600), static_cast<int>(s / 60) % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%dm%02ds", static_cast<int>(s / 60), static_cast<int>(s) % 60);
   return buf;
 }
 
@@ -100,19 +102,27 @@ int run_refine(const std::vector<std::string>& args) {
       v = args[++i];
       return true;
     };
-    if (a == "--data" || a == "--proposals" || a == "--out" || a == "--weights" || a == "--split" || a == "--classes" ||
-        a == "--min-score" || a == "--max-proposals-per-batch" || a == "--device" || a == "--parts" || a == "--dump") {
+    if (a == "--data" || a == "--proposals" || a == "--out" || a == "--weights" || a == "--split" ||
+        a == "--classes" || a == "--min-score" || a == "--max-proposals-per-batch" || a == "--device" ||
+        a == "--parts" || a == "--dump") {
       if (!need()) return usage_error(a + " needs a value");
     } else {
       return usage_error("unknown argument '" + a + "'");
     }
-    if (a == "--data") o.data = v;
-    else if (a == "--proposals") o.proposals = v;
-    else if (a == "--out") o.out = v;
-    else if (a == "--weights") o.weights = v;
-    else if (a == "--split") o.split = v;
-    else if (a == "--device") o.device = v;
-    else if (a == "--dump") o.dump = v;
+    if (a == "--data")
+      o.data = v;
+    else if (a == "--proposals")
+      o.proposals = v;
+    else if (a == "--out")
+      o.out = v;
+    else if (a == "--weights")
+      o.weights = v;
+    else if (a == "--split")
+      o.split = v;
+    else if (a == "--device")
+      o.device = v;
+    else if (a == "--dump")
+      o.dump = v;
     else if (a == "--classes") {
       o.classes = split_commas(v);
       for (const auto& c : o.classes)
@@ -127,9 +137,12 @@ int run_refine(const std::vector<std::string>& args) {
         return usage_error("--max-proposals-per-batch: '" + v + "' is not an integer in 1..4096");
       o.batch = static_cast<int>(n);
     } else if (a == "--parts") {
-      if (v == "all") o.parts = snvc::refine::PartsMode::kAll;
-      else if (v == "center") o.parts = snvc::refine::PartsMode::kCenter;
-      else return usage_error("--parts: '" + v + "' is neither all nor center");
+      if (v == "all")
+        o.parts = snvc::refine::PartsMode::kAll;
+      else if (v == "center")
+        o.parts = snvc::refine::PartsMode::kCenter;
+      else
+        return usage_error("--parts: '" + v + "' is neither all nor center");
     }
   }
   if (o.data.empty() || o.proposals.empty() || o.out.empty())
@@ -137,7 +150,8 @@ int run_refine(const std::vector<std::string>& args) {
   if (o.weights.empty()) return usage_error("--weights is required (no default weight file is shipped yet)");
   {
     std::error_code e1, e2;
-    const auto po = std::filesystem::weakly_canonical(o.out, e1), pp = std::filesystem::weakly_canonical(o.proposals, e2);
+    const auto po = std::filesystem::weakly_canonical(o.out, e1),
+               pp = std::filesystem::weakly_canonical(o.proposals, e2);
     if (!e1 && !e2 && po == pp) return usage_error("--out must not be the --proposals folder");
   }
 
@@ -165,11 +179,14 @@ int run_refine(const std::vector<std::string>& args) {
   }
   if (progress_shown) std::fprintf(stderr, "\n");
   const double per = s.network_proposals ? s.seconds / s.network_proposals : 0;
-  std::printf("refined %zu frames: %zu proposals refined, %zu passed through (%zu failed the filter, %zu behind a camera "
-              "or outside an image), %zu skipped (class or score); %.1f ms per proposal (%.2f s in all, %.2f s in the "
-              "network, on %s)\n",
-              s.frames, s.refined, s.filtered + s.passed_through, s.filtered, s.passed_through, s.skipped, per * 1e3,
-              s.seconds, s.network_seconds, s.device.c_str());
+  std::printf(
+      "refined %zu frames: %zu proposals refined, %zu passed through (%zu failed the filter, %zu behind a "
+      "camera "
+      "or outside an image), %zu skipped (class or score); %.1f ms per proposal (%.2f s in all, %.2f s in "
+      "the "
+      "network, on %s)\n",
+      s.frames, s.refined, s.filtered + s.passed_through, s.filtered, s.passed_through, s.skipped, per * 1e3,
+      s.seconds, s.network_seconds, s.device.c_str());
   return 0;
 }
 

@@ -1,9 +1,9 @@
 // Geometry of one proposal's region of interest (spec SNVC_VA_SPEC.md §0, §2.2-§2.5, §4.3), host side, double
 // precision:
-//   the RoI centre and basis, the 9 box points (centre + 8 corners, §4.3 order), the crop cuboid (grid_range dims,
-//   centred on the RoI centre), its projection with a view's 3x4 matrix (P2 left, P3 right), the crop affine
-//   (enlarge 1.1, square output), the crop itself (OpenCV warpAffine, bilinear, black border, RGB, mean/std) and every
-//   grid point as a grid_sample coordinate (align_corners=False) of that crop.
+//   the RoI centre and basis, the 9 box points (centre + 8 corners, §4.3 order), the crop cuboid (grid_range
+//   dims, centred on the RoI centre), its projection with a view's 3x4 matrix (P2 left, P3 right), the crop
+//   affine (enlarge 1.1, square output), the crop itself (OpenCV warpAffine, bilinear, black border, RGB,
+//   mean/std) and every grid point as a grid_sample coordinate (align_corners=False) of that crop.
 #pragma once
 #include <Eigen/Core>
 #include <array>
@@ -30,8 +30,8 @@ Eigen::Vector3d roi_centre(const Box3d& b);
 Eigen::Matrix3d roi_basis(double ry);
 // The 9 points of §4.3 (0 centre, 1..8 corners front/rear, left/right, top/bottom) in camera coordinates.
 std::array<Eigen::Vector3d, 9> box_points(const Box3d& b);
-// The cuboid whose projection places the crops (§2.3): dims grid_range = [H_r, W_r, L_r], the proposal's ry, centred
-// at the proposal's centre.
+// The cuboid whose projection places the crops (§2.3): dims grid_range = [H_r, W_r, L_r], the proposal's ry,
+// centred at the proposal's centre.
 Box3d crop_cuboid(const Box3d& b, const model::Config& cfg);
 // numpy.linspace(lo, hi, n)[i] (the last value is exactly hi).
 double linspace_at(double lo, double hi, int n, int i);
@@ -52,30 +52,31 @@ struct CropAffine {
   Eigen::Vector2d inverse(const Eigen::Vector2d& xy) const { return {(xy.x() - tx) / a, (xy.y() - ty) / a}; }
   cv::Mat matrix() const;  // 2x3 CV_64F, for cv::warpAffine
 };
-// From the projected points: box of the points, enlarged by `enlarge`, fixed to the aspect out_h/out_w, scaled to
-// out_w. Throws snvc::Error when the points have no extent.
+// From the projected points: box of the points, enlarged by `enlarge`, fixed to the aspect out_h/out_w,
+// scaled to out_w. Throws snvc::Error when the points have no extent.
 CropAffine crop_affine(const std::vector<Eigen::Vector2d>& uv, int out_w, int out_h, double enlarge = 1.1);
 
 // Everything one view needs for one proposal.
 struct ViewGeometry {
   std::array<Projected, 9> cuboid;  // the crop cuboid's 9 points projected
   CropAffine affine;
-  double min_depth = 0;             // smallest w' among the cuboid's points (all grid points lie inside the cuboid)
-  std::array<double, 4> bbox{};     // u_min, v_min, u_max, v_max of the projected cuboid (image pixels)
+  double min_depth = 0;  // smallest w' among the cuboid's points (all grid points lie inside the cuboid)
+  std::array<double, 4> bbox{};  // u_min, v_min, u_max, v_max of the projected cuboid (image pixels)
 };
 ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34& P);
 
 // Why a proposal cannot be refined in a view (kOk when it can).
 enum class ViewStatus { kOk, kBehindCamera, kOutsideImage };
-// Behind: some cuboid point has depth w' < kMinDepth. Outside: the projected cuboid's box does not overlap the image
-// [0, width) x [0, height).
+// Behind: some cuboid point has depth w' < kMinDepth. Outside: the projected cuboid's box does not overlap
+// the image [0, width) x [0, height).
 constexpr double kMinDepth = 0.1;
 ViewStatus check_view(const ViewGeometry& g, int image_width, int image_height);
 const char* view_status_name(ViewStatus s);
 
-// grid_sample coordinates of every grid point in this view, P = N_h N_w N_l points in (i, j, k) C order, written as
-// (x_n, y_n) pairs into out[2P]: x_n = (a u + t_x) / S * 2 - 1 (same for y), align_corners=False.
-void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, const CropAffine& M, float* out);
+// grid_sample coordinates of every grid point in this view, P = N_h N_w N_l points in (i, j, k) C order,
+// written as (x_n, y_n) pairs into out[2P]: x_n = (a u + t_x) / S * 2 - 1 (same for y), align_corners=False.
+void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, const CropAffine& M,
+                      float* out);
 
 // The crop of an 8-bit RGB image (CV_8UC3): warpAffine, bilinear, constant black border, S x S.
 cv::Mat crop_image(const cv::Mat& rgb, const CropAffine& M, int size);

@@ -1,6 +1,6 @@
-// Post-processing of one proposal (spec SNVC_VA_SPEC.md §4): the filter, part confidences, decoding of the predicted
-// part coordinates into bird's-eye-view points, the confidence-weighted rigid 2D registration (unweighted centroids,
-// closed form of the Kabsch fit) and the refined x, z, ry; alpha recomputed (§4.6).
+// Post-processing of one proposal (spec SNVC_VA_SPEC.md §4): the filter, part confidences, decoding of the
+// predicted part coordinates into bird's-eye-view points, the confidence-weighted rigid 2D registration
+// (unweighted centroids, closed form of the Kabsch fit) and the refined x, z, ry; alpha recomputed (§4.6).
 #pragma once
 #include <array>
 
@@ -21,8 +21,8 @@ struct Refinement {
 };
 
 // ncf: the proposal's raw part maps [9, N_l, N_w]; coords: [9, 2] = (q_x, q_z) in (0, 1).
-Refinement refine_box(const geometry::Box3d& b, const model::Config& cfg, const float* ncf, const float* coords,
-                      PartsMode mode = PartsMode::kAll);
+Refinement refine_box(const geometry::Box3d& b, const model::Config& cfg, const float* ncf,
+                      const float* coords, PartsMode mode = PartsMode::kAll);
 
 // Wraps into [-pi, pi] by adding/subtracting 2 pi (the repo's loops).
 double wrap_pi(double a);
