@@ -1,11 +1,9 @@
 // --dump: pictures of what the model saw and did for one proposal (PNG files):
-//   <stem>_left.png, <stem>_right.png  the network's input crops (scaled up to >= 256 px, nearest) with the
-//                                      projected RoI (green: the grid's extent), the proposal (yellow) and,
-//                                      when the filter passed, the refined box (red)
-//   <stem>_parts.png                   the 9 raw part maps (rows: the l axis, k = 0 at the top; columns: the
-//   w axis),
-//                                      each scaled to its own min..max, with the predicted part position
-//                                      (white cross) and the part's confidence
+//   <stem>_left.png, <stem>_right.png: the network's input crops (scaled up to >= 256 px, nearest) with
+//     the projected RoI (green: the grid's extent), the proposal (yellow) and, when the filter passed, the
+//     refined box (red); the cross marks the box's front face
+//   <stem>_parts.png: the 9 raw part maps (rows: the l axis, k = 0 at the top; columns: the w axis), each
+//     scaled to its own min..max, with the predicted part position (white cross) and the part's confidence
 #pragma once
 #include <opencv2/core.hpp>
 #include <string>

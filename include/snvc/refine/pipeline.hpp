@@ -1,15 +1,12 @@
 // The `snvc refine` pipeline: KITTI-layout frames + proposal files in, refined KITTI label files out.
-//   1. check and read every text input first (split, proposal files, calibrations; image files present, PNG
-//   sizes
-//      of the left and right image equal), so malformed input fails before any output is written;
+//   1. check and read every text input first (split, proposal files, calibrations; image files present,
+//      PNG sizes of the left and right image equal), so malformed input fails before any output is written;
 //   2. read the weights (config from the file's metadata) and build the network for a fixed batch;
-//   3. per frame: read the images, per selected proposal compute the geometry of both views, the crops and
-//   the grids;
+//   3. per frame: read the images; per selected proposal the geometry of both views, the crops, the grids;
 //      proposals behind either camera or not overlapping either image are copied through with a warning;
 //      proposals are batched across frames; after each batch: filter, registration, refined x, z, ry, alpha;
 //   4. a frame's output file is written (temporary name + rename) as soon as all its proposals are done;
-//   lines in
-//      input order; unchanged fields are copied from the input text byte for byte.
+//      lines in input order; unchanged fields are copied from the input text byte for byte.
 // On any error the output files this run wrote are removed again, so a failed run leaves no output behind.
 #pragma once
 #include <cstddef>
