@@ -99,6 +99,13 @@ ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34
     uv[p] = g.cuboid[p].uv;
     g.min_depth = std::min(g.min_depth, g.cuboid[p].depth);
   }
+  // The grid's own extent too (it lies inside the cuboid for the usual configs, grid_range = the ranges'
+  // extents).
+  const Eigen::Matrix3d B = roi_basis(b.ry);
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d loc(cfg.x_range[k & 1], cfg.y_range[(k >> 1) & 1], cfg.z_range[(k >> 2) & 1]);
+    g.min_depth = std::min(g.min_depth, project(P, roi_centre(b) + B * loc).depth);
+  }
   g.bbox = {uv[0].x(), uv[0].y(), uv[0].x(), uv[0].y()};
   for (const auto& p : uv) {
     g.bbox[0] = std::min(g.bbox[0], p.x()), g.bbox[1] = std::min(g.bbox[1], p.y());

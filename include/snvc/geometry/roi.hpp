@@ -60,15 +60,15 @@ CropAffine crop_affine(const std::vector<Eigen::Vector2d>& uv, int out_w, int ou
 struct ViewGeometry {
   std::array<Projected, 9> cuboid;  // the crop cuboid's 9 points projected
   CropAffine affine;
-  double min_depth = 0;  // smallest w' among the cuboid's points (all grid points lie inside the cuboid)
+  double min_depth = 0;  // smallest w' among the cuboid's 9 points and the 8 corners of the grid's extent
   std::array<double, 4> bbox{};  // u_min, v_min, u_max, v_max of the projected cuboid (image pixels)
 };
 ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34& P);
 
 // Why a proposal cannot be refined in a view (kOk when it can).
 enum class ViewStatus { kOk, kBehindCamera, kOutsideImage };
-// Behind: some cuboid point has depth w' < kMinDepth. Outside: the projected cuboid's box does not overlap
-// the image [0, width) x [0, height).
+// Behind: a cuboid point or grid corner has depth w' < kMinDepth. Outside: the projected cuboid's box does
+// not overlap the image [0, width) x [0, height).
 constexpr double kMinDepth = 0.1;
 ViewStatus check_view(const ViewGeometry& g, int image_width, int image_height);
 const char* view_status_name(ViewStatus s);
