@@ -67,12 +67,14 @@ struct Builder {
     macs += ops::conv_macs(run_p, ishape);
     const vk::Shape oshape = c->output_shape(ishape);
     const Id out = g.value(oshape, label);
+    const Id scratch = g.value(c->scratch_shape(ishape), label + ".packed_input");  // lives for this step only
     const bool fused_res = norm != Norm::kGroup && residual >= 0;
     std::vector<Id> reads{in};
     if (in2 >= 0) reads.push_back(in2);
     if (fused_res) reads.push_back(residual);
-    g.step(reads, {out}, [this, c, in, in2, out, fused_res, residual](vk::Recorder& r) {
-      c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr);
+    g.step(reads, {out, scratch}, [this, c, in, in2, out, fused_res, residual, scratch](vk::Recorder& r) {
+      c->record(r, g.t(in), g.t(out), fused_res ? &g.t(residual) : nullptr, in2 >= 0 ? &g.t(in2) : nullptr,
+                &g.t(scratch));
     });
     if (norm != Norm::kGroup) return out;
     // GroupNorm path.
@@ -229,6 +231,20 @@ struct Builder {
 VernierNet::VernierNet(vk::Context& ctx, const Config& cfg, const SafeTensors& weights, int batch,
                        const NetOptions& opt)
     : ctx_(ctx), cfg_(cfg), batch_(batch), graph_(ctx), layers_(std::make_unique<Layers>()) {
+  WeightReader wr(weights);
+  build(wr, opt);
+}
+
+VernierNet::VernierNet(vk::Context& ctx, const Config& cfg, uint32_t weight_seed, int batch, const NetOptions& opt)
+    : ctx_(ctx), cfg_(cfg), batch_(batch), graph_(ctx), layers_(std::make_unique<Layers>()) {
+  WeightReader wr(weight_seed);
+  build(wr, opt);
+}
+
+void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
+  vk::Context& ctx = ctx_;
+  const Config& cfg = cfg_;
+  const int batch = batch_;
   cfg.validate();
   if (batch < 1) throw Error("VernierNet: batch must be >= 1");
   const int64_t N = batch, S = cfg.crop, P = points();
@@ -248,7 +264,6 @@ VernierNet::VernierNet(vk::Context& ctx, const Config& cfg, const SafeTensors& w
         }
     coord_maps_.upload(ctx, maps);
   }
-  WeightReader wr(weights);
   Graph& g = graph_;
   Builder b{ctx, g, wr, *layers_, cfg_, macs_};
   const Norm tn = b.trunk_norm();

@@ -82,7 +82,10 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
     if (!v->empty() && v->size() != static_cast<size_t>(p.cout))
       throw Error(name + ": bias/scale/shift must have " + std::to_string(p.cout) + " values");
   sg_ = shuffle_subgroup_size(ctx);
-  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, sg_);
+  // Few output channels: run the split kernel (two tiles per subgroup, each half covering sg/2 * 4 channels).
+  split_ = static_cast<uint32_t>(p.cout) <= 2 * sg_;
+  const uint32_t lanes = split_ ? sg_ / 2 : sg_;
+  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, lanes);
   const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;
 
   // Tap t = (td, th, tw) reads input offset t*dilation - pad (forward, relative to j*stride) or, for a transposed
@@ -124,7 +127,7 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
       first = false;
     }
     // A phase that no tap reaches still gets its epilogue (bias, shift): one all-zero K block.
-    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), sg_);
+    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), lanes);
     // W as GEMM operand: row k = (tap*C4 + ci/4)*4 + ci%4, column co; rows past K and columns past Cout are zero.
     std::vector<float> packed(static_cast<size_t>(part.k4p) * 4 * co4p_ * 4, 0.0f);
     for (size_t ti = 0; ti < tap_index.size(); ++ti)
@@ -160,8 +163,30 @@ vk::Shape Conv::output_shape(const vk::Shape& in) const {
   return {in[0], p_.cout, eo[0], eo[1], eo[2]};
 }
 
+Conv::PackGeometry Conv::pack_geometry(const std::array<int64_t, 3>& ei) const {
+  // Per axis: iteration step of the input (cs) and of the output (os); the padded extent covers every phase.
+  const auto eo = p_.output_extent(ei);
+  PackGeometry g{};
+  for (int a = 0; a < 3; ++a) {
+    g.cs[a] = p_.transposed ? 1 : p_.stride[a];
+    g.os[a] = p_.transposed ? p_.stride[a] : 1;
+    g.pad_lo[a] = static_cast<uint32_t>(std::max(0, -min_off_[a]));
+    const int64_t jmax = (eo[a] + g.os[a] - 1) / g.os[a];  // the largest phase's iteration extent
+    const int64_t need = g.pad_lo[a] + (jmax - 1) * g.cs[a] + max_off_[a] + 1;
+    g.ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, g.pad_lo[a] + ei[a]));
+  }
+  g.texels_per_n = static_cast<uint64_t>((p_.cin + 3) / 4) * g.ext[0] * g.ext[1] * g.ext[2];
+  return g;
+}
+
+vk::Shape Conv::scratch_shape(const vk::Shape& in) const {
+  if (static_cast<int>(in.size()) != p_.dims + 2)
+    throw Error(name_ + ": expected a rank-" + std::to_string(p_.dims + 2) + " input, got " + vk::shape_str(in));
+  return {in[0], static_cast<int64_t>(pack_geometry(spatial_extent(in, p_.dims)).texels_per_n * 4)};
+}
+
 void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, const vk::Tensor* residual,
-                  const vk::Tensor* in2) const {
+                  const vk::Tensor* in2, const vk::Tensor* scratch) const {
   const int rank = p_.dims + 2;
   if (in.rank() != rank) throw Error(name_ + ": input '" + in.name() + "' has shape " + vk::shape_str(in.shape()));
   const int64_t N = in.dim(0);
@@ -180,20 +205,18 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
     throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
   if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
 
-  // Per axis: iteration step of the input (cs) and of the output (os); iteration extent of each phase.
-  uint32_t cs[3], os[3], pad_lo[3], ext[3];
-  for (int a = 0; a < 3; ++a) {
-    cs[a] = p_.transposed ? 1 : p_.stride[a];
-    os[a] = p_.transposed ? p_.stride[a] : 1;
-    pad_lo[a] = static_cast<uint32_t>(std::max(0, -min_off_[a]));
-    const int64_t jmax = (eo[a] + os[a] - 1) / os[a];  // the largest phase's iteration extent
-    const int64_t need = pad_lo[a] + (jmax - 1) * cs[a] + max_off_[a] + 1;
-    ext[a] = static_cast<uint32_t>(std::max<int64_t>(need, pad_lo[a] + ei[a]));
-  }
+  const PackGeometry pg = pack_geometry(ei);
+  const uint32_t *cs = pg.cs, *os = pg.os, *pad_lo = pg.pad_lo, *ext = pg.ext;
   const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
-  const uint64_t texels_per_n = static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2];
-  vk::Tensor packed = vk::Tensor::create(ctx_, {N, static_cast<int64_t>(texels_per_n * 4)}, name_ + ".packed_input");
-  rec.keep(packed.allocation());
+  const uint64_t texels_per_n = pg.texels_per_n;
+  vk::Tensor packed;
+  if (scratch) {
+    expect_shape(*scratch, scratch_shape(in.shape()), name_ + " scratch");
+    packed = *scratch;
+  } else {
+    packed = vk::Tensor::create(ctx_, scratch_shape(in.shape()), name_ + ".packed_input");
+    rec.keep(packed.allocation());
+  }
   const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
 
   // Samples per dispatch so that no binding exceeds the device's texel-buffer limits.
@@ -210,7 +233,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
                                            sizeof(PackPush), {}, 0});
   auto conv_pipeline = [&](uint32_t tm) -> const vk::Pipeline& {
     return ctx_.pipelines().get(
-        {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm),
+        {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
          {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
           vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
          sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
@@ -230,6 +253,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
   }
 
   const uint32_t ly = 128 / sg_;
+  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
   const uint32_t max_gy = 65535;
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
@@ -255,8 +279,9 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
       const auto& conv = conv_pipeline(tm);
       const uint32_t tiles_w = (J[2] + tm - 1) / tm;
       const uint32_t tiles = J[0] * J[1] * tiles_w;
-      for (uint32_t t0 = 0; t0 < tiles; t0 += max_gy * ly) {
-        const uint32_t nt = std::min(tiles - t0, max_gy * ly);
+      const uint32_t per_dispatch = max_gy * ly * tiles_per_sg;
+      for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
+        const uint32_t nt = std::min(tiles - t0, per_dispatch);
         ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, ext[2], hw,
                     static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0],
                     static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
@@ -269,7 +294,7 @@ void Conv::record(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out
                       read_texels(koffs[pi], VK_FORMAT_R32_SINT),
                       read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
                       residual ? read_texels(r) : read_texels(koffs[pi]), write_texels(o)},
-                     &cp, sizeof cp, co4p_ / sg_, groups(nt, ly), static_cast<uint32_t>(cnt), name_);
+                     &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), static_cast<uint32_t>(cnt), name_);
       }
     }
   }
