@@ -176,6 +176,49 @@ void expect_error(const Sample& s, const Result& r, const std::string& needle) {
   EXPECT_EQ(s.output_files(), 0u) << "an output file was left behind";
 }
 
+// Every output line parses; unchanged fields are byte-identical to the input's; an unrefined line is the
+// input line itself; a refined line has alpha consistent with its x, z, ry. Counts the refined lines.
+void check_output(const fs::path& in_path, const fs::path& out_file, int& refined) {
+  const auto in_lines = kitti::detail::read_lines(in_path.string());
+  std::vector<std::vector<std::string>> in;
+  std::vector<std::string> in_raw;
+  for (const auto& l : in_lines) {
+    auto t = kitti::detail::split_ws(l);
+    if (t.empty()) continue;
+    in.push_back(t);
+    std::string raw = l;
+    while (!raw.empty() && (raw.back() == ' ' || raw.back() == '\r')) raw.pop_back();
+    in_raw.push_back(raw);
+  }
+  const std::string out_path = out_file.string();
+  const std::string text = read_text(out_path);
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');
+  const auto out_lines = kitti::detail::read_lines(out_path);
+  ASSERT_EQ(out_lines.size(), in.size()) << out_path;
+  for (size_t i = 0; i < in.size(); ++i) {
+    SCOPED_TRACE(out_path + " line " + std::to_string(i + 1));
+    const auto o = kitti::parse_label_line(out_lines[i], out_path, static_cast<int>(i + 1));
+    const auto t = kitti::detail::split_ws(out_lines[i]);
+    ASSERT_EQ(t.size(), in[i].size());
+    for (size_t k : {0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 12, 15})
+      if (k < t.size()) {
+        EXPECT_EQ(t[k], in[i][k]) << "field " << k;
+      }
+    const bool changed = t[3] != in[i][3] || t[11] != in[i][11] || t[13] != in[i][13] || t[14] != in[i][14];
+    if (!changed) {
+      EXPECT_EQ(out_lines[i], in_raw[i]) << "an unrefined line must be copied unchanged";
+      continue;
+    }
+    ++refined;
+    EXPECT_TRUE(in[i][0] == "Car" || in[i][0] == "Van");
+    EXPECT_EQ(out_lines[i].find("  "), std::string::npos);
+    EXPECT_NEAR(o.alpha, refine::alpha_of(o.x, o.z, o.ry), 2e-6);
+    const auto in_obj = kitti::parse_label_line(in_raw[i], "input", 1);
+    EXPECT_LT(std::hypot(o.x - in_obj.x, o.z - in_obj.z), 3.5);  // within the RoI's reach
+  }
+}
+
 }  // namespace
 
 TEST(RefineCli, UsageErrorsExitWithTwo) {
@@ -346,46 +389,8 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
       << r.err;
 
   int refined = 0;
-  for (const char* id : {"000001", "000002", "000003"}) {
-    const auto in_lines = kitti::detail::read_lines((s.props() / (std::string(id) + ".txt")).string());
-    std::vector<std::vector<std::string>> in;
-    std::vector<std::string> in_raw;
-    for (const auto& l : in_lines) {
-      auto t = kitti::detail::split_ws(l);
-      if (t.empty()) continue;
-      in.push_back(t);
-      std::string raw = l;
-      while (!raw.empty() && (raw.back() == ' ' || raw.back() == '\r')) raw.pop_back();
-      in_raw.push_back(raw);
-    }
-    const std::string out_path = (s.out() / (std::string(id) + ".txt")).string();
-    const std::string text = read_text(out_path);
-    ASSERT_FALSE(text.empty());
-    EXPECT_EQ(text.back(), '\n');
-    const auto out_lines = kitti::detail::read_lines(out_path);
-    ASSERT_EQ(out_lines.size(), in.size()) << id;
-    for (size_t i = 0; i < in.size(); ++i) {
-      SCOPED_TRACE(std::string(id) + " line " + std::to_string(i + 1));
-      const auto o = kitti::parse_label_line(out_lines[i], out_path, static_cast<int>(i + 1));
-      const auto t = kitti::detail::split_ws(out_lines[i]);
-      ASSERT_EQ(t.size(), in[i].size());
-      for (size_t k : {0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 12, 15})
-        if (k < t.size()) {
-          EXPECT_EQ(t[k], in[i][k]) << "field " << k;
-        }
-      const bool changed = t[3] != in[i][3] || t[11] != in[i][11] || t[13] != in[i][13] || t[14] != in[i][14];
-      if (!changed) {
-        EXPECT_EQ(out_lines[i], in_raw[i]) << "an unrefined line must be copied unchanged";
-        continue;
-      }
-      ++refined;
-      EXPECT_TRUE(in[i][0] == "Car" || in[i][0] == "Van");
-      EXPECT_EQ(out_lines[i].find("  "), std::string::npos);
-      EXPECT_NEAR(o.alpha, refine::alpha_of(o.x, o.z, o.ry), 2e-6);
-      const auto in_obj = kitti::parse_label_line(in_raw[i], "input", 1);
-      EXPECT_LT(std::hypot(o.x - in_obj.x, o.z - in_obj.z), 3.5);  // within the RoI's reach
-    }
-  }
+  for (const char* id : {"000001", "000002", "000003"})
+    check_output(s.props() / (std::string(id) + ".txt"), s.out() / (std::string(id) + ".txt"), refined);
   EXPECT_EQ(refined, 4);
   size_t pngs = 0;
   for (const auto& e : fs::directory_iterator(s.root / "dump")) {
@@ -414,4 +419,27 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
   const Result rs = s.run("--min-score 0.9", weights);
   ASSERT_EQ(rs.code, 0) << rs.err;
   EXPECT_NE(rs.out.find("2 proposals refined"), std::string::npos) << rs.out;
+}
+
+// The bundled synthetic sample (tests/data/sample, KITTI layout with ImageSets): its labels of the first
+// validation frame as proposals.
+TEST(RefineRun, BundledSampleFrame) {
+  const fs::path sample = fs::path(SNVC_SOURCE_DIR) / "tests" / "data" / "sample";
+  if (!fs::exists(sample / "ImageSets" / "val.txt"))
+    GTEST_SKIP() << "no bundled sample at " << sample << " (it arrives with the synthetic-data work)";
+  REQUIRE_WEIGHTS();
+  const auto ids = kitti::detail::split_ws(read_text(sample / "ImageSets" / "val.txt"));
+  ASSERT_FALSE(ids.empty());
+  Sample s("bundled");
+  fs::copy_file(sample / "training" / "label_2" / (ids[0] + ".txt"), s.props() / (ids[0] + ".txt"));
+  write_text(s.root / "split.txt", ids[0] + "\n");
+  const std::string cmd = snvc_binary() + " refine --data '" + (sample / "training").string() + "' --proposals '" +
+                          s.props().string() + "' --out '" + s.out().string() + "' --weights '" +
+                          filter_passing_weights() + "' --split '" + (s.root / "split.txt").string() +
+                          "' --max-proposals-per-batch 8 >'" + (s.root / "o.txt").string() + "' 2>&1";
+  const int st = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << read_text(s.root / "o.txt");
+  int refined = 0;
+  check_output(s.props() / (ids[0] + ".txt"), s.out() / (ids[0] + ".txt"), refined);
+  EXPECT_GT(refined, 0) << read_text(s.root / "o.txt");
 }
