@@ -209,7 +209,11 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   if (meta == weights.metadata().end())
     throw Error(opt.weights + ": not an snvc weight file (no \"snvc_config\" in the safetensors metadata)");
   const model::Config cfg = model::Config::from_json(meta->second, opt.weights);
-  cfg.validate();
+  try {
+    cfg.validate();
+  } catch (const Error& e) {
+    throw Error(opt.weights + ": " + e.what());
+  }
   vk::ContextOptions copt;
   copt.device = opt.device;
   vk::Context ctx(copt);
