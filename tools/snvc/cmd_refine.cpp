@@ -180,11 +180,9 @@ int run_refine(const std::vector<std::string>& args) {
   if (progress_shown) std::fprintf(stderr, "\n");
   const double per = s.network_proposals ? s.seconds / s.network_proposals : 0;
   std::printf(
-      "refined %zu frame%s: %zu proposals refined, %zu passed through (%zu failed the filter, %zu behind a "
-      "camera "
-      "or outside an image), %zu skipped (class or score); %.1f ms per proposal (%.2f s in all, %.2f s in "
-      "the "
-      "network, on %s)\n",
+      "refined %zu frame%s: %zu proposals refined, %zu passed through (%zu failed the filter, "
+      "%zu behind a camera or outside an image), %zu skipped (class or score); "
+      "%.1f ms per proposal (%.2f s in all, %.2f s in the network, on %s)\n",
       s.frames, s.frames == 1 ? "" : "s", s.refined, s.filtered + s.passed_through, s.filtered,
       s.passed_through, s.skipped, per * 1e3, s.seconds, s.network_seconds, s.device.c_str());
   return 0;
