@@ -72,9 +72,11 @@ class TestFixtures(unittest.TestCase):
             q = outputs["coordinates"]
             self.assertTrue(0.005 < q.min().item() and q.max().item() < 0.995, name)
             self.assertGreater(q.std().item(), 0.05, name)
+            # Not degenerate and not exploding. The lower bound is 0.1: the BN variance floor of
+            # fixtures.calibrate (which keeps float32 rounding from being amplified) damps ncf to a std of ~0.28.
             for k in ("feat_left", "voxel", "trunk", "ncf"):
                 v = outputs[k]
-                self.assertTrue(torch.isfinite(v).all() and 0.3 < v.std().item() < 30, f"{name} {k}")
+                self.assertTrue(torch.isfinite(v).all() and 0.1 < v.std().item() < 30, f"{name} {k}")
             self.assertGreater((outputs["voxel"] == 0).float().mean().item(), 0.0)   # some points sample zeros
 
     def test_files_deterministic_and_self_consistent(self):
