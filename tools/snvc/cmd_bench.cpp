@@ -57,12 +57,15 @@ double median(std::vector<double> v) {
 int bench_ops(const std::vector<std::string>& args) {
   int reps = 5;
   std::string filter;
+  bool per_dispatch = false;
   for (size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--reps" && i + 1 < args.size()) reps = std::max(1, std::stoi(args[++i]));
     else if (args[i] == "--filter" && i + 1 < args.size()) filter = args[++i];
+    else if (args[i] == "--per-dispatch") per_dispatch = true;
     else throw snvc::Error("bench ops: unknown argument '" + args[i] + "' (see snvc bench --help)");
   }
   snvc::vk::ContextOptions o;
+  o.timestamps = per_dispatch;
   snvc::vk::Context ctx(o);
   std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
   std::printf("%-42s %10s %10s %10s %9s %10s\n", "op", "median ms", "min ms", "GFLOP", "GFLOP/s", "startup ms");
@@ -99,6 +102,8 @@ int bench_ops(const std::vector<std::string>& args) {
     first_total += first_ms - med;
     std::printf("%-42s %10.1f %10.1f %10.2f %9.1f %10.1f\n", c.name.c_str(), med,
                 *std::min_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), first_ms - med);
+    if (per_dispatch)
+      for (const auto& t : rec.timings()) std::printf("    %-38s %10.2f ms (last run)\n", t.label.c_str(), t.ms);
     std::fflush(stdout);
   }
   std::printf("(time = submit + wait of one recorded command buffer incl. the input re-layout; median of %d runs "
@@ -218,11 +223,12 @@ int bench_model(const std::vector<std::string>& args) {
 int run(const std::vector<std::string>& args) {
   if (args.empty() || snvc::cli::wants_help(args)) {
     std::printf(
-        "usage: snvc bench ops [--reps N] [--filter TEXT]\n"
+        "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
         "and minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs;\n"
-        "a transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT.\n\n"
+        "a transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT;\n"
+        "--per-dispatch adds each dispatch's device time (timestamp queries) of the last run.\n\n"
         "model: the whole V-A network for each batch size (default 1) on random inputs, after a warm-up run: time\n"
         "per proposal, median/min/max of N runs (default 3) of the recorded command buffer including uploads,\n"
         "GFLOP/s of its convolutions, the activation arena and the dispatch count. --preset synthesises weights\n"
