@@ -68,7 +68,7 @@ int bench_ops(const std::vector<std::string>& args) {
   o.timestamps = per_dispatch;
   snvc::vk::Context ctx(o);
   std::printf("device: %s (%s)\n", ctx.info().name.c_str(), ctx.info().driver.c_str());
-  std::printf("%-42s %10s %10s %10s %9s %10s\n", "op", "median ms", "min ms", "GFLOP", "GFLOP/s", "startup ms");
+  std::printf("%-42s %10s %10s %10s %9s %10s\n", "op", "median ms", "min ms", "GFLOP", "GFLOP/s", "1st run ms");
   double first_total = 0;
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(-1, 1);
@@ -101,14 +101,14 @@ int bench_ops(const std::vector<std::string>& args) {
     const double med = median(ms);
     first_total += first_ms - med;
     std::printf("%-42s %10.1f %10.1f %10.2f %9.1f %10.1f\n", c.name.c_str(), med,
-                *std::min_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), first_ms - med);
+                *std::min_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), first_ms);
     if (per_dispatch)
       for (const auto& t : rec.timings()) std::printf("    %-38s %10.2f ms (last run)\n", t.label.c_str(), t.ms);
     std::fflush(stdout);
   }
   std::printf("(time = submit + wait of one recorded command buffer incl. the input re-layout; median of %d runs "
               "after a warm-up)\n", reps);
-  std::printf("startup: %zu pipelines created in %.1f ms; first-run overhead (creation + JIT) %.1f ms in total; "
+  std::printf("startup: %zu pipelines created in %.1f ms; first runs exceed the median runs by %.1f ms in total (pipeline creation + JIT); "
               "pipeline cache %s (%zu bytes loaded)\n",
               ctx.pipelines().size(), ctx.pipelines().total_create_ms(), first_total,
               ctx.pipelines().cache_file().c_str(), ctx.pipelines().loaded_bytes());
