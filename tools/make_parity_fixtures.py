@@ -116,11 +116,12 @@ def main(argv=None):
     manifest = OrderedDict(format="snvc-parity-fixtures-v1", batch=fx.BATCH, cases=OrderedDict())
     for c in cases:
         wpath, spath = fx.write_case(c, a.out, debug=a.debug)
-        entry = OrderedDict(seed=fx.CASES[c], config=fx.case_config(c).to_dict())
-        for kind, path in (("weights", wpath), ("stages", spath)):
-            tensors, _ = st.load(path)
-            entry[kind] = fx.file_fingerprints(tensors)
-        manifest["cases"][c] = entry
+        if a.write_manifest:
+            entry = OrderedDict(seed=fx.SEEDS[c], config=fx.case_config(c).to_dict())
+            for kind, path in (("weights", wpath), ("stages", spath)):
+                tensors, _ = st.load(path)
+                entry[kind] = fx.file_fingerprints(tensors)
+            manifest["cases"][c] = entry
         print(f"{c}: {wpath} ({os.path.getsize(wpath)} B), {spath} ({os.path.getsize(spath)} B)")
     if a.write_manifest:
         st.atomic_write_bytes(a.manifest, [dump_manifest(manifest).encode()])
