@@ -193,7 +193,11 @@ int bench_model(const std::vector<std::string>& args) {
     std::vector<float> lc(crop), rc(crop), lg(grid), rg(grid);
     for (auto* v : {&lc, &rc, &lg, &rg})
       for (auto& x : *v) x = u(rng);
-    net->run(lc, rc, lg, rg);  // warm-up (JIT)
+    const auto tw = std::chrono::steady_clock::now();
+    net->run(lc, rc, lg, rg);  // warm-up (the driver compiles the shaders at their first dispatch)
+    std::fprintf(stderr, "  first run %.1f ms (%.1f ms from the start of the build)\n",
+                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tw).count(),
+                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tb).count());
     std::vector<double> ms;
     std::map<std::string, double> layer_ms;
     for (int r = 0; r < reps; ++r) {
