@@ -1,0 +1,134 @@
+#!/usr/bin/env python3
+"""Per-proposal latency of snvc against CPU peers on the same model, same batch, measured in one run.
+
+Peers: the PyTorch reference (tools/snvc_ref, written with the official layer names) on the CPU with
+torch.inference_mode and torch.set_num_threads(cores), and, when `onnxruntime` is importable, ONNX Runtime's CPU
+provider on the same model exported to ONNX (opset 16, grid_sample included). Ours: `snvc bench model`.
+Every engine runs `--rounds` times, alternating (ours, torch, onnx, ours, ...); each round is a fresh
+measurement of `--reps` warm runs (median). The ratio ours/peer is reported per round, with its spread.
+Weights are random (same architecture and cost as trained ones); inputs are random crops and grids in [-1, 1].
+
+Usage (Debian's interpreter, or a venv made with --system-site-packages that adds onnxruntime / a newer torch):
+  /usr/bin/python3 tools/bench/bench_peers.py --preset tiny --batch 1 [--rounds 3] [--reps 3] [--snvc build/snvc]
+Not part of CI (the peers are not dependencies of the engine).
+"""
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import torch  # noqa: E402
+
+from snvc_ref.config import preset  # noqa: E402
+from snvc_ref.model import VernierScale  # noqa: E402
+
+
+def inputs(cfg, batch, seed=7):
+    g = torch.Generator().manual_seed(seed)
+    s, p = cfg.crop, cfg.grid[0] * cfg.grid[1] * cfg.grid[2]
+    return (torch.randn(batch, 3, s, s, generator=g), torch.randn(batch, 3, s, s, generator=g),
+            torch.rand(batch, p, 2, generator=g) * 2 - 1, torch.rand(batch, p, 2, generator=g) * 2 - 1)
+
+
+def time_torch(model, x, reps):
+    with torch.inference_mode():
+        model(*x)  # warm-up
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            model(*x)
+            ts.append(time.perf_counter() - t0)
+    return statistics.median(ts) * 1e3
+
+
+class OnnxPeer:
+    def __init__(self, model, x, threads):
+        import onnxruntime as ort
+
+        class Wrap(torch.nn.Module):
+            def __init__(self, m):
+                super().__init__()
+                self.m = m
+
+            def forward(self, a, b, c, d):
+                out = self.m(a, b, c, d)
+                return out["ncf"], out["coordinates"]
+
+        self.path = os.path.join(tempfile.mkdtemp(prefix="snvc_onnx_"), "va.onnx")
+        torch.onnx.export(Wrap(model).eval(), x, self.path, opset_version=16,
+                          input_names=["left_crop", "right_crop", "left_grid", "right_grid"],
+                          output_names=["ncf", "coordinates"])
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = threads
+        self.sess = ort.InferenceSession(self.path, so, providers=["CPUExecutionProvider"])
+        self.feed = {n: t.numpy() for n, t in zip(["left_crop", "right_crop", "left_grid", "right_grid"], x)}
+        self.version = ort.__version__
+
+    def time(self, reps):
+        self.sess.run(None, self.feed)
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            self.sess.run(None, self.feed)
+            ts.append(time.perf_counter() - t0)
+        return statistics.median(ts) * 1e3
+
+
+def time_snvc(exe, preset_name, batch, reps):
+    out = subprocess.run([exe, "bench", "model", "--preset", preset_name, "--batch", str(batch), "--reps", str(reps)],
+                         check=True, capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        f = line.split()
+        if len(f) >= 3 and f[0] == str(batch) and re.match(r"^[0-9.]+$", f[2]):
+            return float(f[2])  # median ms of the batch
+    raise RuntimeError("could not parse `snvc bench model` output:\n" + out)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--preset", default="tiny", choices=["tiny", "paper"])
+    ap.add_argument("--batch", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=os.cpu_count())
+    ap.add_argument("--snvc", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "snvc"))
+    ap.add_argument("--no-onnx", action="store_true")
+    a = ap.parse_args()
+    if not os.path.exists(a.snvc):
+        sys.exit(f"bench_peers: {a.snvc} not found (build first, or pass --snvc)")
+    torch.set_num_threads(a.threads)
+    cfg = preset(a.preset)
+    model = VernierScale(cfg).eval()
+    x = inputs(cfg, a.batch)
+    onnx = None
+    if not a.no_onnx:
+        try:
+            onnx = OnnxPeer(model, x, a.threads)
+        except ImportError:
+            print("onnxruntime not importable: ONNX Runtime peer skipped", file=sys.stderr)
+    print(f"preset {a.preset}, batch {a.batch}, threads {a.threads}; torch {torch.__version__}"
+          + (f", onnxruntime {onnx.version}" if onnx else ""), flush=True)
+    rows = {"snvc": [], "torch": [], "onnxruntime": []}
+    for r in range(a.rounds):
+        rows["snvc"].append(time_snvc(a.snvc, a.preset, a.batch, a.reps) / a.batch)
+        rows["torch"].append(time_torch(model, x, a.reps) / a.batch)
+        if onnx:
+            rows["onnxruntime"].append(onnx.time(a.reps) / a.batch)
+        print(f"round {r + 1}: " + ", ".join(f"{k} {v[-1]:.1f} ms/proposal" for k, v in rows.items() if v), flush=True)
+    print(f"{'engine':<12} {'median ms/proposal':>20} {'min':>10} {'max':>10} {'ratio snvc/peer (median, range)':>34}")
+    for k, v in rows.items():
+        if not v:
+            continue
+        ratios = [s / p for s, p in zip(rows["snvc"], v)]
+        rr = "" if k == "snvc" else f"{statistics.median(ratios):.2f} ({min(ratios):.2f}-{max(ratios):.2f})"
+        print(f"{k:<12} {statistics.median(v):>20.1f} {min(v):>10.1f} {max(v):>10.1f} {rr:>34}")
+
+
+if __name__ == "__main__":
+    main()
