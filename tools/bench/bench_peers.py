@@ -69,6 +69,13 @@ class OnnxPeer:
         self.sess = ort.InferenceSession(self.path, so, providers=["CPUExecutionProvider"])
         self.feed = {n: t.numpy() for n, t in zip(["left_crop", "right_crop", "left_grid", "right_grid"], x)}
         self.version = ort.__version__
+        # The exported model must compute what the reference computes (else its timing means nothing).
+        with torch.inference_mode():
+            want = model(*x)["ncf"]
+        got = torch.from_numpy(self.sess.run(None, self.feed)[0])
+        self.rel_err = float((got - want).norm() / want.norm())
+        if not self.rel_err < 1e-4:
+            raise RuntimeError(f"ONNX Runtime's ncf differs from the reference by {self.rel_err:.2e} (relative)")
 
     def time(self, reps):
         self.sess.run(None, self.feed)
@@ -113,7 +120,8 @@ def main():
         except ImportError:
             print("onnxruntime not importable: ONNX Runtime peer skipped", file=sys.stderr)
     print(f"preset {a.preset}, batch {a.batch}, threads {a.threads}; torch {torch.__version__}"
-          + (f", onnxruntime {onnx.version}" if onnx else ""), flush=True)
+          + (f", onnxruntime {onnx.version} (ncf rel. difference to torch {onnx.rel_err:.1e})" if onnx else ""),
+          flush=True)
     rows = {"snvc": [], "torch": [], "onnxruntime": []}
     for r in range(a.rounds):
         rows["snvc"].append(time_snvc(a.snvc, a.preset, a.batch, a.reps) / a.batch)

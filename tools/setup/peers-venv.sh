@@ -10,7 +10,8 @@ if ! /usr/bin/python3 -c "import ensurepip" 2>/dev/null; then
 fi
 [[ -x .venv/bin/python ]] || /usr/bin/python3 -m venv --system-site-packages .venv
 .venv/bin/pip install -q --upgrade pip
-.venv/bin/pip install -q onnxruntime onnx
+# numpy < 2: Debian's torch 1.13 is built against the numpy 1.x ABI.
+.venv/bin/pip install -q onnxruntime "numpy<2"
 if [[ "${1:-}" == "--current-torch" ]]; then
   .venv/bin/pip install -q torch  # large: the PyPI wheel pulls its CUDA libraries too
 fi
