@@ -55,7 +55,9 @@ layout(binding = 1) uniform samplerBuffer Wt;       // RGBA32F weights [K][Co4p]
 layout(binding = 2) uniform isamplerBuffer Koff;    // R32I per-K-block texel offsets
 layout(binding = 3) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
 layout(binding = 4) uniform samplerBuffer Res;      // R32F residual, NCDHW (same shape as the output)
-layout(binding = 5, r32f) uniform writeonly imageBuffer Out;  // R32F output, NCDHW
+// The output is a storage buffer: on lavapipe its scalar stores cost a fraction of imageStore (bench ops:
+// transposed conv3d 24 -> 37 GFLOP/s, conv3d 3^3 32->32 44 -> 47).
+layout(std430, binding = 5) writeonly buffer Out_ { float outv[]; };  // NCDHW
 
 vec4 acc[TM];
 vec4 av[TM];
@@ -125,7 +127,7 @@ void main() {
       if (ACT == 1u) v = max(v, 0.0);
       else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
       if (RESIDUAL == 2u) v += texelFetch(Res, int(obase + ox)).x;
-      imageStore(Out, int(obase + ox), vec4(v));
+      outv[obase + ox] = v;
     }
   }
 }

@@ -18,16 +18,22 @@ void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& wh
 }
 
 int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_t> per_sample_elems,
-                        const std::string& what) {
+                        const std::string& what, uint64_t align_bytes) {
   if (fit >= total) return total;
-  // Samples per 16-byte-aligned step: 4 / gcd(elements, 4) for each tensor; these are powers of two, so their
-  // least common multiple is the largest.
+  // Samples per aligned step: align / gcd(bytes per sample, align) for each tensor; these are powers of two, so
+  // their least common multiple is the largest.
   int64_t m = 1;
-  for (int64_t e : per_sample_elems) m = std::max(m, e % 4 == 0 ? int64_t{1} : (e % 2 == 0 ? int64_t{2} : int64_t{4}));
+  for (int64_t e : per_sample_elems) {
+    const uint64_t bytes = static_cast<uint64_t>(e) * 4;
+    uint64_t g = align_bytes;
+    while (g > 1 && bytes % g != 0) g /= 2;
+    m = std::max<int64_t>(m, static_cast<int64_t>(align_bytes / g));
+  }
   const int64_t per = fit / m * m;
   if (per < 1)
-    throw Error(what + ": a batch split under the device's binding limit would start a binding off a 16-byte "
-                "boundary (per-sample sizes not a multiple of 4 elements); use a smaller batch");
+    throw Error(what + ": a batch split under the device's binding limit would start a binding off a " +
+                std::to_string(align_bytes) + "-byte boundary (per-sample sizes not a multiple of it); use a smaller "
+                "batch");
   return per;
 }
 

@@ -317,12 +317,24 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
   const uint64_t texels_per_n = L.texels_per_n();
   const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
   const int64_t out_n = out.numel() / N;
-  const int64_t per = aligned_samples(samples_per_dispatch(1, out_n, texels_per_n), N, {out_n}, name_);
+  // The output is a storage buffer (its scalar stores are much cheaper than a texel buffer's on lavapipe), so
+  // each dispatch's slice must also stay under maxStorageBufferRange and start on its offset alignment.
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
+  const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
+  const uint64_t out_bytes = static_cast<uint64_t>(out_n) * 4;
+  if (out_bytes > ctx_.max_bind_range())
+    throw Error(name_ + ": one sample's output (" + std::to_string(out_bytes >> 20) +
+                " MiB) exceeds the device's storage-buffer range; use a smaller grid");
+  const int64_t fit = std::min<int64_t>(samples_per_dispatch(1, out_n, texels_per_n),
+                                        static_cast<int64_t>(ctx_.max_bind_range() / out_bytes));
+  int64_t per = aligned_samples(fit, N, {out_n}, name_);
+  per = aligned_samples(per, N, {out_n}, name_, ssbo_align);
   auto conv_pipeline = [&](uint32_t tm) -> const vk::Pipeline& {
     return ctx_.pipelines().get(
         {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
          {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-          vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+          vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
          sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
   };
 
@@ -372,7 +384,8 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
                       read_texels(part.weights, VK_FORMAT_R32G32B32A32_SFLOAT),
                       read_texels(koffs[pi], VK_FORMAT_R32_SINT),
                       read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
-                      residual ? read_texels(r) : read_texels(koffs[pi]), write_texels(o)},
+                      residual ? read_texels(r) : read_texels(koffs[pi]),
+                      vk::Binding{vk::BindKind::kStorage, o, true}},
                      &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), static_cast<uint32_t>(cnt), name_);
       }
     }

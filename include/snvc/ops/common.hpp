@@ -22,10 +22,11 @@ vk::Binding write_texels(const vk::Tensor& t, VkFormat f = VK_FORMAT_R32_SFLOAT)
 vk::Binding write_texels(const vk::Region& r, VkFormat f = VK_FORMAT_R32_SFLOAT);
 
 // Samples per dispatch when a batch must be split so that every binding stays under the device's limits:
-// at most `fit` samples, rounded down so that each chunk starts on a 16-byte boundary of every tensor whose
-// per-sample element count is listed (texel-buffer offsets must be 16-byte aligned). Throws naming `what` when
-// no such chunk exists.
-int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_t> per_sample_elems, const std::string& what);
+// at most `fit` samples, rounded down so that each chunk starts on an `align_bytes` boundary (a power of two:
+// 16 for texel views here, minStorageBufferOffsetAlignment for storage buffers) of every tensor whose per-sample
+// element count is listed. Throws naming `what` when no such chunk exists.
+int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_t> per_sample_elems, const std::string& what,
+                        uint64_t align_bytes = 16);
 
 // Number of workgroups of `size` needed to cover n items.
 inline uint32_t groups(uint64_t n, uint32_t size) { return static_cast<uint32_t>((n + size - 1) / size); }
