@@ -298,30 +298,27 @@ Context::Context(const ContextOptions& opts) : opts_(opts) {
     pools_ = std::make_unique<Pools>(*this);
     pipelines_ = std::make_unique<PipelineCache>(*this);
   } catch (...) {
-    pipelines_.reset();
-    pools_.reset();
-    if (device_) vkDestroyDevice(device_, nullptr);
-    if (messenger_) {
-      auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
-          vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
-      if (destroy) destroy(instance_, messenger_, nullptr);
-    }
-    vkDestroyInstance(instance_, nullptr);
+    release();
     throw;
   }
 }
 
-Context::~Context() {
+Context::~Context() { release(); }
+
+void Context::release() {
   if (device_) vkDeviceWaitIdle(device_);
   pipelines_.reset();
   pools_.reset();
   if (device_) vkDestroyDevice(device_, nullptr);
+  device_ = VK_NULL_HANDLE;
   if (messenger_) {
     auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
     if (destroy) destroy(instance_, messenger_, nullptr);
   }
+  messenger_ = VK_NULL_HANDLE;
   if (instance_) vkDestroyInstance(instance_, nullptr);
+  instance_ = VK_NULL_HANDLE;
 }
 
 uint64_t Context::max_bind_range() const {

@@ -38,21 +38,6 @@ options:
 The table goes to standard output, the time taken to standard error. Errors (a malformed line names its
 file and line) go to standard error with exit code 1; a usage error exits with 2.)";
 
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char ch : s) {
-    if (ch == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (ch != ' ') {
-      cur.push_back(ch);
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
-
 int run_eval(const std::vector<std::string>& args) {
   if (snvc::cli::wants_help(args)) {
     std::printf("%s\n", kUsage);
@@ -83,7 +68,7 @@ int run_eval(const std::vector<std::string>& args) {
       if (!value(plots)) return 2;
     } else if (a == "--classes") {
       if (!value(cls)) return 2;
-      classes = split_commas(cls);
+      classes = snvc::cli::split_commas(cls);
     } else {
       std::fprintf(stderr, "snvc eval: unknown argument '%s' (snvc eval --help)\n", a.c_str());
       return 2;

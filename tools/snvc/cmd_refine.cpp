@@ -51,21 +51,6 @@ run wrote are removed. Progress goes to standard error when it is a terminal; a 
 standard output. Exit codes: 0 success, 2 usage error, 1 any other error (the message names the file and
 line, or the tensor).)";
 
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char ch : s) {
-    if (ch == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (ch != ' ') {
-      cur.push_back(ch);
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
-
 bool parse_double(const std::string& s, double& v) {
   char* end = nullptr;
   v = std::strtod(s.c_str(), &end);
@@ -124,7 +109,7 @@ int run_refine(const std::vector<std::string>& args) {
     else if (a == "--dump")
       o.dump = v;
     else if (a == "--classes") {
-      o.classes = split_commas(v);
+      o.classes = snvc::cli::split_commas(v);
       for (const auto& c : o.classes)
         if (c.empty()) return usage_error("--classes: empty class name in '" + v + "'");
     } else if (a == "--min-score") {

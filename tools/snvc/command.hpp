@@ -22,4 +22,7 @@ struct Register {
 // True when args contains -h or --help.
 bool wants_help(const std::vector<std::string>& args);
 
+// "a, b,c" -> {"a", "b", "c"} (spaces dropped; empty items kept, for the caller to reject).
+std::vector<std::string> split_commas(const std::string& s);
+
 }  // namespace snvc::cli

@@ -76,6 +76,7 @@ class Context {
   void add_validation_message(std::string m);
 
  private:
+  void release();  // destroys whatever exists, in reverse order (destructor and failed constructor)
   ContextOptions opts_;
   DeviceInfo info_;
   VkInstance instance_ = VK_NULL_HANDLE;
