@@ -1,6 +1,9 @@
 // `snvc bench ops`: time and GFLOP/s of the model's heavy layer shapes on the selected device.
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <map>
 #include <memory>
 #include <cstdio>
@@ -140,11 +143,20 @@ int bench_model(const std::vector<std::string>& args) {
   std::string batches = "1";
   int reps = 3;
   bool per_layer = false;
+  std::string json_path, device;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw snvc::Error("bench model: " + args[i] + " needs a value");
       return args[++i];
     };
+    if (args[i] == "--json") {
+      json_path = value();
+      continue;
+    }
+    if (args[i] == "--device") {
+      device = value();
+      continue;
+    }
     if (args[i] == "--weights") weights = value();
     else if (args[i] == "--preset") preset = value();
     else if (args[i] == "--batch") batches = value();
@@ -165,7 +177,12 @@ int bench_model(const std::vector<std::string>& args) {
   }
   snvc::vk::ContextOptions o;
   o.timestamps = per_layer;
+  o.device = device;
   snvc::vk::Context ctx(o);
+  nlohmann::json report{{"device", ctx.info().name}, {"driver", ctx.info().driver},
+                        {"config", nlohmann::json::parse(cfg.to_json())},
+                        {"weights", st ? weights : std::string("synthesised")}, {"reps", reps},
+                        {"batches", nlohmann::json::array()}};
   std::printf("device: %s; model: %s (crop %d, grid %dx%dx%d, HRNet-W%d, dim %d, %s)%s\n", ctx.info().name.c_str(),
               cfg.preset.c_str(), cfg.crop, cfg.grid[0], cfg.grid[1], cfg.grid[2], cfg.hrnet_width, cfg.dim,
               cfg.norm.c_str(), st ? "" : ", synthesised weights");
@@ -193,10 +210,11 @@ int bench_model(const std::vector<std::string>& args) {
     std::vector<float> lc(crop), rc(crop), lg(grid), rg(grid);
     for (auto* v : {&lc, &rc, &lg, &rg})
       for (auto& x : *v) x = u(rng);
+    const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
     const auto tw = std::chrono::steady_clock::now();
     net->run(lc, rc, lg, rg);  // warm-up (the driver compiles the shaders at their first dispatch)
-    std::fprintf(stderr, "  first run %.1f ms (%.1f ms from the start of the build)\n",
-                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tw).count(),
+    const double first_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tw).count();
+    std::fprintf(stderr, "  first run %.1f ms (%.1f ms from the start of the build)\n", first_ms,
                  std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tb).count());
     std::vector<double> ms;
     std::map<std::string, double> layer_ms;
@@ -210,16 +228,37 @@ int bench_model(const std::vector<std::string>& args) {
     std::printf("%6d %14.1f %12.1f %12.1f %12.1f %10.1f %12.1f %10zu\n", batch, med / batch, med,
                 *std::min_element(ms.begin(), ms.end()), *std::max_element(ms.begin(), ms.end()),
                 2 * net->macs() * 1e-9 / (med * 1e-3), net->arena_bytes() / 1048576.0, net->dispatches());
+    nlohmann::json layers = nlohmann::json::array();
+    std::vector<std::pair<double, std::string>> rows;
+    for (const auto& [k, v] : layer_ms) rows.push_back({v, k});
+    std::sort(rows.rbegin(), rows.rend());
+    for (const auto& [v, k] : rows) layers.push_back({{"name", k}, {"ms", v}});
+    report["batches"].push_back({{"batch", batch}, {"ms_per_proposal", med / batch}, {"median_ms", med},
+                                 {"min_ms", *std::min_element(ms.begin(), ms.end())},
+                                 {"max_ms", *std::max_element(ms.begin(), ms.end())}, {"runs_ms", ms},
+                                 {"gflop", 2 * net->macs() * 1e-9}, {"gflops", 2 * net->macs() * 1e-9 / (med * 1e-3)},
+                                 {"arena_mib", net->arena_bytes() / 1048576.0},
+                                 {"live_peak_mib", net->activation_peak().bytes / 1048576.0},
+                                 {"dispatches", net->dispatches()}, {"build_s", build_s}, {"first_run_ms", first_ms},
+                                 {"layers", layers}});
     if (per_layer) {
-      std::vector<std::pair<double, std::string>> rows;
-      for (const auto& [k, v] : layer_ms) rows.push_back({v, k});
-      std::sort(rows.rbegin(), rows.rend());
       double total = 0;
       for (const auto& r : rows) total += r.first;
       std::printf("  per layer (device timestamps, mean over %d runs; sum %.1f ms):\n", reps, total);
       for (const auto& [v, k] : rows) std::printf("    %-48s %9.2f ms %5.1f%%\n", k.c_str(), v, 100 * v / total);
     }
     std::fflush(stdout);
+  }
+  if (!json_path.empty()) {
+    const std::string tmp = json_path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::trunc);
+      if (!out) throw snvc::Error("bench model: cannot write " + json_path);
+      out << report.dump(2) << "\n";
+      if (!out) throw snvc::Error("bench model: write to " + json_path + " failed");
+    }
+    std::filesystem::rename(tmp, json_path);
+    std::fprintf(stderr, "wrote %s\n", json_path.c_str());
   }
   return 0;
 }
@@ -228,7 +267,8 @@ int run(const std::vector<std::string>& args) {
   if (args.empty() || snvc::cli::wants_help(args)) {
     std::printf(
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
-        "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n\n"
+        "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
+        "                        [--device D] [--json FILE]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
         "and minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs;\n"
         "a transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT;\n"
@@ -236,7 +276,9 @@ int run(const std::vector<std::string>& args) {
         "model: the whole V-A network for each batch size (default 1) on random inputs, after a warm-up run: time\n"
         "per proposal, median/min/max of N runs (default 3) of the recorded command buffer including uploads,\n"
         "GFLOP/s of its convolutions, the activation arena and the dispatch count. --preset synthesises weights\n"
-        "(same cost as real ones). --per-layer adds device timestamps per layer (sorted by time).\n");
+        "(same cost as real ones). --per-layer adds device timestamps per layer (sorted by time). --device picks the\n"
+        "Vulkan device (index or name substring, as SNVC_DEVICE). --json FILE also writes every figure, the runs and\n"
+        "the per-layer times as JSON.\n");
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "ops") return bench_ops({args.begin() + 1, args.end()});
