@@ -214,6 +214,9 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   } catch (const Error& e) {
     throw Error(opt.weights + ": " + e.what());
   }
+  if (cfg.num_parts != 9)
+    throw Error(opt.weights + ": the model predicts " + std::to_string(cfg.num_parts) +
+                " parts; refine registers the centre and the 8 bird's-eye-view corners and needs num_parts = 9");
   vk::ContextOptions copt;
   copt.device = opt.device;
   vk::Context ctx(copt);

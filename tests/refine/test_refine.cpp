@@ -318,6 +318,13 @@ TEST(RefineErrors, BrokenWeights) {
   const Result r = s.run("", mism.string());
   expect_error(s, r, "mismatch.safetensors: tensor '");
   EXPECT_NE(r.err.find("do not fit their config"), std::string::npos) << r.err;
+  // A valid model config with fewer than 9 parts cannot be registered (the network itself could run it).
+  cfg["hrnet_width"] = 16;
+  cfg["num_parts"] = 5;
+  meta["snvc_config"] = cfg.dump();
+  const fs::path parts = s.root / "five_parts.safetensors";
+  model::write_safetensors(parts.string(), t, meta);
+  expect_error(s, s.run("", parts.string()), "five_parts.safetensors: the model predicts 5 parts");
 }
 
 TEST(RefineErrors, ImageThatFailsToDecodeMidRunRemovesTheOutputsAlreadyWritten) {
