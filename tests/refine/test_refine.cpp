@@ -433,7 +433,7 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
 TEST(RefineRun, BundledSampleFrame) {
   const fs::path sample = fs::path(SNVC_SOURCE_DIR) / "tests" / "data" / "sample";
   if (!fs::exists(sample / "ImageSets" / "val.txt"))
-    GTEST_SKIP() << "no bundled sample at " << sample << " (it arrives with the synthetic-data work)";
+    GTEST_SKIP() << "no bundled sample at " << sample << " (tests/data/sample, written by snvc-synth, is part of the repository)";
   REQUIRE_WEIGHTS();
   const auto ids = kitti::detail::split_ws(read_text(sample / "ImageSets" / "val.txt"));
   ASSERT_FALSE(ids.empty());

@@ -13,6 +13,7 @@
 #include "rng.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/calib.hpp"
+#include "snvc/refine/postprocess.hpp"
 
 namespace snvc::synth {
 
@@ -20,14 +21,6 @@ namespace fs = std::filesystem;
 using Eigen::Vector3d;
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-double wrap_pi(double a) {
-  while (a > kPi) a -= 2 * kPi;
-  while (a < -kPi) a += 2 * kPi;
-  return a;
-}
 
 std::string id6(int i) {
   char b[16];
@@ -145,7 +138,7 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
         o.type = "Car";
         o.truncated = std::round(v.truncation * 100) / 100;
         o.occluded = occlusion_level(v.visible_fraction);
-        o.alpha = wrap_pi(car.ry - std::atan2(car.x, car.z));
+        o.alpha = refine::wrap_pi(car.ry - std::atan2(car.x, car.z));
         o.h = car.h, o.w = car.w, o.l = car.l;
         o.x = car.x, o.y = car.y, o.z = car.z;
         o.ry = car.ry;

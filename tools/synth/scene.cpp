@@ -7,6 +7,7 @@
 //   Facade, Roof      (u along the face, height above ground, face index 0..5), metres
 //   Backdrop          (u along the skyline, height above ground, 0)
 //   others            object-local position
+#include "snvc/refine/postprocess.hpp"
 #include "scene.hpp"
 
 #include <Eigen/Geometry>
@@ -26,12 +27,6 @@ using Eigen::Vector3f;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-double wrap_pi(double a) {
-  while (a > kPi) a -= 2 * kPi;
-  while (a < -kPi) a += 2 * kPi;
-  return a;
-}
 
 double round2(double v) { return std::round(v * 100.0) / 100.0; }
 
@@ -647,8 +642,8 @@ class SceneSampler {
     car.x = round2(c.x());
     car.y = s_.ground_y;
     car.z = round2(c.y());
-    car.ry = round2(wrap_pi(road_ry() + rel));
-    if (car.ry > kPi || car.ry < -kPi) car.ry = round2(wrap_pi(car.ry));
+    car.ry = round2(refine::wrap_pi(road_ry() + rel));
+    if (car.ry > kPi || car.ry < -kPi) car.ry = round2(refine::wrap_pi(car.ry));
     if (car.z < 3.0 || car.z > 70.0) return;
     // Roughly in view (label-less cars far outside the image only cost time).
     if (std::fabs(car.x) > car.z * 0.95 + 4.0) return;
