@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "kitti/text.hpp"
-#include "util/file_io.hpp"
+#include "snvc/util/file_io.hpp"
 #include "snvc/error.hpp"
 
 namespace fs = std::filesystem;

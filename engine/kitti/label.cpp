@@ -5,7 +5,7 @@
 
 #include "kitti/text.hpp"
 #include "snvc/error.hpp"
-#include "util/file_io.hpp"
+#include "snvc/util/file_io.hpp"
 
 namespace snvc::kitti {
 

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "snvc/error.hpp"
-#include "util/file_io.hpp"
+#include "snvc/util/file_io.hpp"
 
 namespace snvc::model {
 

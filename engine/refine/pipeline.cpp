@@ -18,7 +18,7 @@
 #include "snvc/model/safetensors.hpp"
 #include "snvc/model/vernier_net.hpp"
 #include "snvc/vk/context.hpp"
-#include "util/file_io.hpp"
+#include "snvc/util/file_io.hpp"
 
 namespace fs = std::filesystem;
 

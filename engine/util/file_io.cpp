@@ -1,4 +1,4 @@
-#include "util/file_io.hpp"
+#include "snvc/util/file_io.hpp"
 
 #include <cstdio>
 #include <filesystem>

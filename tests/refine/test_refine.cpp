@@ -231,15 +231,19 @@ TEST(RefineCli, UsageErrorsExitWithTwo) {
   EXPECT_EQ(code(""), 2);
   EXPECT_EQ(code("--bogus"), 2);
   EXPECT_EQ(code("--data"), 2);
-  EXPECT_EQ(code("--data a --proposals b --out c"), 2);  // no --weights
   EXPECT_EQ(code("--data a --proposals b --out c --weights w --parts some"), 2);
   EXPECT_EQ(code("--data a --proposals b --out c --weights w --max-proposals-per-batch 0"), 2);
   EXPECT_EQ(code("--data a --proposals b --out c --weights w --min-score x"), 2);
   EXPECT_EQ(code("--data a --proposals b --out b --weights w"), 2);
   EXPECT_EQ(code("--help"), 0);
+  // Without --weights the default comes from SNVC_WEIGHTS (then the shipped file); a missing one is a usage error.
+  const std::string missing = (s.root / "no-such.safetensors").string();
+  ::setenv("SNVC_WEIGHTS", missing.c_str(), 1);
   const Result r = s.run("", "");
+  ::unsetenv("SNVC_WEIGHTS");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--weights is required"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(missing + " (from SNVC_WEIGHTS) does not exist"), std::string::npos) << r.err;
+  EXPECT_EQ(s.output_files(), 0u);
 }
 
 TEST(RefineErrors, MalformedProposalsNameFileAndLine) {

@@ -15,7 +15,7 @@
 namespace {
 
 constexpr const char* kUsage =
-    R"(usage: snvc refine --data DIR --proposals DIR --out DIR --weights FILE [--split FILE] [--classes Car,Van]
+    R"(usage: snvc refine --data DIR --proposals DIR --out DIR [--weights FILE] [--split FILE] [--classes Car,Van]
                    [--min-score S] [--max-proposals-per-batch N] [--device D] [--parts all|center] [--dump DIR]
 
 Refines 3D car proposals with the SNVC Vernier-scale network V-A: per proposal, crops of the left and right
@@ -27,8 +27,10 @@ options:
   --data DIR        KITTI split folder with image_2/ (left), image_3/ (right) and calib/ (P2, P3 are used)
   --proposals DIR   proposal files <id>.txt, KITTI label lines with 15 or 16 fields (score last)
   --out DIR         output folder (created when missing): one <id>.txt per frame, lines in input order
-  --weights FILE    snvc weight file (.safetensors; the model config is read from its metadata). Required:
-                    no default weight file is shipped yet.
+  --weights FILE    snvc weight file (.safetensors; the model config is read from its metadata). Default:
+                    SNVC_WEIGHTS, else the shipped weights/snvc-va-tiny-synthetic.safetensors, a model
+                    trained on synthetic scenes only: real KITTI images need weights trained on KITTI
+                    (tools/convert_official.py converts the official release)
   --split FILE      process only the frame ids listed in FILE (one per line); a listed frame without a
                     proposal file gets an empty output file. Default: every <id>.txt in --proposals.
   --classes LIST    comma-separated types to refine (default Car,Van); other lines are copied through
@@ -132,7 +134,13 @@ int run_refine(const std::vector<std::string>& args) {
   }
   if (o.data.empty() || o.proposals.empty() || o.out.empty())
     return usage_error("--data, --proposals and --out are required");
-  if (o.weights.empty()) return usage_error("--weights is required (no default weight file is shipped yet)");
+  if (o.weights.empty()) {
+    const char* env = std::getenv("SNVC_WEIGHTS");
+    o.weights = env && *env ? env : SNVC_DEFAULT_WEIGHTS;
+    if (!std::filesystem::exists(o.weights))
+      return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
+                         (env && *env ? " (from SNVC_WEIGHTS)" : "") + " does not exist");
+  }
   {
     std::error_code e1, e2;
     const auto po = std::filesystem::weakly_canonical(o.out, e1),

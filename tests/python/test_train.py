@@ -1,0 +1,205 @@
+"""tools/snvc_train and tools/train_va.py: training inputs are the inference construction, targets decode to the ground
+truth, occupancy labels sit where the LiDAR points are, and training is deterministic and resumable."""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+import cv2
+import numpy as np
+
+import snvc_ref_geometry as geo
+from snvc_ref.config import preset
+from snvc_ref import safetensors_io as st
+from snvc_train import sample as S
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+FIXTURES = os.path.join(REPO, "tests", "geometry", "fixtures")
+SAMPLE = os.path.join(REPO, "tests", "data", "sample")
+TRAIN = os.path.join(REPO, "tools", "train_va.py")
+PROPOSALS = os.path.join(REPO, "tools", "make_proposals.py")
+
+
+def tiny():
+    return preset("tiny").to_dict()
+
+
+class TestInputsAreTheInferenceConstruction(unittest.TestCase):
+    def test_grids_and_crops_match_the_fixtures_the_cpp_geometry_is_tested_against(self):
+        # tests/geometry checks engine/geometry against these very numbers; here the training path must reproduce them.
+        with open(os.path.join(FIXTURES, "geometry.json")) as f:
+            fx = json.load(f)
+        img = cv2.cvtColor(cv2.imread(os.path.join(FIXTURES, "crop_source.png")), cv2.COLOR_BGR2RGB)
+        calib = dict(P2=np.array(fx["P2"]), P3=np.array(fx["P3"]))
+        worst = 0.0
+        for case in fx["cases"]:
+            cfg = dict(fx["configs"][case["config"]], img_mean=[0.485, 0.456, 0.406], img_std=[0.229, 0.224, 0.225])
+            lc, rc, lg, rg = S.network_inputs(case["box"], cfg, img, img, calib)
+            for got, view in ((lg, case["views"][0]), (rg, case["views"][1])):
+                worst = max(worst, float(np.abs(got - np.array(view["grid"])).max()))
+            want = geo.normalise(cv2.warpAffine(img, np.array(case["views"][0]["affine"]), (cfg["crop"],) * 2,
+                                                flags=cv2.INTER_LINEAR), cfg["img_mean"], cfg["img_std"])
+            np.testing.assert_allclose(lc, want, atol=1e-6)
+        self.assertLess(worst, 2e-6)  # float32 grids vs 8-decimal fixtures
+
+
+class TestTargets(unittest.TestCase):
+    def setUp(self):
+        self.cfg = tiny()
+        self.gt = dict(h=1.5, w=1.6, l=3.9, x=2.0, y=1.6, z=15.0, ry=0.4)
+
+    def test_ideal_targets_decode_to_the_ground_truth(self):
+        rng = np.random.default_rng(3)
+        noise = dict(S.DEFAULT_NOISE, h=0.0, w=0.0, l=0.0)
+        checked = 0
+        while checked < 20:
+            prop = S.perturb(self.gt, noise, rng)
+            ncf, q, loc = S.part_targets(self.gt, prop, self.cfg, 9, 1)
+            (x0, x1), (z0, z1) = self.cfg["x_range"], self.cfg["z_range"]
+            if loc[:, 0].min() < x0 or loc[:, 0].max() > x1 or loc[:, 1].min() < z0 or loc[:, 1].max() > z1:
+                continue  # a part outside the RoI: its target is clamped to the grid's edge
+            checked += 1
+            r = geo.refine(prop, self.cfg, ncf, q)
+            self.assertTrue(r["kept"])
+            self.assertAlmostEqual(r["x"], self.gt["x"], delta=1e-5)
+            self.assertAlmostEqual(r["z"], self.gt["z"], delta=1e-5)
+            self.assertAlmostEqual(geo.wrap_pi(r["ry"] - self.gt["ry"]), 0.0, delta=1e-5)
+
+    def test_heatmap_peak_is_the_nearest_cell(self):
+        prop = dict(self.gt, x=self.gt["x"] + 0.21, z=self.gt["z"] - 0.13, ry=self.gt["ry"] + 0.05)
+        ncf, q, loc = S.part_targets(self.gt, prop, self.cfg, 9, 1)
+        dx, _, dz = S.spacing(self.cfg)
+        for p in range(9):
+            k, j = np.unravel_index(np.argmax(ncf[p]), ncf[p].shape)
+            self.assertEqual(ncf[p, k, j], 1.0)
+            self.assertLessEqual(abs(self.cfg["x_range"][0] + j * dx - loc[p, 0]), dx / 2 + 1e-9)
+            self.assertLessEqual(abs(self.cfg["z_range"][0] + k * dz - loc[p, 1]), dz / 2 + 1e-9)
+            self.assertAlmostEqual(float(ncf[p, k, j + 1]), math.exp(-0.5), places=6)
+
+    def test_occupancy_labels(self):
+        cfg = self.cfg
+        centre = geo.roi_centre(self.gt)
+        inside = np.array([centre, centre + [0.3, 0.2, -0.4]])
+        outside = np.array([centre + [0.0, 0.0, 2.6]])       # beyond the box but inside the RoI
+        occ = S.occupancy_target(self.gt, self.gt, cfg, np.concatenate([inside, outside]))
+        # Voxels are indexed from the grid's own centre: the box centre lands in the middle voxel (the official
+        # code indexed from the crop cuboid's centre, ~8 cells lower, spec §5.3).
+        dx, dy, dz = S.spacing(cfg)
+        for p in inside:
+            loc = (p - centre) @ geo.roi_basis(self.gt["ry"])
+            i = int(round((loc[1] - cfg["y_range"][0]) / dy))
+            j = int(round((loc[0] - cfg["x_range"][0]) / dx))
+            k = int(round((loc[2] - cfg["z_range"][0]) / dz))
+            self.assertEqual(occ[i, j, k], 1)
+        self.assertEqual(int((occ == 1).sum()), 2)
+        gp = geo.grid_points(self.gt, cfg)
+        flat = occ.reshape(-1)
+        self.assertTrue(np.all(flat[~S.inside_box(gp, self.gt)] == 0))
+        self.assertTrue(np.all(np.isin(flat[S.inside_box(gp, self.gt)], (-1, 1))))
+
+
+class TestSamples(unittest.TestCase):
+    def test_a_sample_depends_only_on_seed_and_number(self):
+        from snvc_train.kitti import read_split
+        root = os.path.join(SAMPLE, "training")
+        db = S.InstanceDB(root, read_split(os.path.join(SAMPLE, "ImageSets", "train.txt")))
+        cfg = preset("tiny")
+        a = S.SampleBuilder(db, cfg, S.DEFAULT_NOISE, 5).build(17)
+        b = S.SampleBuilder(db, cfg, S.DEFAULT_NOISE, 5).build(17)
+        c = S.SampleBuilder(db, cfg, S.DEFAULT_NOISE, 6).build(17)
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k])
+        self.assertFalse(np.array_equal(a["proposal"], c["proposal"]))
+        self.assertEqual(a["occ"].shape, tuple(cfg.grid))
+        self.assertGreater(int((a["occ"] == 1).sum()), 0)  # the sample has LiDAR points on its cars
+
+
+class TestTrainingRun(unittest.TestCase):
+    def run_tool(self, *args):
+        return subprocess.run([sys.executable, TRAIN, "--data", SAMPLE, "--iters", "3", "--batch", "2",
+                               "--warmup", "1", "--val-samples", "2", "--workers", "0", "--threads", "2",
+                               "--log-every", "1", "--bn-batches", "2", *args], capture_output=True, text=True)
+
+    def test_deterministic_and_resumable(self):
+        with tempfile.TemporaryDirectory() as d:
+            a, b = os.path.join(d, "a"), os.path.join(d, "b")
+            r = self.run_tool("--out", a)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("it 3/3", r.stdout)
+            self.assertIn("BatchNorm statistics recalibrated over 2 batches", r.stdout)
+            # Stop after the first iteration, then continue: the same weights as the straight run.
+            r = self.run_tool("--out", b, "--max-minutes", "0.00001")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("continue with --resume", r.stdout)
+            r = self.run_tool("--out", b)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("--resume", r.stderr)
+            r = self.run_tool("--out", b, "--resume")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("resumed", r.stdout)
+            r = self.run_tool("--out", b, "--resume", "--lr", "0.5")
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("different settings (lr)", r.stderr)
+            ta, ma = st.load(os.path.join(a, "model.safetensors"))
+            tb, mb = st.load(os.path.join(b, "model.safetensors"))
+            self.assertEqual(list(ta), list(tb))
+            for k in ta:
+                np.testing.assert_array_equal(ta[k], tb[k], err_msg=k)
+            self.assertEqual(json.loads(ma["snvc_training"])["iterations"], 3)
+            cfg, _ = st.load_weights(os.path.join(a, "model.safetensors"))  # strict names and shapes
+            self.assertEqual(cfg.preset, "tiny")
+
+    def test_frozen_batchnorm_keeps_its_statistics_while_training(self):
+        import torch
+        from snvc_ref.model import VernierScale
+        from snvc_train.trainer import set_train_mode
+        torch.manual_seed(0)
+        m = VernierScale(preset("tiny"))
+        before = {k: v.clone() for k, v in m.state_dict().items() if "running" in k}
+        set_train_mode(m, freeze_bn=True)
+        self.assertTrue(m.training)
+        x = torch.randn(1, 3, 128, 128)
+        g = torch.rand(1, 16 * 32 * 48, 2) * 2 - 1
+        m(x, x, g, g)["coordinates"].sum().backward()
+        after = {k: v for k, v in m.state_dict().items() if "running" in k}
+        for k in before:
+            self.assertTrue(torch.equal(before[k], after[k]), k)
+        self.assertIsNotNone(m.feat_net.conv1.weight.grad)
+        set_train_mode(m, freeze_bn=False)
+        m(x, x, g, g)
+        self.assertFalse(torch.equal(before["conv1.0.1.running_mean"], m.state_dict()["conv1.0.1.running_mean"]))
+
+    def test_bad_data_is_a_clear_error(self):
+        with tempfile.TemporaryDirectory() as d:
+            r = subprocess.run([sys.executable, TRAIN, "--data", d, "--out", os.path.join(d, "run")],
+                               capture_output=True, text=True)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn(os.path.join(d, "ImageSets", "train.txt"), r.stderr)
+
+
+class TestProposals(unittest.TestCase):
+    def test_one_noisy_proposal_per_car_deterministic(self):
+        with tempfile.TemporaryDirectory() as d:
+            args = [sys.executable, PROPOSALS, "--data", os.path.join(SAMPLE, "training"), "--split",
+                    os.path.join(SAMPLE, "ImageSets", "val.txt"), "--seed", "4"]
+            for name in ("a", "b"):
+                subprocess.run(args + ["--out", os.path.join(d, name)], check=True, capture_output=True)
+            from snvc_train.kitti import read_labels, read_split
+            for fid in read_split(os.path.join(SAMPLE, "ImageSets", "val.txt")):
+                with open(os.path.join(d, "a", fid + ".txt")) as f, open(os.path.join(d, "b", fid + ".txt")) as g:
+                    self.assertEqual(f.read(), g.read())
+                gts = [b for b in read_labels(os.path.join(SAMPLE, "training", "label_2", fid + ".txt"))
+                       if b["type"] == "Car"]
+                props = read_labels(os.path.join(d, "a", fid + ".txt"))
+                self.assertEqual(len(gts), len(props))
+                for g_, p in zip(gts, props):
+                    self.assertEqual(p["y"], round(g_["y"], 6))           # sigma_y = 0
+                    self.assertLess(math.hypot(p["x"] - g_["x"], p["z"] - g_["z"]), 2.0)
+                    self.assertIn("score", p)
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,255 @@
+// snvc draw: pictures of 3D boxes a person can open: a bird's-eye view per frame and the left image with the boxes
+// projected, ground truth / proposals / refined boxes in different colours.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "command.hpp"
+#include "snvc/error.hpp"
+#include "snvc/geometry/roi.hpp"
+#include "snvc/kitti/calib.hpp"
+#include "snvc/kitti/label.hpp"
+#include "snvc/util/file_io.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kUsage =
+    R"(usage: snvc draw --data DIR --out DIR [--gt DIR] [--proposals DIR] [--refined DIR] [--split FILE]
+                 [--left all|none|ID[,ID...]] [--range-x M] [--range-z M]
+
+Draws, per frame, <id>_bev.png: a bird's-eye view (camera x to the right, depth z up, 1 m = 12 px, grid every
+10 m, LiDAR points in grey when DIR/velodyne has the scan) with the ground truth in green, the proposals in
+yellow and the refined boxes in red (a short line marks each box's front); and <id>_left.png: the left image
+with the same boxes projected (P2). Boxes of type DontCare are not drawn.
+
+options:
+  --data DIR       KITTI split folder with image_2/ and calib/ (velodyne/ optional)
+  --out DIR        output folder (created when missing)
+  --gt DIR         ground-truth labels (default DIR/label_2 when it exists)
+  --proposals DIR  proposal files (<id>.txt, KITTI label lines)
+  --refined DIR    refined files, e.g. the --out of snvc refine
+  --split FILE     frame ids to draw (one per line); default: every id that has a file in --refined,
+                   else --proposals, else --gt
+  --left WHICH     frames that also get <id>_left.png: all (default), none, or a comma-separated id list
+  --range-x M      half width of the bird's-eye view, metres (default 25)
+  --range-z M      depth of the bird's-eye view, metres (default 60)
+  -h, --help       this text
+
+Every picture is written under a temporary name and renamed. Exit codes: 0 success, 2 usage error, 1 any other
+error (a missing image, a malformed label line: the message names the file and line).)";
+
+int usage_error(const std::string& m) {
+  std::fprintf(stderr, "snvc draw: %s (see snvc draw --help)\n", m.c_str());
+  return 2;
+}
+
+struct BoxSet {
+  std::string dir;
+  cv::Scalar colour;  // BGR
+  std::string name;
+};
+
+snvc::geometry::Box3d box_of(const snvc::kitti::Object& o) { return {o.h, o.w, o.l, o.x, o.y, o.z, o.ry}; }
+
+std::vector<snvc::kitti::Object> read_boxes(const std::string& dir, const std::string& id) {
+  const fs::path p = fs::path(dir) / (id + ".txt");
+  if (!fs::exists(p)) return {};
+  std::vector<snvc::kitti::Object> out;
+  for (auto& o : snvc::kitti::read_label_file(p.string()))
+    if (o.type != "DontCare") out.push_back(std::move(o));
+  return out;
+}
+
+std::vector<Eigen::Vector3d> lidar_points(const fs::path& path, const snvc::kitti::Calib& calib) {
+  std::vector<Eigen::Vector3d> out;
+  if (!calib.has_velo || !fs::exists(path)) return out;
+  std::ifstream f(path, std::ios::binary);
+  const auto n = static_cast<size_t>(fs::file_size(path));
+  if (!f || n % 16 != 0) throw snvc::InputError(path.string(), 0, "not a velodyne scan (x y z r float32 records)");
+  std::vector<float> v(n / 4);
+  f.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n));
+  const Eigen::Matrix3d R = calib.R0_rect * calib.Tr_velo_to_cam.leftCols<3>();
+  const Eigen::Vector3d t = calib.R0_rect * calib.Tr_velo_to_cam.col(3);
+  for (size_t i = 0; i + 3 < v.size(); i += 4) out.push_back(R * Eigen::Vector3d(v[i], v[i + 1], v[i + 2]) + t);
+  return out;
+}
+
+// Box points 1..8 of geometry::box_points (spec §4.3): 1 FLT 2 FLB 3 FRT 4 FRB 5 RLT 6 RLB 7 RRT 8 RRB.
+constexpr int kEdges[12][2] = {{1, 3}, {3, 7}, {7, 5}, {5, 1}, {2, 4}, {4, 8},
+                               {8, 6}, {6, 2}, {1, 2}, {3, 4}, {5, 6}, {7, 8}};
+
+cv::Mat draw_bev(const std::vector<std::pair<BoxSet, std::vector<snvc::kitti::Object>>>& sets,
+                 const std::vector<Eigen::Vector3d>& lidar, double range_x, double range_z, const std::string& id) {
+  constexpr double kPx = 12.0;
+  const int W = static_cast<int>(std::lround(2 * range_x * kPx)), H = static_cast<int>(std::lround(range_z * kPx));
+  cv::Mat img(H + 40, W, CV_8UC3, cv::Scalar(30, 30, 30));
+  auto px = [&](double x, double z) { return cv::Point2d((x + range_x) * kPx, H - z * kPx); };
+  for (double x = -std::floor(range_x / 10) * 10; x <= range_x; x += 10)
+    cv::line(img, px(x, 0), px(x, range_z), cv::Scalar(60, 60, 60), 1);
+  for (double z = 0; z <= range_z; z += 10) {
+    cv::line(img, px(-range_x, z), px(range_x, z), cv::Scalar(60, 60, 60), 1);
+    cv::putText(img, std::to_string(static_cast<int>(z)) + " m", px(-range_x, z) + cv::Point2d(3, -3),
+                cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(140, 140, 140), 1, cv::LINE_AA);
+  }
+  for (const auto& p : lidar) {
+    if (p.y() > 1.2 || p.y() < -1.5) continue;  // camera y points down: keep roughly 0.4..3 m above the road
+    const cv::Point2d q = px(p.x(), p.z());
+    if (q.x >= 0 && q.y >= 0 && q.x < W && q.y < H) img.at<cv::Vec3b>(cv::Point(q)) = cv::Vec3b(110, 110, 110);
+  }
+  cv::circle(img, px(0, 0), 4, cv::Scalar(255, 255, 255), -1);
+  for (const auto& [set, boxes] : sets)
+    for (const auto& o : boxes) {
+      const auto pts = snvc::geometry::box_points(box_of(o));
+      std::vector<cv::Point> quad;
+      for (int k : {2, 4, 8, 6}) quad.emplace_back(px(pts[static_cast<size_t>(k)].x(), pts[static_cast<size_t>(k)].z()));
+      cv::polylines(img, quad, true, set.colour, 1, cv::LINE_AA);
+      const Eigen::Vector3d front = 0.5 * (pts[2] + pts[4]);
+      cv::line(img, px(o.x, o.z), px(front.x(), front.z()), set.colour, 1, cv::LINE_AA);
+    }
+  int x = 8;
+  cv::putText(img, id, cv::Point(x, H + 26), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  x += 80;
+  for (const auto& [set, boxes] : sets) {
+    cv::rectangle(img, cv::Rect(x, H + 14, 14, 14), set.colour, -1);
+    const std::string t = set.name + " (" + std::to_string(boxes.size()) + ")";
+    cv::putText(img, t, cv::Point(x + 20, H + 26), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(230, 230, 230), 1,
+                cv::LINE_AA);
+    x += 40 + 9 * static_cast<int>(t.size());
+  }
+  return img;
+}
+
+void draw_left(cv::Mat& img, const std::vector<std::pair<BoxSet, std::vector<snvc::kitti::Object>>>& sets,
+               const Eigen::Matrix<double, 3, 4>& P2) {
+  for (const auto& [set, boxes] : sets)
+    for (const auto& o : boxes) {
+      const auto pts = snvc::geometry::box_points(box_of(o));
+      std::vector<cv::Point2d> uv(9);
+      bool front = true;
+      for (size_t k = 0; k < 9; ++k) {
+        const Eigen::Vector3d q = P2.leftCols<3>() * pts[k] + P2.col(3);
+        front = front && q.z() > 0.1;
+        uv[k] = cv::Point2d(q.x() / q.z(), q.y() / q.z());
+      }
+      if (!front) continue;
+      for (const auto& e : kEdges)
+        cv::line(img, uv[static_cast<size_t>(e[0])], uv[static_cast<size_t>(e[1])], set.colour, 1, cv::LINE_AA);
+      cv::line(img, uv[1], uv[4], set.colour, 1, cv::LINE_AA);  // a cross on the front face
+      cv::line(img, uv[2], uv[3], set.colour, 1, cv::LINE_AA);
+    }
+}
+
+void write_png(const fs::path& path, const cv::Mat& img) {
+  std::vector<unsigned char> buf;
+  if (!cv::imencode(".png", img, buf)) throw snvc::Error("cannot encode " + path.string());
+  snvc::util::write_atomically(path.string(), std::string(buf.begin(), buf.end()));
+}
+
+std::vector<std::string> ids_in(const std::string& dir) {
+  std::vector<std::string> ids;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".txt") ids.push_back(e.path().stem().string());
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+std::vector<std::string> read_split(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw snvc::InputError(path, 0, "cannot read split file");
+  std::vector<std::string> ids;
+  std::string s;
+  int line = 0;
+  while (f >> s) {
+    ++line;
+    if (s.find_first_not_of("0123456789") != std::string::npos)
+      throw snvc::InputError(path, line, "'" + s + "' is not a frame id");
+    ids.push_back(std::string(s.size() < 6 ? 6 - s.size() : 0, '0') + s);
+  }
+  return ids;
+}
+
+int run_draw(const std::vector<std::string>& args) {
+  if (snvc::cli::wants_help(args)) {
+    std::printf("%s\n", kUsage);
+    return 0;
+  }
+  std::string data, out, gt, proposals, refined, split, left = "all";
+  double range_x = 25, range_z = 60;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (i + 1 >= args.size()) return usage_error(a == "--help" ? a : "'" + a + "' needs a value or is unknown");
+    const std::string& v = args[++i];
+    if (a == "--data")
+      data = v;
+    else if (a == "--out")
+      out = v;
+    else if (a == "--gt")
+      gt = v;
+    else if (a == "--proposals")
+      proposals = v;
+    else if (a == "--refined")
+      refined = v;
+    else if (a == "--split")
+      split = v;
+    else if (a == "--left")
+      left = v;
+    else if (a == "--range-x" || a == "--range-z") {
+      char* end = nullptr;
+      const double m = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end || !(m >= 5 && m <= 200)) return usage_error(a + ": '" + v + "' is not in 5..200");
+      (a == "--range-x" ? range_x : range_z) = m;
+    } else {
+      return usage_error("unknown argument '" + a + "'");
+    }
+  }
+  if (data.empty() || out.empty()) return usage_error("--data and --out are required");
+  if (gt.empty() && fs::is_directory(fs::path(data) / "label_2")) gt = (fs::path(data) / "label_2").string();
+  std::vector<BoxSet> sets;
+  if (!gt.empty()) sets.push_back({gt, cv::Scalar(60, 220, 60), "ground truth"});
+  if (!proposals.empty()) sets.push_back({proposals, cv::Scalar(0, 220, 255), "proposal"});
+  if (!refined.empty()) sets.push_back({refined, cv::Scalar(60, 60, 255), "refined"});
+  if (sets.empty()) return usage_error("nothing to draw: give --gt, --proposals or --refined");
+  for (const auto& s : sets)
+    if (!fs::is_directory(s.dir)) return usage_error("'" + s.dir + "' is not a folder");
+  const std::vector<std::string> ids = !split.empty() ? read_split(split) : ids_in(sets.back().dir);
+  std::set<std::string> left_ids;
+  if (left != "all" && left != "none")
+    for (const auto& s : snvc::cli::split_commas(left))
+      left_ids.insert(std::string(s.size() < 6 ? 6 - s.size() : 0, '0') + s);
+  fs::create_directories(out);
+  size_t pictures = 0;
+  for (const auto& id : ids) {
+    std::vector<std::pair<BoxSet, std::vector<snvc::kitti::Object>>> boxes;
+    for (const auto& s : sets) boxes.emplace_back(s, read_boxes(s.dir, id));
+    const fs::path root(data);
+    const auto calib = snvc::kitti::read_calib_file((root / "calib" / (id + ".txt")).string());
+    write_png(fs::path(out) / (id + "_bev.png"),
+              draw_bev(boxes, lidar_points(root / "velodyne" / (id + ".bin"), calib), range_x, range_z, id));
+    ++pictures;
+    if (left == "all" || left_ids.count(id)) {
+      const fs::path ip = root / "image_2" / (id + ".png");
+      cv::Mat img = cv::imread(ip.string(), cv::IMREAD_COLOR);
+      if (img.empty()) throw snvc::InputError(ip.string(), 0, "missing or unreadable image");
+      draw_left(img, boxes, calib.P[2]);
+      write_png(fs::path(out) / (id + "_left.png"), img);
+      ++pictures;
+    }
+  }
+  std::printf("drew %zu frame%s: %zu pictures in %s\n", ids.size(), ids.size() == 1 ? "" : "s", pictures, out.c_str());
+  return 0;
+}
+
+const snvc::cli::Register kRegister{snvc::cli::Command{
+    "draw", "pictures of 3D boxes: bird's-eye view and left image, ground truth / proposals / refined", run_draw}};
+
+}  // namespace
