@@ -62,6 +62,9 @@ def parse(argv):
                     help="BatchNorm layers use fixed statistics (recomputed once at the start over --bn-batches "
                          "batches) instead of each batch's: training then computes what inference computes. "
                          "Use it to fine-tune a model trained with batch statistics (see README, Training)")
+    ap.add_argument("--batch-renorm", action="store_true",
+                    help="Batch Renormalization in every BatchNorm (training then normalises as inference does, "
+                         "with BatchNorm's gradients); statistics re-estimated at the start over --bn-batches")
     ap.add_argument("--stop-at", type=int, default=0,
                     help="stop (with a checkpoint) after this iteration, keeping the schedule of --iters; 0 = no")
     ap.add_argument("--resume", action="store_true", help="continue RUN_DIR/checkpoint.pt")
@@ -71,6 +74,8 @@ def parse(argv):
             ap.error(f"--{name.replace('_', '-')} must be positive")
     if a.workers < 0 or a.threads <= 0 or a.val_every < 0 or a.bn_batches < 0:
         ap.error("--workers, --val-every and --bn-batches must be >= 0, --threads > 0")
+    if a.freeze_bn and a.batch_renorm:
+        ap.error("--freeze-bn and --batch-renorm exclude each other")
     a.noise = {k: getattr(a, f"noise_{k}") for k in ("x", "y", "z", "h", "w", "l")}
     a.noise["ry_deg"] = a.noise_ry
     if any(v < 0 for v in a.noise.values()):

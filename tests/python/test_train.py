@@ -172,6 +172,32 @@ class TestTrainingRun(unittest.TestCase):
         m(x, x, g, g)
         self.assertFalse(torch.equal(before["conv1.0.1.running_mean"], m.state_dict()["conv1.0.1.running_mean"]))
 
+    def test_batch_renorm_trains_what_inference_computes(self):
+        import torch
+        from snvc_train.trainer import use_batch_renorm
+        torch.manual_seed(1)
+        net = torch.nn.Sequential(torch.nn.Conv3d(3, 4, 1), torch.nn.BatchNorm3d(4))
+        use_batch_renorm(net)
+        bn = net[1]
+        bn.weight.data.uniform_(0.5, 2.0)
+        bn.bias.data.uniform_(-1, 1)
+        x = torch.randn(2, 3, 4, 5, 6) * 3 + 1
+        with torch.no_grad():
+            var, mu = torch.var_mean(net[0](x), [0, 2, 3, 4], unbiased=False)
+            bn.running_mean.copy_(mu)
+            bn.running_var.copy_(var)
+        net.eval()
+        want = net(x).detach()
+        net.train()
+        got = net(x)
+        torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-5)
+        got.square().sum().backward()          # gradients flow through the batch statistics
+        self.assertGreater(float(net[0].weight.grad.abs().sum()), 0.0)
+        # Far from the running statistics, r and d are clipped: the output is not the inference one.
+        with torch.no_grad():
+            bn.running_var.fill_(1e-4)
+        self.assertFalse(torch.allclose(net(x), want, atol=1e-3))
+
     def test_bad_data_is_a_clear_error(self):
         with tempfile.TemporaryDirectory() as d:
             r = subprocess.run([sys.executable, TRAIN, "--data", d, "--out", os.path.join(d, "run")],

@@ -97,6 +97,38 @@ def set_train_mode(model, freeze_bn):
                 m.eval()
 
 
+def use_batch_renorm(model, rmax=3.0, dmax=5.0):
+    """Batch Renormalization (Ioffe 2017) in every BatchNorm: in training, x_hat = (x - mu_B) / sigma_B * r + d with
+    r = sigma_B / sigma, d = (mu_B - mu) / sigma (no gradient through r, d; clipped to [1/rmax, rmax], [-dmax, dmax]),
+    mu, sigma the running statistics. Unclipped, that is (x - mu) / sigma, what inference computes, while the
+    gradients still see the batch statistics as in BatchNorm, so training at BatchNorm's learning rates stays stable
+    with batches of a few proposals. Parameters and buffers are unchanged (the state_dict is the model's)."""
+    import types
+
+    def forward(self, x):
+        if not self.training:
+            return torch.nn.functional.batch_norm(x, self.running_mean, self.running_var, self.weight, self.bias,
+                                                  False, 0.0, self.eps)
+        dims = [0] + list(range(2, x.dim()))
+        shape = [1, -1] + [1] * (x.dim() - 2)
+        var, mu = torch.var_mean(x, dims, unbiased=False)
+        sigma = (var + self.eps).sqrt()
+        run_sigma = (self.running_var + self.eps).sqrt()
+        r = (sigma.detach() / run_sigma).clamp(1.0 / rmax, rmax)
+        d = ((mu.detach() - self.running_mean) / run_sigma).clamp(-dmax, dmax)
+        y = (x - mu.view(shape)) / sigma.view(shape) * r.view(shape) + d.view(shape)
+        with torch.no_grad():
+            n = x.numel() / x.size(1)
+            m = self.momentum
+            self.running_mean.mul_(1 - m).add_(m * mu)
+            self.running_var.mul_(1 - m).add_(m * var * n / max(n - 1, 1))
+        return y * self.weight.view(shape) + self.bias.view(shape)
+
+    for mod in model.modules():
+        if isinstance(mod, torch.nn.modules.batchnorm._BatchNorm):
+            mod.forward = types.MethodType(forward, mod)
+
+
 def load_init(model, opt, path):
     """Weights to start from: a checkpoint.pt of another run (its Adam moments too: a fresh Adam's first steps move
     every weight by about the learning rate, which a network with frozen BatchNorm does not survive) or an snvc
@@ -202,13 +234,15 @@ class Trainer:
             self.bn_done = bool(ck.get("bn_recalibrated", False))
             self.log(f"train: resumed {ckpt_path} at iteration {start_it} ({elapsed_before / 60:.1f} min trained)")
         builder = SampleBuilder(self.train_db, cfg, a.noise, a.seed, a.sigma)
-        if a.freeze_bn and not a.resume and a.bn_batches > 0:
+        if (a.freeze_bn or a.batch_renorm) and not a.resume and a.bn_batches > 0:
             # The statistics the frozen layers will use from now on: precise BN over samples past the schedule's.
             start = (a.iters + a.bn_batches) * a.batch
             recalibrate_bn(model, torch.utils.data.DataLoader(
                 SampleDataset(builder), batch_size=a.batch, sampler=RangeSampler(start, start + a.bn_batches * a.batch),
                 num_workers=a.workers, collate_fn=collate), self.log)
             self.bn_done = True
+        if a.batch_renorm:
+            use_batch_renorm(model)
         set_train_mode(model, a.freeze_bn)
         loader = torch.utils.data.DataLoader(
             SampleDataset(builder), batch_size=a.batch, sampler=RangeSampler(start_it * a.batch, a.iters * a.batch),
@@ -278,7 +312,7 @@ class Trainer:
             if it < a.iters and ((a.max_minutes and time.time() - t0 >= a.max_minutes * 60) or it == a.stop_at):
                 stopped_early = True
                 break
-        if not stopped_early and a.bn_batches > 0 and not a.freeze_bn:
+        if not stopped_early and a.bn_batches > 0 and not a.freeze_bn and not a.batch_renorm:
             if self.bn_done:
                 self.log("train: BatchNorm statistics already recalibrated in this checkpoint")
             else:
@@ -300,7 +334,8 @@ class Trainer:
         return dict(config=a.config_json, seed=a.seed, batch=a.batch, iters=a.iters, lr=a.lr, warmup=a.warmup,
                     noise=a.noise, sigma=a.sigma, loss_weights=a.loss_weights, weight_decay=a.weight_decay,
                     data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_db),
-                    init=a.init and os.path.abspath(a.init), freeze_bn=a.freeze_bn, bn_batches=a.bn_batches)
+                    init=a.init and os.path.abspath(a.init), freeze_bn=a.freeze_bn, bn_batches=a.bn_batches,
+                    batch_renorm=a.batch_renorm)
 
     def export_metadata(self, it, elapsed_s):
         a = self.a
@@ -308,5 +343,6 @@ class Trainer:
                                                  wall_time_s=round(elapsed_s, 1), noise=a.noise, sigma=a.sigma,
                                                  loss_weights=a.loss_weights, train_instances=len(self.train_db),
                                                  init=a.init and os.path.basename(a.init), freeze_bn=a.freeze_bn,
+                                                 batch_renorm=a.batch_renorm,
                                                  torch=torch.__version__,
                                                  data=os.path.abspath(a.data)))}

@@ -1,0 +1,68 @@
+#!/usr/bin/python3
+"""Write the manifest of a shipped weight file: what it is, how it was trained, and how it validates.
+
+usage: /usr/bin/python3 tools/write_manifest.py --weights weights/X.safetensors --data DATA --report OUT_OF_VALIDATE
+       --phase "COMMAND" [--phase "COMMAND" ...] --out weights/X.json
+
+Reads the config and the training metadata (iterations, batch, seed, wall time, tool and torch versions) from the
+weight file, the data set's generator command from DATA/synth_info.txt, and the validation figures from the
+folder tools/validate_va.sh wrote (ap.json, depth_bins.json, depth_bins_x2.json, report.md's agreement line).
+"""
+import argparse
+import hashlib
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from snvc_ref import safetensors_io as st  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--weights", required=True)
+    ap.add_argument("--data", required=True, help="the training data set root (with synth_info.txt)")
+    ap.add_argument("--report", required=True, help="the output folder of tools/validate_va.sh")
+    ap.add_argument("--phase", action="append", default=[], help="a training command, in order (repeatable)")
+    ap.add_argument("--phase-wall", action="append", default=[], help="wall minutes of each phase, in order")
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args(argv)
+    tensors, meta = st.load(a.weights, check_finite=True)
+    cfg = st.read_config(meta, a.weights)
+    with open(a.weights, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+    with open(os.path.join(a.data, "synth_info.txt")) as f:
+        synth = dict(line.split(": ", 1) for line in f.read().splitlines() if ": " in line)
+
+    def count(split):
+        with open(os.path.join(a.data, "ImageSets", split + ".txt")) as f:
+            return len(f.read().split())
+
+    def load(name):
+        with open(os.path.join(a.report, name)) as f:
+            return json.load(f)
+
+    with open(os.path.join(a.report, "report.md")) as f:
+        agreement = [ln for ln in f.read().splitlines() if "max |dx|" in ln]
+    manifest = dict(
+        file=os.path.basename(a.weights), sha256=digest, bytes=os.path.getsize(a.weights),
+        parameters=int(sum(v.size for v in tensors.values())),
+        domain="synthetic scenes from snvc-synth only; real KITTI images need weights trained on KITTI",
+        config=cfg.to_dict(),
+        training=dict(json.loads(meta.get("snvc_training", "{}")),
+                      phases=[dict(command=c, wall_minutes=float(a.phase_wall[i]) if i < len(a.phase_wall) else None)
+                              for i, c in enumerate(a.phase)]),
+        data=dict(generator_command=synth.get("command"), seed=synth.get("seed"), frames=synth.get("frames"),
+                  train_frames=count("train"), val_frames=count("val")),
+        validation=dict(command=f"bash tools/validate_va.sh DATA {a.weights} OUT --ablations reference",
+                        ap=load("ap.json"), depth_bins=load("depth_bins.json"),
+                        depth_bins_noise_x2=load("depth_bins_x2.json"),
+                        engine_vs_reference=agreement[0] if agreement else None))
+    st.atomic_write_bytes(a.out, [json.dumps(manifest, indent=1).encode() + b"\n"])
+    print(f"write_manifest: {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
