@@ -224,8 +224,9 @@ class Trainer:
         start_it, elapsed_before = 0, 0.0
         if a.resume:
             ck = torch.load(ckpt_path)
-            if ck["settings"] != self.settings():
-                diff = [k for k in ck["settings"] if ck["settings"][k] != self.settings().get(k)]
+            # Keys a checkpoint of an older tool version lacks are not compared.
+            diff = [k for k in ck["settings"] if ck["settings"][k] != self.settings().get(k)]
+            if diff:
                 raise ValueError(f"{ckpt_path}: was made with different settings ({', '.join(diff)}); "
                                  "start a new --out or pass the same options")
             model.load_state_dict(ck["model"])
