@@ -9,6 +9,7 @@
 #   --ablations  who refines for the ablation and 2x-noise runs: engine (snvc refine, default) or reference
 #            (tools/refine_reference.py: the same numbers to ~1e-6 m, as the agreement check shows, in a fraction
 #            of the time on a 2-core CPU)
+# SNVC_VALIDATE_REUSE=1 keeps refined folders that a previous run finished (their .log holds the summary).
 # Writes OUT/report.md (tables), OUT/depth_bins.png, OUT/*.json, and the refined folders. Needs build/snvc and
 # Debian's python3-torch, python3-opencv.
 set -euo pipefail
@@ -32,6 +33,7 @@ done
 
 refine() {  # runner noise parts
   local dir="$OUT/$1_x$2_$3"
+  if [[ -n "${SNVC_VALIDATE_REUSE:-}" && -s "$dir.log" ]]; then log "reusing $dir"; return; fi
   log "refine: $1, noise x$2, parts $3"
   if [[ $1 == engine ]]; then
     ./build/snvc refine --data "$DATA/training" --proposals "$OUT/proposals_x$2" --split "$SPLIT" --out "$dir" \
@@ -62,11 +64,11 @@ for run in x1_center x2_all x2_center; do evaluate "${ABL}_$run" "$OUT/${ABL}_$r
   echo
   $PY tools/va_report.py --split "$SPLIT" --json "$OUT/ap.json" \
     --ap "proposals (sigma x1)=$OUT/eval/proposals_x1.json" \
-    --ap "refined, K = 9 (engine)=$OUT/eval/engine_x1_all.json" \
-    --ap "refined, K = 1 centre ($ABL)=$OUT/eval/${ABL}_x1_center.json" \
+    --ap "refined, 9 parts (engine)=$OUT/eval/engine_x1_all.json" \
+    --ap "refined, centre only ($ABL)=$OUT/eval/${ABL}_x1_center.json" \
     --ap "proposals (sigma x2)=$OUT/eval/proposals_x2.json" \
-    --ap "refined x2, K = 9 ($ABL)=$OUT/eval/${ABL}_x2_all.json" \
-    --ap "refined x2, K = 1 centre ($ABL)=$OUT/eval/${ABL}_x2_center.json"
+    --ap "refined x2, 9 parts ($ABL)=$OUT/eval/${ABL}_x2_all.json" \
+    --ap "refined x2, centre only ($ABL)=$OUT/eval/${ABL}_x2_center.json"
   echo
   echo "## Errors per depth bin (sigma x1)"
   echo

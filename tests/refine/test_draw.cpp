@@ -104,7 +104,7 @@ TEST(RefineDefaultWeights, ShippedWeightsRefineASampleFrame) {
   if (!fs::exists(fs::path(SNVC_SOURCE_DIR) / "weights" / "snvc-va-tiny-synthetic.safetensors"))
     GTEST_FAIL() << "weights/snvc-va-tiny-synthetic.safetensors is part of the repository";
   const fs::path out = temp_dir("default");
-  std::ofstream(out / "split.txt") << "000001\n";
+  std::ofstream(out / "split.txt") << "000000\n";
   ::unsetenv("SNVC_WEIGHTS");
   const CliRun r = run("refine --data '" + (kSample / "training").string() + "' --proposals '" +
                         (kSample / "proposals").string() + "' --out '" + (out / "refined").string() + "' --split '" +
@@ -112,8 +112,8 @@ TEST(RefineDefaultWeights, ShippedWeightsRefineASampleFrame) {
                     out / "log.txt");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("0 failed the filter"), std::string::npos) << r.output;
-  const std::string in = read_text(kSample / "proposals" / "000001.txt");
-  const std::string got = read_text(out / "refined" / "000001.txt");
+  const std::string in = read_text(kSample / "proposals" / "000000.txt");
+  const std::string got = read_text(out / "refined" / "000000.txt");
   EXPECT_FALSE(got.empty());
   EXPECT_NE(in, got);
   fs::remove_all(out);

@@ -52,6 +52,24 @@ std::vector<OpCase> heavy_cases() {
   };
 }
 
+// Bad command-line arguments: reported with exit code 2 (other errors exit with 1).
+struct UsageError : snvc::Error {
+  using snvc::Error::Error;
+};
+
+// std::stoi that reports a usage error naming the option.
+int parse_int(const std::string& option, const std::string& v) {
+  size_t used = 0;
+  int n = 0;
+  try {
+    n = std::stoi(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size()) throw UsageError(option + ": '" + v + "' is not an integer");
+  return n;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -62,10 +80,10 @@ int bench_ops(const std::vector<std::string>& args) {
   std::string filter;
   bool per_dispatch = false;
   for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--reps" && i + 1 < args.size()) reps = std::max(1, std::stoi(args[++i]));
+    if (args[i] == "--reps" && i + 1 < args.size()) reps = std::max(1, parse_int("--reps", args[++i]));
     else if (args[i] == "--filter" && i + 1 < args.size()) filter = args[++i];
     else if (args[i] == "--per-dispatch") per_dispatch = true;
-    else throw snvc::Error("bench ops: unknown argument '" + args[i] + "' (see snvc bench --help)");
+    else throw UsageError("bench ops: unknown argument '" + args[i] + "' (see snvc bench --help)");
   }
   snvc::vk::ContextOptions o;
   o.timestamps = per_dispatch;
@@ -128,9 +146,9 @@ std::vector<int> parse_batches(const std::string& s) {
     try {
       v = std::stoi(item);
     } catch (const std::exception&) {
-      throw snvc::Error("bench model: --batch needs comma-separated positive integers, got '" + s + "'");
+      throw UsageError("bench model: --batch needs comma-separated positive integers, got '" + s + "'");
     }
-    if (v < 1) throw snvc::Error("bench model: batch sizes must be >= 1");
+    if (v < 1) throw UsageError("bench model: batch sizes must be >= 1");
     out.push_back(v);
     if (comma == std::string::npos) break;
     pos = comma + 1;
@@ -146,7 +164,7 @@ int bench_model(const std::vector<std::string>& args) {
   std::string json_path, device;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw snvc::Error("bench model: " + args[i] + " needs a value");
+      if (i + 1 >= args.size()) throw UsageError("bench model: " + args[i] + " needs a value");
       return args[++i];
     };
     if (args[i] == "--json") {
@@ -160,11 +178,11 @@ int bench_model(const std::vector<std::string>& args) {
     if (args[i] == "--weights") weights = value();
     else if (args[i] == "--preset") preset = value();
     else if (args[i] == "--batch") batches = value();
-    else if (args[i] == "--reps") reps = std::max(1, std::stoi(value()));
+    else if (args[i] == "--reps") reps = std::max(1, parse_int("--reps", value()));
     else if (args[i] == "--per-layer") per_layer = true;
-    else throw snvc::Error("bench model: unknown argument '" + args[i] + "' (see snvc bench --help)");
+    else throw UsageError("bench model: unknown argument '" + args[i] + "' (see snvc bench --help)");
   }
-  if (weights.empty() == preset.empty()) throw snvc::Error("bench model: give exactly one of --weights FILE or --preset NAME");
+  if (weights.empty() == preset.empty()) throw UsageError("bench model: give exactly one of --weights FILE or --preset NAME");
   std::unique_ptr<snvc::model::SafeTensors> st;
   snvc::model::Config cfg;
   if (!weights.empty()) {
@@ -173,7 +191,11 @@ int bench_model(const std::vector<std::string>& args) {
     if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
     cfg = snvc::model::Config::from_json(it->second, weights);
   } else {
-    cfg = snvc::model::Config::preset_named(preset);
+    try {
+      cfg = snvc::model::Config::preset_named(preset);
+    } catch (const snvc::Error& e) {
+      throw UsageError(e.what());
+    }
   }
   snvc::vk::ContextOptions o;
   o.timestamps = per_layer;
@@ -263,7 +285,18 @@ int bench_model(const std::vector<std::string>& args) {
   return 0;
 }
 
+int run_bench(const std::vector<std::string>& args);
+
 int run(const std::vector<std::string>& args) {
+  try {
+    return run_bench(args);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "snvc bench: %s\n", e.what());
+    return 2;
+  }
+}
+
+int run_bench(const std::vector<std::string>& args) {
   if (args.empty() || snvc::cli::wants_help(args)) {
     std::printf(
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
@@ -283,7 +316,7 @@ int run(const std::vector<std::string>& args) {
   }
   if (args[0] == "ops") return bench_ops({args.begin() + 1, args.end()});
   if (args[0] == "model") return bench_model({args.begin() + 1, args.end()});
-  throw snvc::Error("bench: unknown target '" + args[0] + "' (available: ops, model)");
+  throw UsageError("bench: unknown target '" + args[0] + "' (available: ops, model)");
 }
 
 snvc::cli::Register reg{{"bench", "time the engine's kernels (bench ops) or the whole network (bench model)", run}};

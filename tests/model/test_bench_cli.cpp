@@ -1,0 +1,76 @@
+// snvc bench model: the command a user runs to measure per-proposal latency (figures are not checked against
+// targets here: timings belong to the benchmark, not to unit tests; only that they are produced and consistent).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string snvc_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "snvc").string(); }
+
+struct CliRun {
+  int code;
+  std::string output;
+};
+
+CliRun run(const std::string& args, const fs::path& log) {
+  const int st = std::system((snvc_binary() + " " + args + " >'" + log.string() + "' 2>&1").c_str());
+  std::ifstream f(log);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
+}
+
+}  // namespace
+
+TEST(BenchCli, TinyPresetWritesConsistentJson) {
+  const fs::path dir = fs::temp_directory_path() / ("snvc_bench_cli_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const CliRun r = run("bench model --preset tiny --batch 1,2 --reps 1 --per-layer --json '" +
+                           (dir / "b.json").string() + "'",
+                       dir / "log.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream f(dir / "b.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["weights"], "synthesised");
+  EXPECT_EQ(j["config"]["preset"], "tiny");
+  ASSERT_EQ(j["batches"].size(), 2u);
+  const auto& b1 = j["batches"][0];
+  const auto& b2 = j["batches"][1];
+  EXPECT_EQ(b1["batch"], 1);
+  EXPECT_EQ(b2["batch"], 2);
+  for (const auto* b : {&b1, &b2}) {
+    EXPECT_GT((*b)["ms_per_proposal"].get<double>(), 0.0);
+    EXPECT_GT((*b)["gflops"].get<double>(), 0.0);
+    EXPECT_FALSE((*b)["layers"].empty());
+    double layer_ms = 0;
+    for (const auto& l : (*b)["layers"]) layer_ms += l["ms"].get<double>();
+    EXPECT_GT(layer_ms, 0.0);
+  }
+  // The work per proposal is the same at every batch size; the activation arena grows with the batch.
+  EXPECT_NEAR(b2["gflop"].get<double>(), 2 * b1["gflop"].get<double>(), 1e-6 * b2["gflop"].get<double>());
+  EXPECT_GT(b2["arena_mib"].get<double>(), 1.5 * b1["arena_mib"].get<double>());
+  fs::remove_all(dir);
+}
+
+TEST(BenchCli, BadArgumentsAreUsageErrors) {
+  const fs::path dir = fs::temp_directory_path() / ("snvc_bench_bad_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  EXPECT_EQ(run("bench model --preset nope", dir / "l.txt").code, 2);
+  EXPECT_EQ(run("bench model --preset tiny --batch 0", dir / "l.txt").code, 2);
+  EXPECT_EQ(run("bench model", dir / "l.txt").code, 2);
+  const CliRun r = run("bench model --weights '" + (dir / "missing.safetensors").string() + "'", dir / "l.txt");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("missing.safetensors"), std::string::npos) << r.output;
+  EXPECT_EQ(run("bench --help", dir / "l.txt").code, 0);
+  fs::remove_all(dir);
+}
