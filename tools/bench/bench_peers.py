@@ -117,8 +117,8 @@ def main():
     if not a.no_onnx:
         try:
             onnx = OnnxPeer(model, x, a.threads)
-        except ImportError:
-            print("onnxruntime not importable: ONNX Runtime peer skipped", file=sys.stderr)
+        except ImportError as e:
+            print(f"ONNX Runtime peer skipped: {e}", file=sys.stderr)
     print(f"preset {a.preset}, batch {a.batch}, threads {a.threads}; torch {torch.__version__}"
           + (f", onnxruntime {onnx.version} (ncf rel. difference to torch {onnx.rel_err:.1e})" if onnx else ""),
           flush=True)

@@ -13,6 +13,8 @@ fi
 # numpy < 2: Debian's torch 1.13 is built against the numpy 1.x ABI.
 .venv/bin/pip install -q onnxruntime "numpy<2"
 if [[ "${1:-}" == "--current-torch" ]]; then
-  .venv/bin/pip install -q torch  # large: the PyPI wheel pulls its CUDA libraries too
+  # --upgrade: Debian's torch 1.13 (visible through --system-site-packages) would otherwise satisfy "torch".
+  .venv/bin/pip install -q --upgrade torch  # large: the PyPI wheel pulls its CUDA libraries too
+  .venv/bin/pip install -q onnx onnxscript  # torch 2's ONNX exporter needs them
 fi
 .venv/bin/python -c "import onnxruntime, torch; print('onnxruntime', onnxruntime.__version__, '/ torch', torch.__version__)"
