@@ -18,6 +18,7 @@
 #include "snvc/model/safetensors.hpp"
 #include "snvc/model/vernier_net.hpp"
 #include "snvc/vk/context.hpp"
+#include "snvc/kitti/split.hpp"
 #include "snvc/util/file_io.hpp"
 
 namespace fs = std::filesystem;
@@ -104,22 +105,6 @@ cv::Mat read_rgb(const std::string& path) {
   return rgb;
 }
 
-std::vector<std::string> read_split(const std::string& path) {
-  if (!fs::is_regular_file(path)) throw InputError(path, 0, "split file not found");
-  const auto lines = kitti::detail::read_lines(path);
-  std::vector<std::string> ids;
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const auto t = kitti::detail::split_ws(lines[i]);
-    if (t.empty()) continue;
-    if (t.size() != 1 || t[0].find('/') != std::string::npos || t[0] == "." || t[0] == "..")
-      throw InputError(path, static_cast<int>(i + 1),
-                       "expected one frame id per line, found '" + trim_right(lines[i]) + "'");
-    ids.push_back(t[0]);
-  }
-  if (ids.empty()) throw InputError(path, 0, "the split file lists no frames");
-  return ids;
-}
-
 void read_proposals(Frame& f, const Options& opt) {
   const auto lines = kitti::detail::read_lines(f.proposal_path);
   for (size_t i = 0; i < lines.size(); ++i) {
@@ -168,7 +153,7 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   if (opt.batch < 1) throw Error("--max-proposals-per-batch must be at least 1");
   std::vector<std::string> ids;
   if (!opt.split.empty()) {
-    ids = read_split(opt.split);
+    ids = kitti::read_split_file(opt.split);
   } else {
     for (const auto& e : fs::directory_iterator(opt.proposals))
       if (e.is_regular_file() && e.path().extension() == ".txt") ids.push_back(e.path().stem().string());

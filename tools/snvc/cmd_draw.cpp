@@ -17,6 +17,7 @@
 #include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
+#include "snvc/kitti/split.hpp"
 #include "snvc/util/file_io.hpp"
 
 namespace {
@@ -163,21 +164,6 @@ std::vector<std::string> ids_in(const std::string& dir) {
   return ids;
 }
 
-std::vector<std::string> read_split(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw snvc::InputError(path, 0, "cannot read split file");
-  std::vector<std::string> ids;
-  std::string s;
-  int line = 0;
-  while (f >> s) {
-    ++line;
-    if (s.find_first_not_of("0123456789") != std::string::npos)
-      throw snvc::InputError(path, line, "'" + s + "' is not a frame id");
-    ids.push_back(std::string(s.size() < 6 ? 6 - s.size() : 0, '0') + s);
-  }
-  return ids;
-}
-
 int run_draw(const std::vector<std::string>& args) {
   if (snvc::cli::wants_help(args)) {
     std::printf("%s\n", kUsage);
@@ -221,7 +207,7 @@ int run_draw(const std::vector<std::string>& args) {
   if (sets.empty()) return usage_error("nothing to draw: give --gt, --proposals or --refined");
   for (const auto& s : sets)
     if (!fs::is_directory(s.dir)) return usage_error("'" + s.dir + "' is not a folder");
-  const std::vector<std::string> ids = !split.empty() ? read_split(split) : ids_in(sets.back().dir);
+  const std::vector<std::string> ids = !split.empty() ? snvc::kitti::read_split_file(split) : ids_in(sets.back().dir);
   std::set<std::string> left_ids;
   if (left != "all" && left != "none")
     for (const auto& s : snvc::cli::split_commas(left))
