@@ -18,6 +18,7 @@
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/split.hpp"
+#include "snvc/kitti/velodyne.hpp"
 #include "snvc/util/file_io.hpp"
 
 namespace {
@@ -72,17 +73,8 @@ std::vector<snvc::kitti::Object> read_boxes(const std::string& dir, const std::s
 }
 
 std::vector<Eigen::Vector3d> lidar_points(const fs::path& path, const snvc::kitti::Calib& calib) {
-  std::vector<Eigen::Vector3d> out;
-  if (!calib.has_velo || !fs::exists(path)) return out;
-  std::ifstream f(path, std::ios::binary);
-  const auto n = static_cast<size_t>(fs::file_size(path));
-  if (!f || n % 16 != 0) throw snvc::InputError(path.string(), 0, "not a velodyne scan (x y z r float32 records)");
-  std::vector<float> v(n / 4);
-  f.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n));
-  const Eigen::Matrix3d R = calib.R0_rect * calib.Tr_velo_to_cam.leftCols<3>();
-  const Eigen::Vector3d t = calib.R0_rect * calib.Tr_velo_to_cam.col(3);
-  for (size_t i = 0; i + 3 < v.size(); i += 4) out.push_back(R * Eigen::Vector3d(v[i], v[i + 1], v[i + 2]) + t);
-  return out;
+  if (!calib.has_velo || !fs::exists(path)) return {};
+  return snvc::kitti::read_velodyne_rect(path.string(), calib);
 }
 
 // Box points 1..8 of geometry::box_points (spec §4.3): 1 FLT 2 FLB 3 FRT 4 FRB 5 RLT 6 RLB 7 RRT 8 RRB.

@@ -25,10 +25,6 @@ DEFAULT_NOISE = dict(x=0.3, y=0.0, z=0.3, h=0.05, w=0.05, l=0.05, ry_deg=5.0)
 NOISE_KEYS = ("h", "w", "l", "x", "y", "z", "ry_deg")
 
 
-def cfg_dict(cfg):
-    return cfg.to_dict()
-
-
 def perturb(gt, noise, rng):
     """ESA proposal: gt + N(0, sigma^2) per field, sigma from noise (metres; ry in degrees); dims stay >= 0.1 m."""
     p = dict(gt)
@@ -144,7 +140,7 @@ class SampleBuilder:
     on (seed, s): deterministic with any number of workers and across --resume."""
 
     def __init__(self, db, cfg, noise, seed, sigma=1, with_occupancy=True):
-        self.db, self.cfg, self.noise, self.seed, self.sigma = db, cfg_dict(cfg), noise, seed, sigma
+        self.db, self.cfg, self.noise, self.seed, self.sigma = db, cfg.to_dict(), noise, seed, sigma
         self.num_parts = cfg.num_parts
         self.with_occupancy = with_occupancy
         self._cache = {}

@@ -12,6 +12,7 @@
 #include "snvc/error.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
+#include "snvc/kitti/velodyne.hpp"
 
 namespace snvc::synth {
 
@@ -28,18 +29,7 @@ cv::Mat draw_frame(const std::string& split_dir, int id, bool lidar) {
   const auto& P2 = calib.P[2];
   if (lidar) {
     const fs::path vp = root / "velodyne" / (std::string(name) + ".bin");
-    std::ifstream f(vp, std::ios::binary);
-    if (!f) throw Error("cannot read " + vp.string());
-    f.seekg(0, std::ios::end);
-    const auto n = static_cast<size_t>(f.tellg());
-    if (n % 16 != 0) throw Error(vp.string() + ": size is not a multiple of 16 bytes (x y z r float32)");
-    std::vector<float> pts(n / 4);
-    f.seekg(0);
-    f.read(reinterpret_cast<char*>(pts.data()), static_cast<std::streamsize>(n));
-    const Eigen::Matrix3d R = calib.R0_rect * calib.Tr_velo_to_cam.leftCols<3>();
-    const Eigen::Vector3d t = calib.R0_rect * calib.Tr_velo_to_cam.col(3);
-    for (size_t i = 0; i + 3 < pts.size(); i += 4) {
-      const Eigen::Vector3d X = R * Eigen::Vector3d(pts[i], pts[i + 1], pts[i + 2]) + t;
+    for (const Eigen::Vector3d& X : kitti::read_velodyne_rect(vp.string(), calib)) {
       if (X.z() < 1) continue;
       const Eigen::Vector3d q = P2.leftCols<3>() * X + P2.col(3);
       const int u = static_cast<int>(std::lround(q.x() / q.z())),
