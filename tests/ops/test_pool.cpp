@@ -109,3 +109,96 @@ TEST(Pool, WindowLargerThanOneBindingIsAnError) {
   vk::Recorder rec(ctx);
   EXPECT_THROW(ops::avg_pool_axis(ctx, rec, in, out, 2, 4), Error);
 }
+
+namespace {
+
+// Window sums of up to 64 x 64 fp32 values (rows summed first, then the row sums) divided by k^2: rounding
+// only.
+constexpr double kTol2d = 1e-6;
+
+size_t run_case_2d(vk::Context& ctx, const vk::Shape& s, int k, const std::string& name) {
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(name + " " + vk::shape_str(s) + " k " + std::to_string(k) + ", " + test::seed_note(seed));
+  std::mt19937 rng(seed);
+  auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(s)));
+  auto tx = test::upload(ctx, s, x);
+  auto out = test::poisoned(ctx, ops::avg_pool2d_shape(s, k));
+  vk::Recorder rec(ctx);
+  ops::avg_pool2d(ctx, rec, tx, out, k);
+  rec.submit_and_wait();
+  EXPECT_LE(test::rel_err(out.download(ctx), ops::avg_pool2d_reference(x, s, k)), kTol2d);
+  test::expect_no_validation_messages(ctx);
+  return rec.dispatches();
+}
+
+}  // namespace
+
+TEST(AvgPool2dReference, HandComputed) {
+  // [1, 1, 4, 5] = 0..19 row-major, k = 2: windows {0,1,5,6} -> 3, {2,3,7,8} -> 5, {10,11,15,16} -> 13,
+  // {12,13,17,18} -> 15; column 4 is dropped.
+  std::vector<float> x(20);
+  for (int i = 0; i < 20; ++i) x[static_cast<size_t>(i)] = static_cast<float>(i);
+  EXPECT_EQ(ops::avg_pool2d_reference(x, {1, 1, 4, 5}, 2), (std::vector<float>{3, 5, 13, 15}));
+  // k = 3: one window {0,1,2,5,6,7,10,11,12} -> 6; the last row and two columns are dropped.
+  EXPECT_EQ(ops::avg_pool2d_reference(x, {1, 1, 4, 5}, 3), (std::vector<float>{6}));
+  // Two planes stay apart: [[1, 2], [3, 4]] and [[10, 20], [30, 40]] with k = 2 -> 2.5, 25.
+  EXPECT_EQ(ops::avg_pool2d_reference({1, 2, 3, 4, 10, 20, 30, 40}, {1, 2, 2, 2}, 2),
+            (std::vector<float>{2.5f, 25}));
+  // The SPP shapes: 96 x 312 pooled by 64 / 32 / 16 / 8 -> 1x4, 3x9, 6x19, 12x39.
+  EXPECT_EQ(ops::avg_pool2d_shape({1, 192, 96, 312}, 64), (vk::Shape{1, 192, 1, 4}));
+  EXPECT_EQ(ops::avg_pool2d_shape({1, 192, 96, 312}, 32), (vk::Shape{1, 192, 3, 9}));
+  EXPECT_EQ(ops::avg_pool2d_shape({1, 192, 96, 312}, 16), (vk::Shape{1, 192, 6, 19}));
+  EXPECT_EQ(ops::avg_pool2d_shape({1, 192, 96, 312}, 8), (vk::Shape{1, 192, 12, 39}));
+}
+
+TEST(AvgPool2d, SppKernels) {
+  auto& ctx = test::context();
+  for (int k : {64, 32, 16, 8}) run_case_2d(ctx, {1, 24, 96, 312}, k, "spp_k" + std::to_string(k));
+  for (int k : {32, 16, 8, 4, 2}) run_case_2d(ctx, {2, 3, 32, 104}, k, "quarter_k" + std::to_string(k));
+}
+
+TEST(AvgPool2d, OddShapes) {
+  auto& ctx = test::context();
+  run_case_2d(ctx, {1, 3, 37, 53}, 5, "odd_k5");
+  run_case_2d(ctx, {2, 5, 9, 300}, 3, "wide_k3");
+  run_case_2d(ctx, {1, 2, 7, 7}, 7, "k_equals_map");
+  run_case_2d(ctx, {3, 1, 65, 200}, 64, "k64_one_row");
+  run_case_2d(ctx, {1, 70, 11, 13}, 1, "k1_copy");
+}
+
+TEST(AvgPool2d, SplitUnderLowBindLimit) {
+  auto& ctx = test::small_bind_context();                                // 16381 elements per binding
+  EXPECT_GT(run_case_2d(ctx, {8, 4, 20, 30}, 2, "plane_slabs"), 1u);     // 600 per plane, 19200
+  EXPECT_GT(run_case_2d(ctx, {1, 2, 96, 312}, 2, "row_boxes"), 2u);      // 29952 per plane
+  EXPECT_GT(run_case_2d(ctx, {1, 2, 96, 312}, 32, "spp_k32_rows"), 5u);  // a window row pair does not fit
+  EXPECT_GT(run_case_2d(ctx, {1, 1, 2, 12000}, 2, "row_pieces"), 2u);    // one output row reads 24000
+}
+
+TEST(AvgPool2d, RejectsBadArguments) {
+  auto& ctx = test::context();
+  EXPECT_THROW(ops::avg_pool2d_shape({1, 2, 4, 100}, 5), Error);  // k > H
+  EXPECT_THROW(ops::avg_pool2d_shape({1, 2, 100, 4}, 5), Error);  // k > W
+  EXPECT_THROW(ops::avg_pool2d_shape({1, 2, 8, 8}, 0), Error);
+  EXPECT_THROW(ops::avg_pool2d_shape({1, 2, 8, 8, 8}, 2), Error);
+  EXPECT_THROW(ops::avg_pool2d_reference(std::vector<float>(10), {1, 1, 2, 5}, 3), Error);
+  auto in = vk::Tensor::create(ctx, {1, 2, 8, 9}, "in"), out = vk::Tensor::create(ctx, {1, 2, 4, 5}, "out");
+  vk::Recorder rec(ctx);
+  EXPECT_THROW(ops::avg_pool2d(ctx, rec, in, out, 2), Error);   // expects [1, 2, 4, 4]
+  EXPECT_THROW(ops::avg_pool2d(ctx, rec, in, out, 16), Error);  // k > H
+  try {
+    ops::avg_pool2d(ctx, rec, in, out, 9);
+    ADD_FAILURE() << "k = 9 on an 8 x 9 map was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("k <= H"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(rec.dispatches(), 0u);
+}
+
+TEST(AvgPool2d, WindowLargerThanOneBindingIsAnError) {
+  // k = 64 on a 312-wide map: one window spans 63 * 312 + 64 = 19720 elements > 16381.
+  auto& ctx = test::small_bind_context();
+  auto in = vk::Tensor::create(ctx, {1, 1, 96, 312}, "in"),
+       out = vk::Tensor::create(ctx, {1, 1, 1, 4}, "out");
+  vk::Recorder rec(ctx);
+  EXPECT_THROW(ops::avg_pool2d(ctx, rec, in, out, 64), Error);
+}

@@ -18,6 +18,14 @@ void avg_pool_axis(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, co
 std::vector<float> avg_pool_axis_reference(const std::vector<float>& in, const vk::Shape& in_shape, int axis,
                                            int k);
 
+// AvgPool2d(kernel = stride = k, no padding, floor mode), the SPP branches' pooling: in [N, C, H, W] ->
+// out [N, C, H / k, W / k] (the right and bottom remainders are dropped). Output boxes (runs of planes, rows
+// or row pieces) run as separate dispatches so that every binding stays under the device's texel-buffer
+// limit; one output's window ((k - 1) * W + k elements) must fit one binding, else snvc::Error.
+vk::Shape avg_pool2d_shape(const vk::Shape& in, int k);  // snvc::Error unless rank 4 and 1 <= k <= H, W
+void avg_pool2d(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out, int k);
+std::vector<float> avg_pool2d_reference(const std::vector<float>& in, const vk::Shape& in_shape, int k);
+
 // [N, C, H, W, L] viewed as [N, C*H, W, L] (bird's-eye view: channel c*H + h). No copy, no dispatch.
 vk::Tensor bev_view(const vk::Tensor& t);
 
