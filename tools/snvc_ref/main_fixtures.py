@@ -1,0 +1,160 @@
+"""Deterministic parity fixtures of the main-scale network M (random weights, the bundled synthetic sample frame).
+
+Cases (CASES):
+* m_tiny      — the tiny preset (R-tiny, K = 1).
+* m_fullwidth — D's widths, blocks, SPP width, hidden sizes, GN(32) and 3 classes on a small problem: input 128x256
+                (image x0.2 = 75x248, zero-padded), SPP kernels 32/16/8/4, 32 depth planes of 0.5 m (Kc = 8),
+                grid x [-8, 8], y [-1, 3], z [2, 18], voxel 0.5/0.5/1.0 -> Z x Y x X = 16 x 8 x 32.
+Both batch 1. Weights: MainNet init (fixed torch seed), then random norm affines (gamma U[0.5, 1.5), beta
+U[-0.2, 0.2)) so that the norms are non-trivial. Inputs: frame 000000 of tests/data/sample (left image_2, right
+image_3, calib P2/P3), resized by image_scale with a bilinear map src = dst / image_scale (numpy float64, border
+clamped; consistent with scaling P2 rows 0-1 by image_scale), cropped (crop_rows), normalised, zero-padded.
+P2 and fub are rounded to float32 first; the model used exactly these float32 values (promoted to float64).
+
+Stages file tensors (float32, batch N = 1):
+  left, right [N,3,H,W]; P2 [N,3,4] (network camera); fub [N] (= P2_net[0,0] * |P2[0,3]-P3[0,3]| / P2[0,0]);
+  orig_hw [N,2] (H0, W0 of the original image); crop_y0 [N] (scaled rows cut from the top);
+  grid [N, Z*Y*X, 3] (n_u, n_v, n_d) raw, point order (iz*Y + iy)*X + ix, NOT zeroed where invalid;
+  valid3, valid2 [N, Z*Y*X] (1.0 / 0.0); then every stage of main_model.STAGES;
+  boxes [M, 9] (class, score, h, w, l, x, y_bottom, z, ry) in post-processing output order, boxes2d [M, 5]
+  (alpha, x1, y1, x2, y2 in original-image pixels).
+"""
+import os
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+import torch
+
+from .main_config import main_preset
+from .main_model import MainNet, STAGES, export_main_weights
+from .main_postprocess import postprocess, boxes_array
+from . import safetensors_io as st
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SAMPLE = os.path.join(REPO, "tests", "data", "sample", "training")
+FRAME = "000000"
+BATCH = 1
+CASES = OrderedDict((("m_tiny", 3000), ("m_fullwidth", 3001)))
+INPUTS = ("left", "right", "P2", "fub", "orig_hw", "crop_y0", "grid", "valid3", "valid2")
+OUTPUTS = ("boxes", "boxes2d")
+
+
+def case_config(name):
+    if name == "m_tiny":
+        return main_preset("tiny").replace(preset="custom").validate()
+    if name == "m_fullwidth":
+        return main_preset("D").replace(
+            preset="custom", input_hw=[128, 256], image_scale=0.2, spp_kernels=[32, 16, 8, 4], depth_planes=32,
+            depth_interval=0.5, depth_min_intervals=4, grid_x=[-8.0, 8.0], grid_y=[-1.0, 3.0], grid_z=[2.0, 18.0],
+            voxel=[0.5, 0.5, 1.0]).validate()
+    raise KeyError(f"unknown fixture case {name!r} (known: {', '.join(CASES)})")
+
+
+def read_calib(path):
+    mats = {}
+    with open(path) as f:
+        for line in f:
+            if ":" not in line:
+                continue
+            k, v = line.split(":", 1)
+            vals = [float(x) for x in v.split()]
+            if k in ("P2", "P3"):
+                mats[k] = np.array(vals, dtype=np.float64).reshape(3, 4)
+    return mats["P2"], mats["P3"]
+
+
+def resize_bilinear(img, s):
+    """img [H0, W0, 3] float64 -> [round(s H0), round(s W0), 3]; source coordinate = destination / s."""
+    h0, w0 = img.shape[:2]
+    hs, ws = int(round(h0 * s)), int(round(w0 * s))
+    y = np.minimum(np.arange(hs) / s, h0 - 1)
+    x = np.minimum(np.arange(ws) / s, w0 - 1)
+    y0 = np.floor(y).astype(int)
+    x0 = np.floor(x).astype(int)
+    y1 = np.minimum(y0 + 1, h0 - 1)
+    x1 = np.minimum(x0 + 1, w0 - 1)
+    wy = (y - y0)[:, None, None]
+    wx = (x - x0)[None, :, None]
+    top = img[y0][:, x0] * (1 - wx) + img[y0][:, x1] * wx
+    bot = img[y1][:, x0] * (1 - wx) + img[y1][:, x1] * wx
+    return top * (1 - wy) + bot * wy
+
+
+def preprocess(cfg, path):
+    """-> (normalised padded [3, H, W] float32, (H0, W0), crop_y0)."""
+    bgr = cv2.imread(path, cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise FileNotFoundError(path)
+    rgb = bgr[:, :, ::-1].astype(np.float64) / 255.0
+    h0, w0 = rgb.shape[:2]
+    img = resize_bilinear(rgb, cfg.image_scale) if cfg.image_scale != 1.0 else rgb
+    y0 = cfg.crop_offset(h0)
+    img = img[y0:]
+    img = (img - np.array(cfg.img_mean)) / np.array(cfg.img_std)
+    h, w = cfg.input_hw
+    out = np.zeros((h, w, 3), dtype=np.float64)
+    hh, ww = min(h, img.shape[0]), min(w, img.shape[1])
+    out[:hh, :ww] = img[:hh, :ww]
+    return out.transpose(2, 0, 1).astype(np.float32), (h0, w0), y0
+
+
+def make_inputs(cfg):
+    left, hw, y0 = preprocess(cfg, os.path.join(SAMPLE, "image_2", FRAME + ".png"))
+    right, _, _ = preprocess(cfg, os.path.join(SAMPLE, "image_3", FRAME + ".png"))
+    P2, P3 = read_calib(os.path.join(SAMPLE, "calib", FRAME + ".txt"))
+    s = cfg.image_scale
+    A = np.array([[s, 0, 0], [0, s, -y0], [0, 0, 1]], dtype=np.float64)
+    P2n = (A @ P2).astype(np.float32)
+    fub = np.float32(float(P2n[0, 0]) * abs(P2[0, 3] - P3[0, 3]) / P2[0, 0])
+    return OrderedDict(left=torch.from_numpy(left[None]), right=torch.from_numpy(right[None]),
+                       P2=torch.from_numpy(P2n[None]), fub=torch.tensor([fub], dtype=torch.float32),
+                       orig_hw=torch.tensor([hw], dtype=torch.float32),
+                       crop_y0=torch.tensor([y0], dtype=torch.float32))
+
+
+def randomise_norms(model, seed):
+    g = torch.Generator().manual_seed(seed + 3)
+    with torch.no_grad():
+        for m in model.modules():
+            if isinstance(m, (torch.nn.GroupNorm, torch.nn.modules.batchnorm._BatchNorm)):
+                m.weight.copy_(torch.rand(m.weight.shape, generator=g) + 0.5)
+                m.bias.copy_((torch.rand(m.bias.shape, generator=g) - 0.5) * 0.4)
+                if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+                    m.running_mean.copy_((torch.rand(m.running_mean.shape, generator=g) - 0.5) * 0.2)
+                    m.running_var.copy_(torch.rand(m.running_var.shape, generator=g) + 0.5)
+    return model.eval()
+
+
+def make_case(name):
+    """-> (cfg, model (eval), tensors OrderedDict of the stages file); fully determined by the case name."""
+    torch.set_flush_denormal(True)
+    cfg = case_config(name)
+    seed = CASES[name]
+    torch.manual_seed(seed)
+    model = randomise_norms(MainNet(cfg), seed)
+    inp = make_inputs(cfg)
+    P2 = inp["P2"].double()
+    grid, v3, v2 = model.grids(P2)
+    with torch.no_grad():
+        out = model(inp["left"], inp["right"], P2, inp["fub"].double(), grids=(grid, v3, v2))
+    dets = postprocess(cfg, out["bbox_cls"][0].numpy(), out["bbox_reg"][0].numpy(), P2[0].numpy(),
+                       (int(inp["orig_hw"][0, 0]), int(inp["orig_hw"][0, 1])), float(inp["crop_y0"][0]))
+    boxes, boxes2d = boxes_array(dets)
+    tensors = OrderedDict(inp)
+    tensors["grid"], tensors["valid3"], tensors["valid2"] = grid, v3, v2
+    for k in STAGES:
+        tensors[k] = out[k].contiguous()
+    tensors["boxes"] = torch.from_numpy(boxes)
+    tensors["boxes2d"] = torch.from_numpy(boxes2d)
+    return cfg, model, tensors
+
+
+def write_case(name, out_dir):
+    cfg, model, tensors = make_case(name)
+    wpath = os.path.join(out_dir, f"{name}.weights.safetensors")
+    spath = os.path.join(out_dir, f"{name}.stages.safetensors")
+    export_main_weights(model, wpath, {"snvc_fixture": name, "snvc_seed": str(CASES[name])})
+    st.save(spath, tensors, {st.CONFIG_KEY: cfg.to_json(), "snvc_format": "stages", "snvc_fixture": name,
+                             "snvc_seed": str(CASES[name])})
+    return wpath, spath
