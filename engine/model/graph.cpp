@@ -39,6 +39,23 @@ Graph::Id Graph::alias(Id base, const vk::Shape& shape, const std::string& name)
   return static_cast<Id>(values_.size() - 1);
 }
 
+Graph::Id Graph::slice0(Id base, int64_t first, int64_t count, const std::string& name) {
+  const Value& b = values_.at(static_cast<size_t>(base));
+  if (b.alias_of >= 0) throw Error("graph: slice0 '" + name + "' of a view is not supported");
+  if (first < 0 || count < 1 || first + count > b.shape.at(0))
+    throw Error("graph: slice0 '" + name + "' [" + std::to_string(first) + ", " + std::to_string(first + count) +
+                ") is outside " + vk::shape_str(b.shape));
+  Value v;
+  v.shape = b.shape;
+  v.shape[0] = count;
+  v.name = name;
+  v.alias_of = base;
+  v.slice_first = first, v.slice_count = count;
+  v.external = b.external;
+  values_.push_back(std::move(v));
+  return static_cast<Id>(values_.size() - 1);
+}
+
 void Graph::pin(Id v) {
   auto& val = values_.at(static_cast<size_t>(v));
   values_.at(static_cast<size_t>(val.alias_of >= 0 ? val.alias_of : v)).pinned = true;
@@ -146,7 +163,10 @@ void Graph::build(vk::Recorder& rec) {
     v.tensor = vk::Tensor::in_allocation(arena_, v.offset, v.shape, v.name);
   }
   for (auto& v : values_)
-    if (v.alias_of >= 0) v.tensor = values_[static_cast<size_t>(v.alias_of)].tensor.view(v.shape);
+    if (v.alias_of >= 0) {
+      const vk::Tensor& b = values_[static_cast<size_t>(v.alias_of)].tensor;
+      v.tensor = v.slice_first >= 0 ? b.slice0(v.slice_first, v.slice_count) : b.view(v.shape);
+    }
   for (auto& s : steps_) s.record(rec);
 }
 

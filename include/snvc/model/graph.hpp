@@ -24,6 +24,8 @@ class Graph {
   Id external(const vk::Tensor& t);
   // The same memory as `base` seen with another shape (same element count), e.g. the BEV view.
   Id alias(Id base, const vk::Shape& shape, const std::string& name);
+  // Samples [first, first + count) of `base` along its leading axis (a view; reads and writes go to the base).
+  Id slice0(Id base, int64_t first, int64_t count, const std::string& name);
   // Keeps an arena value alive to the end (so it can be read after the run).
   void pin(Id v);
   const vk::Shape& shape(Id v) const { return values_.at(static_cast<size_t>(v)).shape; }
@@ -54,6 +56,7 @@ class Graph {
     std::string name;
     bool external = false, pinned = false;
     Id alias_of = -1;
+    int64_t slice_first = -1, slice_count = 0;  // a slice0 view of the alias base
     int first = -1, last = -1;
     uint64_t offset = 0, bytes = 0;
     vk::Tensor tensor;
