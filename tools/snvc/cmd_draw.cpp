@@ -1,7 +1,7 @@
 // snvc draw: pictures of 3D boxes a person can open: a bird's-eye view per frame and the left image with the boxes
 // projected, ground truth / proposals / refined boxes in different colours.
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+
 
 #include <algorithm>
 #include <cmath>
@@ -14,12 +14,11 @@
 
 #include "command.hpp"
 #include "snvc/error.hpp"
-#include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/split.hpp"
 #include "snvc/kitti/velodyne.hpp"
-#include "snvc/util/file_io.hpp"
+#include "snvc/viz/box_pictures.hpp"
 
 namespace {
 
@@ -61,8 +60,6 @@ struct BoxSet {
   std::string name;
 };
 
-snvc::geometry::Box3d box_of(const snvc::kitti::Object& o) { return {o.h, o.w, o.l, o.x, o.y, o.z, o.ry}; }
-
 std::vector<snvc::kitti::Object> read_boxes(const std::string& dir, const std::string& id) {
   const fs::path p = fs::path(dir) / (id + ".txt");
   if (!fs::exists(p)) return {};
@@ -75,77 +72,6 @@ std::vector<snvc::kitti::Object> read_boxes(const std::string& dir, const std::s
 std::vector<Eigen::Vector3d> lidar_points(const fs::path& path, const snvc::kitti::Calib& calib) {
   if (!calib.has_velo || !fs::exists(path)) return {};
   return snvc::kitti::read_velodyne_rect(path.string(), calib);
-}
-
-// Box points 1..8 of geometry::box_points (spec §4.3): 1 FLT 2 FLB 3 FRT 4 FRB 5 RLT 6 RLB 7 RRT 8 RRB.
-constexpr int kEdges[12][2] = {{1, 3}, {3, 7}, {7, 5}, {5, 1}, {2, 4}, {4, 8},
-                               {8, 6}, {6, 2}, {1, 2}, {3, 4}, {5, 6}, {7, 8}};
-
-cv::Mat draw_bev(const std::vector<std::pair<BoxSet, std::vector<snvc::kitti::Object>>>& sets,
-                 const std::vector<Eigen::Vector3d>& lidar, double range_x, double range_z, const std::string& id) {
-  constexpr double kPx = 12.0;
-  const int W = static_cast<int>(std::lround(2 * range_x * kPx)), H = static_cast<int>(std::lround(range_z * kPx));
-  cv::Mat img(H + 40, W, CV_8UC3, cv::Scalar(30, 30, 30));
-  auto px = [&](double x, double z) { return cv::Point2d((x + range_x) * kPx, H - z * kPx); };
-  for (double x = -std::floor(range_x / 10) * 10; x <= range_x; x += 10)
-    cv::line(img, px(x, 0), px(x, range_z), cv::Scalar(60, 60, 60), 1);
-  for (double z = 0; z <= range_z; z += 10) {
-    cv::line(img, px(-range_x, z), px(range_x, z), cv::Scalar(60, 60, 60), 1);
-    cv::putText(img, std::to_string(static_cast<int>(z)) + " m", px(-range_x, z) + cv::Point2d(3, -3),
-                cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(140, 140, 140), 1, cv::LINE_AA);
-  }
-  for (const auto& p : lidar) {
-    if (p.y() > 1.2 || p.y() < -1.5) continue;  // camera y points down: keep roughly 0.4..3 m above the road
-    const cv::Point2d q = px(p.x(), p.z());
-    if (q.x >= 0 && q.y >= 0 && q.x < W && q.y < H) img.at<cv::Vec3b>(cv::Point(q)) = cv::Vec3b(110, 110, 110);
-  }
-  cv::circle(img, px(0, 0), 4, cv::Scalar(255, 255, 255), -1);
-  for (const auto& [set, boxes] : sets)
-    for (const auto& o : boxes) {
-      const auto pts = snvc::geometry::box_points(box_of(o));
-      std::vector<cv::Point> quad;
-      for (int k : {2, 4, 8, 6}) quad.emplace_back(px(pts[static_cast<size_t>(k)].x(), pts[static_cast<size_t>(k)].z()));
-      cv::polylines(img, quad, true, set.colour, 1, cv::LINE_AA);
-      const Eigen::Vector3d front = 0.5 * (pts[2] + pts[4]);
-      cv::line(img, px(o.x, o.z), px(front.x(), front.z()), set.colour, 1, cv::LINE_AA);
-    }
-  int x = 8;
-  cv::putText(img, id, cv::Point(x, H + 26), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  x += 80;
-  for (const auto& [set, boxes] : sets) {
-    cv::rectangle(img, cv::Rect(x, H + 14, 14, 14), set.colour, -1);
-    const std::string t = set.name + " (" + std::to_string(boxes.size()) + ")";
-    cv::putText(img, t, cv::Point(x + 20, H + 26), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(230, 230, 230), 1,
-                cv::LINE_AA);
-    x += 40 + 9 * static_cast<int>(t.size());
-  }
-  return img;
-}
-
-void draw_left(cv::Mat& img, const std::vector<std::pair<BoxSet, std::vector<snvc::kitti::Object>>>& sets,
-               const Eigen::Matrix<double, 3, 4>& P2) {
-  for (const auto& [set, boxes] : sets)
-    for (const auto& o : boxes) {
-      const auto pts = snvc::geometry::box_points(box_of(o));
-      std::vector<cv::Point2d> uv(9);
-      bool front = true;
-      for (size_t k = 0; k < 9; ++k) {
-        const Eigen::Vector3d q = P2.leftCols<3>() * pts[k] + P2.col(3);
-        front = front && q.z() > 0.1;
-        uv[k] = cv::Point2d(q.x() / q.z(), q.y() / q.z());
-      }
-      if (!front) continue;
-      for (const auto& e : kEdges)
-        cv::line(img, uv[static_cast<size_t>(e[0])], uv[static_cast<size_t>(e[1])], set.colour, 1, cv::LINE_AA);
-      cv::line(img, uv[1], uv[4], set.colour, 1, cv::LINE_AA);  // a cross on the front face
-      cv::line(img, uv[2], uv[3], set.colour, 1, cv::LINE_AA);
-    }
-}
-
-void write_png(const fs::path& path, const cv::Mat& img) {
-  std::vector<unsigned char> buf;
-  if (!cv::imencode(".png", img, buf)) throw snvc::Error("cannot encode " + path.string());
-  snvc::util::write_atomically(path.string(), std::string(buf.begin(), buf.end()));
 }
 
 std::vector<std::string> ids_in(const std::string& dir) {
@@ -207,19 +133,19 @@ int run_draw(const std::vector<std::string>& args) {
   fs::create_directories(out);
   size_t pictures = 0;
   for (const auto& id : ids) {
-    std::vector<std::pair<BoxSet, std::vector<snvc::kitti::Object>>> boxes;
-    for (const auto& s : sets) boxes.emplace_back(s, read_boxes(s.dir, id));
+    std::vector<snvc::viz::BoxSet> boxes;
+    for (const auto& s : sets) boxes.push_back({s.name, s.colour, read_boxes(s.dir, id)});
     const fs::path root(data);
     const auto calib = snvc::kitti::read_calib_file((root / "calib" / (id + ".txt")).string());
-    write_png(fs::path(out) / (id + "_bev.png"),
-              draw_bev(boxes, lidar_points(root / "velodyne" / (id + ".bin"), calib), range_x, range_z, id));
+    snvc::viz::write_png((fs::path(out) / (id + "_bev.png")).string(),
+                         snvc::viz::draw_bev(boxes, lidar_points(root / "velodyne" / (id + ".bin"), calib), range_x, range_z, id));
     ++pictures;
     if (left == "all" || left_ids.count(id)) {
       const fs::path ip = root / "image_2" / (id + ".png");
       cv::Mat img = cv::imread(ip.string(), cv::IMREAD_COLOR);
       if (img.empty()) throw snvc::InputError(ip.string(), 0, "missing or unreadable image");
-      draw_left(img, boxes, calib.P[2]);
-      write_png(fs::path(out) / (id + "_left.png"), img);
+      snvc::viz::draw_left(img, boxes, calib.P[2]);
+      snvc::viz::write_png((fs::path(out) / (id + "_left.png")).string(), img);
       ++pictures;
     }
   }
