@@ -99,6 +99,11 @@ endforeach()
 add_test(NAME model.parity_fixtures
          COMMAND ${SNVC_PYTHON} ${CMAKE_SOURCE_DIR}/tools/make_parity_fixtures.py --ensure --out ${CMAKE_BINARY_DIR}/fixtures)
 set_tests_properties(model.parity_fixtures PROPERTIES FIXTURES_SETUP parity_fixtures LABELS model TIMEOUT 600)
+# The main-scale network M's fixtures (tools/make_main_fixtures.py, manifest tests/main/fixtures/manifest.json), into
+# the same folder: part of the same ctest fixture.
+add_test(NAME model.main_fixtures
+         COMMAND ${SNVC_PYTHON} ${CMAKE_SOURCE_DIR}/tools/make_main_fixtures.py --ensure --out ${CMAKE_BINARY_DIR}/fixtures)
+set_tests_properties(model.main_fixtures PROPERTIES FIXTURES_SETUP parity_fixtures LABELS model TIMEOUT 600)
 add_test(NAME slow.paper_fixture
          COMMAND ${SNVC_PYTHON} ${CMAKE_SOURCE_DIR}/tools/make_parity_fixtures.py --cases paper_bn --out ${CMAKE_BINARY_DIR}/fixtures_slow)
 set_tests_properties(slow.paper_fixture PROPERTIES FIXTURES_SETUP paper_fixture LABELS slow TIMEOUT 3600)

@@ -14,9 +14,12 @@
 #include "command.hpp"
 #include "snvc/error.hpp"
 #include "snvc/model/config.hpp"
+#include "snvc/model/main_config.hpp"
+#include "snvc/model/main_net.hpp"
 #include "snvc/model/safetensors.hpp"
 #include "snvc/model/vernier_net.hpp"
 #include "snvc/ops/conv.hpp"
+#include "snvc/util/file_io.hpp"
 #include "snvc/vk/context.hpp"
 
 namespace {
@@ -156,17 +159,113 @@ std::vector<int> parse_batches(const std::string& s) {
   return out;
 }
 
+// The main-scale network M, one frame per run: random normalised images, KITTI's usual camera (P2 of the
+// object benchmark's first calibration, f_u 721.5 px, baseline 0.54 m) scaled to the config's input, so the world
+// grid samples the volumes as on real frames.
+int bench_main(const std::string& weights, const std::string& preset, int reps, bool per_layer,
+               const std::string& json_path, const std::string& device) {
+  std::unique_ptr<snvc::model::SafeTensors> st;
+  snvc::model::MainConfig cfg;
+  if (!weights.empty()) {
+    st = std::make_unique<snvc::model::SafeTensors>(snvc::model::SafeTensors::read(weights));
+    auto it = st->metadata().find("snvc_config");
+    if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
+    cfg = snvc::model::MainConfig::from_json(it->second, weights);
+  } else {
+    try {
+      cfg = snvc::model::MainConfig::preset_named(preset);
+    } catch (const snvc::Error& e) {
+      throw UsageError(e.what());
+    }
+  }
+  snvc::vk::ContextOptions o;
+  o.timestamps = per_layer;
+  o.device = device;
+  snvc::vk::Context ctx(o);
+  const auto g = cfg.grid_zyx();
+  std::printf("device: %s; model: main-scale M %s (input %dx%d, %d depth planes, world grid %dx%dx%d, %s)%s\n",
+              ctx.info().name.c_str(), cfg.preset.c_str(), cfg.input_hw[0], cfg.input_hw[1], cfg.depth_planes, g[0],
+              g[1], g[2], cfg.norm.c_str(), st ? "" : ", synthesised weights");
+  const auto tb = std::chrono::steady_clock::now();
+  std::unique_ptr<snvc::model::MainNet> net = st ? std::make_unique<snvc::model::MainNet>(ctx, cfg, *st, 1)
+                                                 : std::make_unique<snvc::model::MainNet>(ctx, cfg, 1u, 1);
+  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
+  const auto pk = net->activation_peak();
+  std::string live;
+  for (size_t i = 0; i < pk.live.size() && i < 6; ++i)
+    live += (i ? ", " : "") + pk.live[i].first + " " + std::to_string(pk.live[i].second >> 20) + " MiB";
+  std::fprintf(stderr, "built in %.1f s (activation arena %.1f MiB, %zu dispatches); peak of live activations %.1f MiB: "
+               "%s; warming up...\n", build_s, net->arena_bytes() / 1048576.0, net->dispatches(), pk.bytes / 1048576.0,
+               live.c_str());
+  Eigen::Matrix<double, 3, 4> P2;
+  P2 << 721.5377, 0, 609.5593, 44.85728, 0, 721.5377, 172.854, 0.2163791, 0, 0, 1, 0.002745884;
+  P2.row(0) *= cfg.image_scale;
+  P2.row(1) *= cfg.image_scale;
+  const double fub = P2(0, 0) * 0.5371657;
+  const auto geo = snvc::model::main_geometry(cfg, P2, fub);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-2, 2);
+  std::vector<float> left(static_cast<size_t>(3) * cfg.input_hw[0] * cfg.input_hw[1]), right(left.size());
+  for (auto* v : {&left, &right})
+    for (auto& x : *v) x = u(rng);
+  const auto tw = std::chrono::steady_clock::now();
+  net->run(left, right, {geo});
+  const double first_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tw).count();
+  std::vector<double> ms;
+  std::map<std::string, double> layer_ms;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    net->run(left, right, {geo});
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    for (const auto& t : net->timings()) layer_ms[t.label] += t.ms / reps;
+  }
+  const double med = median(ms), gflop = 2 * net->macs() * 1e-9;
+  std::printf("%14s %12s %12s %10s %10s %12s %12s %10s\n", "ms/frame", "min ms", "max ms", "GFLOP", "GFLOP/s",
+              "arena MiB", "first run ms", "dispatches");
+  std::printf("%14.1f %12.1f %12.1f %10.1f %10.1f %12.1f %12.1f %10zu\n", med, *std::min_element(ms.begin(), ms.end()),
+              *std::max_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), net->arena_bytes() / 1048576.0,
+              first_ms, net->dispatches());
+  std::vector<std::pair<double, std::string>> rows;
+  for (const auto& [k, v] : layer_ms) rows.push_back({v, k});
+  std::sort(rows.rbegin(), rows.rend());
+  if (per_layer) {
+    double total = 0;
+    for (const auto& r : rows) total += r.first;
+    std::printf("  per layer (device timestamps, mean over %d runs; sum %.1f ms):\n", reps, total);
+    for (const auto& [v, k] : rows) std::printf("    %-48s %9.2f ms %5.1f%%\n", k.c_str(), v, 100 * v / total);
+  }
+  if (!json_path.empty()) {
+    nlohmann::json layers = nlohmann::json::array();
+    for (const auto& [v, k] : rows) layers.push_back({{"name", k}, {"ms", v}});
+    nlohmann::json report{{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"model", "snvc-m"},
+                          {"config", nlohmann::json::parse(cfg.to_json())},
+                          {"weights", st ? weights : std::string("synthesised")}, {"reps", reps},
+                          {"ms_per_frame", med}, {"runs_ms", ms}, {"gflop", gflop}, {"gflops", gflop / (med * 1e-3)},
+                          {"arena_mib", net->arena_bytes() / 1048576.0}, {"live_peak_mib", pk.bytes / 1048576.0},
+                          {"dispatches", net->dispatches()}, {"build_s", build_s}, {"first_run_ms", first_ms},
+                          {"layers", layers}};
+    snvc::util::write_atomically(json_path, report.dump(2) + "\n");
+    std::fprintf(stderr, "wrote %s\n", json_path.c_str());
+  }
+  return 0;
+}
+
 int bench_model(const std::vector<std::string>& args) {
   std::string weights, preset;
   std::string batches = "1";
   int reps = 3;
   bool per_layer = false;
-  std::string json_path, device;
+  std::string json_path, device, model = "va";
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw UsageError("bench model: " + args[i] + " needs a value");
       return args[++i];
     };
+    if (args[i] == "--model") {
+      model = value();
+      if (model != "va" && model != "main") throw UsageError("bench model: --model is va or main, got '" + model + "'");
+      continue;
+    }
     if (args[i] == "--json") {
       json_path = value();
       continue;
@@ -183,6 +282,10 @@ int bench_model(const std::vector<std::string>& args) {
     else throw UsageError("bench model: unknown argument '" + args[i] + "' (see snvc bench --help)");
   }
   if (weights.empty() == preset.empty()) throw UsageError("bench model: give exactly one of --weights FILE or --preset NAME");
+  if (model == "main") {
+    if (batches != "1") throw UsageError("bench model: --model main runs one frame per run (no --batch)");
+    return bench_main(weights, preset, reps, per_layer, json_path, device);
+  }
   std::unique_ptr<snvc::model::SafeTensors> st;
   snvc::model::Config cfg;
   if (!weights.empty()) {
@@ -301,6 +404,8 @@ int run_bench(const std::vector<std::string>& args) {
     std::printf(
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
+        "                        [--device D] [--json FILE]\n"
+        "       snvc bench model --model main (--weights FILE | --preset tiny|S|D) [--reps N] [--per-layer]\n"
         "                        [--device D] [--json FILE]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
         "and minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs;\n"
@@ -311,7 +416,11 @@ int run_bench(const std::vector<std::string>& args) {
         "GFLOP/s of its convolutions, the activation arena and the dispatch count. --preset synthesises weights\n"
         "(same cost as real ones). --per-layer adds device timestamps per layer (sorted by time). --device picks the\n"
         "Vulkan device (index or name substring, as SNVC_DEVICE). --json FILE also writes every figure, the runs and\n"
-        "the per-layer times as JSON.\n");
+        "the per-layer times as JSON.\n\n"
+        "model --model main: the main-scale network M (snvc detect's model), one frame per run: random images,\n"
+        "KITTI's usual camera scaled to the config's input; time per frame, GFLOP/s, the activation arena and the\n"
+        "largest live activations (stderr), and with --per-layer the table per dispatch. Presets tiny (R-tiny), S\n"
+        "(SNVC's 60 m range) and D (DSGN's car model, a GPU configuration: minutes per frame on lavapipe).\n");
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "ops") return bench_ops({args.begin() + 1, args.end()});

@@ -1,0 +1,67 @@
+// The `snvc detect` pipeline: KITTI-layout stereo frames in, coarse 3D boxes from the main-scale network M out.
+//   1. check every input first (split, images present, calibrations readable), so malformed input fails before
+//      any output is written;
+//   2. read the weights (config from the file's metadata, model "snvc-m") and build M for one frame;
+//   3. per frame: left/right image -> resize by image_scale, keep the bottom crop_rows rows, normalise, zero-pad
+//      right/bottom to input_hw (prepare_frame); plane shifts and world grid from P2 (main_geometry); run M;
+//      post-process (detect/postprocess.hpp); write <out>/<id>.txt (KITTI label lines with scores), optionally
+//      the depth map (16-bit PNG, KITTI depth convention) and a bird's-eye-view picture.
+// Every file is written under a temporary name and renamed; on any error the files this run wrote are removed.
+#pragma once
+#include <Eigen/Core>
+#include <functional>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "snvc/kitti/calib.hpp"
+#include "snvc/model/main_config.hpp"
+
+namespace snvc::detect {
+
+// One frame as the network sees it.
+struct FrameInput {
+  std::vector<float> left, right;     // [3, H, W] normalised RGB, zero-padded (H, W = cfg.input_hw)
+  Eigen::Matrix<double, 3, 4> P2;     // projection of the network input: diag(s, s, 1) * P2, minus the crop rows
+  double fub = 0;                     // f_u * baseline of the network input (pixels * metres)
+  int width = 0, height = 0;          // original image size
+  int used_w = 0, used_h = 0;         // the scaled, cropped image inside the padded input
+  int crop_y0 = 0;                    // rows of the scaled image removed at the top
+};
+
+// left_bgr, right_bgr: 8-bit BGR images as OpenCV reads them (equal sizes). The resize is bilinear with source
+// pixel = destination pixel / s (border clamped), so that P2's rows 0-1 scale exactly by s; the same arithmetic as
+// tools/snvc_ref/main_fixtures.py. Throws snvc::Error if the scaled, cropped image does not fit cfg.input_hw.
+FrameInput prepare_frame(const model::MainConfig& cfg, const cv::Mat& left_bgr, const cv::Mat& right_bgr,
+                         const kitti::Calib& calib, const std::string& what);
+
+struct Options {
+  std::string data;     // KITTI split folder: image_2/, image_3/, calib/ (label_2/ and velodyne/ drawn if there)
+  std::string out;      // label files <id>.txt
+  std::string weights;  // snvc weight file of model "snvc-m"; empty with random_weights
+  std::optional<uint32_t> random_weights;  // synthesised weights of `preset` (pipeline checks and benchmarks)
+  std::string preset = "tiny";             // with random_weights
+  std::string split;                       // optional frame ids
+  std::optional<double> score;             // overrides the config's score_threshold
+  std::optional<int> max_boxes;            // overrides the config's max_boxes
+  std::string depth_out;                   // optional folder for <id>.png depth maps
+  std::string bev_out;                     // optional folder for <id>_bev.png pictures
+  std::string device;
+};
+
+struct Progress {
+  size_t frames_done = 0, frames_total = 0, boxes = 0;
+  double elapsed_s = 0;
+};
+
+struct Summary {
+  size_t frames = 0, boxes = 0;
+  double seconds = 0, network_seconds = 0;
+  uint64_t activation_bytes = 0;  // the activation arena (liveness-shared)
+  std::string device, preset;
+};
+
+Summary run(const Options& opt, const std::function<void(const Progress&)>& progress = {});
+
+}  // namespace snvc::detect

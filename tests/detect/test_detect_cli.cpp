@@ -1,0 +1,130 @@
+// snvc detect end to end on the bundled sample (synthesised weights: the pipeline, its outputs and its error
+// discipline; the boxes' quality belongs to trained weights and the evaluation, not to this test).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "snvc/kitti/label.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string snvc_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "snvc").string(); }
+const std::string kSample = std::string(SNVC_SOURCE_DIR) + "/tests/data/sample/training";
+
+struct CliRun {
+  int code;
+  std::string output;
+};
+
+CliRun run(const std::string& args, const fs::path& log) {
+  const int st = std::system((snvc_binary() + " detect " + args + " >'" + log.string() + "' 2>&1").c_str());
+  std::ifstream f(log);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("snvc_detect_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(DetectCli, SampleFramesGiveLabelsDepthAndPictures) {
+  const fs::path d = fresh_dir("ok");
+  std::ofstream(d / "split.txt") << "000000\n000003\n";
+  const CliRun r = run("--data '" + kSample + "' --out '" + (d / "out").string() + "' --random-weights 1 --split '" +
+                           (d / "split.txt").string() + "' --max-boxes 7 --depth-out '" + (d / "depth").string() +
+                           "' --bev-out '" + (d / "bev").string() + "'",
+                       d / "log.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("in 2 frames with M (tiny, random weights)"), std::string::npos) << r.output;
+  for (const char* id : {"000000", "000003"}) {
+    SCOPED_TRACE(id);
+    const auto boxes = snvc::kitti::read_label_file((d / "out" / (std::string(id) + ".txt")).string());
+    ASSERT_FALSE(boxes.empty()) << "synthesised weights put every anchor above the threshold";
+    EXPECT_LE(boxes.size(), 7u);
+    for (size_t i = 0; i < boxes.size(); ++i) {
+      ASSERT_TRUE(boxes[i].score.has_value());
+      if (i) {
+        EXPECT_LE(*boxes[i].score, *boxes[i - 1].score);
+      }
+      EXPECT_EQ(boxes[i].type, "Car");
+      EXPECT_GT(boxes[i].h, 0);
+      EXPECT_GE(boxes[i].box2d[0], 0);
+      EXPECT_LE(boxes[i].box2d[2], 1241);
+    }
+    const cv::Mat depth = cv::imread((d / "depth" / (std::string(id) + ".png")).string(), cv::IMREAD_UNCHANGED);
+    ASSERT_FALSE(depth.empty());
+    EXPECT_EQ(depth.type(), CV_16U);
+    EXPECT_EQ(depth.cols, 1242);
+    EXPECT_EQ(depth.rows, 375);
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(depth, &lo, &hi);
+    // The soft-argmax of the tiny preset lies between its first and last depth labels (2 m .. 33.5 m).
+    EXPECT_GE(lo, 2.0 * 256 - 1);
+    EXPECT_LE(hi, 33.5 * 256 + 1);
+    EXPECT_TRUE(fs::exists(d / "bev" / (std::string(id) + "_bev.png")));
+  }
+  EXPECT_FALSE(fs::exists(d / "out" / "000001.txt")) << "only the split's frames";
+}
+
+TEST(DetectCli, UsageErrorsExitTwo) {
+  const fs::path d = fresh_dir("usage");
+  EXPECT_EQ(run("--out x --random-weights 1", d / "log.txt").code, 2);
+  EXPECT_EQ(run("--data '" + kSample + "' --out x", d / "log.txt").code, 2);
+  EXPECT_EQ(run("--data '" + kSample + "' --out x --random-weights 1 --weights w.safetensors", d / "log.txt").code, 2);
+  EXPECT_EQ(run("--data '" + kSample + "' --out x --random-weights 1 --score 1.5", d / "log.txt").code, 2);
+  EXPECT_EQ(run("--data '" + kSample + "' --out x --random-weights 1 --preset Q", d / "log.txt").code, 2);
+  const CliRun h = run("--help", d / "log.txt");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.output.find("--depth-out"), std::string::npos);
+}
+
+TEST(DetectCli, BadInputFailsCleanly) {
+  const fs::path d = fresh_dir("bad");
+  // A frame whose right image is missing: named in the message, nothing written.
+  const fs::path data = d / "data";
+  for (const char* sub : {"image_2", "image_3", "calib"}) fs::create_directories(data / sub);
+  for (const char* id : {"000000", "000001"}) {
+    fs::copy_file(kSample + "/image_2/" + id + ".png", data / "image_2" / (std::string(id) + ".png"));
+    fs::copy_file(kSample + "/calib/" + id + ".txt", data / "calib" / (std::string(id) + ".txt"));
+  }
+  fs::copy_file(kSample + "/image_3/000000.png", data / "image_3" / "000000.png");
+  CliRun r = run("--data '" + data.string() + "' --out '" + (d / "out").string() + "' --random-weights 1", d / "log.txt");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("image_3/000001.png"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out" / "000000.txt"));
+  // The V-A weight file is not M's.
+  r = run("--data '" + kSample + "' --out '" + (d / "out2").string() + "' --weights '" + std::string(SNVC_SOURCE_DIR) +
+              "/weights/snvc-va-tiny-synthetic.safetensors'",
+          d / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("not the main-scale network M"), std::string::npos) << r.output;
+  // A truncated weight file names itself.
+  {
+    std::ifstream in(std::string(SNVC_SOURCE_DIR) + "/weights/snvc-va-tiny-synthetic.safetensors", std::ios::binary);
+    std::string head(4096, '\0');
+    in.read(head.data(), 4096);
+    std::ofstream(d / "cut.safetensors", std::ios::binary) << head;
+  }
+  r = run("--data '" + kSample + "' --out '" + (d / "out3").string() + "' --weights '" + (d / "cut.safetensors").string() +
+              "'",
+          d / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("cut.safetensors"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out3") && !fs::is_empty(d / "out3"));
+}

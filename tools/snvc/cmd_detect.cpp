@@ -1,0 +1,141 @@
+// snvc detect: KITTI stereo frames in, coarse 3D boxes from the main-scale network M out (KITTI labels with scores).
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "command.hpp"
+#include "snvc/detect/pipeline.hpp"
+#include "snvc/error.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    R"(usage: snvc detect --data DIR --out DIR (--weights FILE | --random-weights SEED [--preset tiny|S|D])
+                   [--split FILE] [--score S] [--max-boxes N] [--depth-out DIR] [--bev-out DIR] [--device D]
+
+Detects 3D boxes in KITTI stereo frames with the main-scale network M (DSGN-style: a plane-sweep volume, a
+depth head, a 3D world volume, a bird's-eye-view hourglass and an anchor head; MAIN_SCALE_SPEC.md). The boxes
+are the proposals `snvc refine` takes.
+
+options:
+  --data DIR          KITTI split folder with image_2/ (left), image_3/ (right), calib/ (P2, P3); label_2/ and
+                      velodyne/ are drawn in the --bev-out pictures when present
+  --out DIR           output folder (created when missing): <id>.txt per frame, one KITTI label line per box,
+                      `Car -1.00 -1 alpha x1 y1 x2 y2 h w l x y z ry score` (2D box = the projected 3D box,
+                      clipped to the image; y = bottom centre), highest score first
+  --weights FILE      snvc weight file of model "snvc-m" (.safetensors; the config is read from its metadata):
+                      tools/convert_dsgn.py converts a DSGN checkpoint (preset D)
+  --random-weights SEED
+                      no weight file: synthesised weights of --preset (pipeline checks and timing only; the boxes
+                      mean nothing)
+  --preset NAME       with --random-weights: tiny (default; R-tiny, 128x416 input), S (SNVC's 60 m range) or D
+                      (DSGN's car model; ~4 TFLOP per frame and ~2 GiB of device memory: a GPU configuration)
+  --split FILE        only the frame ids listed in FILE (one per line); default every image_2/<id>.png
+  --score S           score threshold (default: the config's, 0.05)
+  --max-boxes N       at most N boxes per frame after NMS (default: the config's, 30)
+  --depth-out DIR     also write <id>.png: the depth map at the image size, 16-bit, KITTI depth convention
+                      (value = depth in metres * 256, 0 = none)
+  --bev-out DIR       also write <id>_bev.png: a bird's-eye view with the detections (yellow) and the ground truth
+                      (green, when label_2/ exists)
+  --device D          Vulkan device: an index from `snvc devices` or a substring of its name
+  -h, --help          this text
+
+Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
+Progress goes to standard error when it is a terminal; a one-line summary to standard output. Exit codes:
+0 success, 2 usage error, 1 any other error (the message names the file and line, or the tensor).)";
+
+int usage_error(const std::string& m) {
+  std::fprintf(stderr, "snvc detect: %s (snvc detect --help)\n", m.c_str());
+  return 2;
+}
+
+bool parse_double(const std::string& s, double& v) {
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
+}
+
+int run_detect(const std::vector<std::string>& args) {
+  if (snvc::cli::wants_help(args)) {
+    std::printf("%s\n", kUsage);
+    return 0;
+  }
+  snvc::detect::Options o;
+  bool preset_given = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a != "--data" && a != "--out" && a != "--weights" && a != "--random-weights" && a != "--preset" &&
+        a != "--split" && a != "--score" && a != "--max-boxes" && a != "--depth-out" && a != "--bev-out" &&
+        a != "--device")
+      return usage_error("unknown argument '" + a + "'");
+    if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
+    const std::string& v = args[++i];
+    double d = 0;
+    if (a == "--data")
+      o.data = v;
+    else if (a == "--out")
+      o.out = v;
+    else if (a == "--weights")
+      o.weights = v;
+    else if (a == "--split")
+      o.split = v;
+    else if (a == "--depth-out")
+      o.depth_out = v;
+    else if (a == "--bev-out")
+      o.bev_out = v;
+    else if (a == "--device")
+      o.device = v;
+    else if (a == "--preset") {
+      if (v != "tiny" && v != "S" && v != "D") return usage_error("--preset: '" + v + "' is not tiny, S or D");
+      o.preset = v, preset_given = true;
+    } else if (a == "--random-weights") {
+      if (!parse_double(v, d) || d < 0 || d != std::floor(d) || d > 4294967295.0)
+        return usage_error("--random-weights: '" + v + "' is not a non-negative integer seed");
+      o.random_weights = static_cast<uint32_t>(d);
+    } else if (a == "--score") {
+      if (!parse_double(v, d) || d < 0 || d >= 1) return usage_error("--score: '" + v + "' is not in [0, 1)");
+      o.score = d;
+    } else if (a == "--max-boxes") {
+      if (!parse_double(v, d) || d < 1 || d != std::floor(d) || d > 100000)
+        return usage_error("--max-boxes: '" + v + "' is not a positive integer");
+      o.max_boxes = static_cast<int>(d);
+    }
+  }
+  if (o.data.empty() || o.out.empty()) return usage_error("--data and --out are required");
+  if (o.weights.empty() == !o.random_weights.has_value())
+    return usage_error("give exactly one of --weights FILE and --random-weights SEED");
+  if (preset_given && !o.random_weights) return usage_error("--preset goes with --random-weights (a weight file has its own config)");
+
+  const bool tty = ::isatty(2);
+  bool shown = false;
+  auto progress = [&](const snvc::detect::Progress& p) {
+    if (!tty) return;
+    std::fprintf(stderr, "\r\033[Kframes %zu/%zu, %zu boxes, %.2f s/frame", p.frames_done, p.frames_total, p.boxes,
+                 p.frames_done ? p.elapsed_s / static_cast<double>(p.frames_done) : 0.0);
+    std::fflush(stderr);
+    shown = true;
+  };
+  snvc::detect::Summary s;
+  try {
+    s = snvc::detect::run(o, progress);
+  } catch (...) {
+    if (shown) std::fprintf(stderr, "\n");
+    throw;
+  }
+  if (shown) std::fprintf(stderr, "\n");
+  std::printf("detected %zu box%s in %zu frame%s with M (%s%s): %.2f s per frame in the network, %.2f s in all, "
+              "%.1f MiB of activations, on %s\n",
+              s.boxes, s.boxes == 1 ? "" : "es", s.frames, s.frames == 1 ? "" : "s", s.preset.c_str(),
+              o.random_weights ? ", random weights" : "", s.frames ? s.network_seconds / s.frames : 0.0, s.seconds,
+              s.activation_bytes / 1048576.0, s.device.c_str());
+  return 0;
+}
+
+const snvc::cli::Register kRegister{snvc::cli::Command{
+    "detect", "detect 3D boxes in stereo frames with the main-scale network M (proposals for refine)", run_detect}};
+
+}  // namespace
