@@ -3,7 +3,9 @@
 // j runs over the iteration extent (Dj, Hj, Wj). A forward conv has os = 1, oa = 0; a transposed conv runs as
 // one dispatch per output phase oa in [0, stride) with os = stride and that phase's taps (sub-pixel form).
 // Xp is the input re-laid by conv_pack.comp: zero-padded, channels in blocks of 4 (one RGBA32F texel holds
-// channels 4*c4 .. 4*c4+3 of one voxel): texel index ((n*C4 + c4)*Dp + z)*Hp*Wp + y*Wp + x.
+// channels 4*c4 .. 4*c4+3 of one voxel): texel index n*n_in + c4*s_c + z*HpWp + y*Wp + x, where HpWp and Wp
+// are the plane and row strides of the layout's texel order (channel-major: s_c = Dp*Hp*Wp; slab-major, see
+// PackedLayout: planes outermost) and s_c only enters through koff.
 // K is walked in blocks of 4 channels (kb = tap*C4 + c4); koff[kb] is that block's texel offset from a row base.
 // Tile: a subgroup (SG lanes) computes TM consecutive output x positions (shared rows) x SG*4 output channels
 // (each lane owns 4 channels, one vec4 column of W). Each lane fetches one input texel per row per K step and
@@ -41,14 +43,18 @@ layout(push_constant) uniform PC {
   uint tile0;           // first tile of this dispatch
   uint Co, Co4p;        // output channels; texels per W row (padded to whole channel tiles)
   uint K4p;             // K blocks, padded to a multiple of SG
-  uint Wp, HpWp;        // packed input strides (texels)
+  uint Wp, HpWp;        // packed input strides (texels) of a row and a plane
   uint n_in;            // texels per sample of the packed input
   uint sx, sy, sz;      // input step per iteration step
   uint Wo, Ho, Do;      // extent of the output tensor
   uint osx, osy, osz;   // output step per iteration step
   uint ax, ay, az;      // output offset (phase)
+  uint in0;             // texel offset of iteration position 0 in Xp (a slab of a large sample; else 0)
+  uint out0, res0;      // element offsets of output position 0 in Out and Res (likewise)
 } pc;
-// Every binding starts at the first sample of this dispatch (large batches are split by samples).
+// Every binding starts at the first sample of this dispatch (large batches are split by samples); a sample too
+// large for one binding is split into slabs of its outermost spatial axis (engine/ops/conv.cpp), each dispatch
+// binding only the planes it reads and writes, positions relative to in0 / out0 / res0.
 
 layout(binding = 0) uniform samplerBuffer Xp;       // RGBA32F packed input
 layout(binding = 1) uniform samplerBuffer Wt;       // RGBA32F weights [K][Co4p]
@@ -90,7 +96,7 @@ void main() {
   const uint oh = t2 % pc.Hj;
   const uint od = t2 / pc.Hj;
   const uint ox0 = tw * TM;
-  const int rowbase = int(n * pc.n_in + od * pc.sz * pc.HpWp + oh * pc.sy * pc.Wp);
+  const int rowbase = int(n * pc.n_in + pc.in0 + od * pc.sz * pc.HpWp + oh * pc.sy * pc.Wp);
   int base[TM];
   [[unroll]] for (uint i = 0u; i < TM; i++) {
     base[i] = rowbase + int(min(ox0 + i, pc.Wj - 1u) * pc.sx);
@@ -123,11 +129,11 @@ void main() {
       if (ox0 + i >= pc.Wj) break;
       const uint ox = (ox0 + i) * pc.osx;
       float v = acc[i][j] * scale[j] + shift[j];
-      if (RESIDUAL == 1u) v += texelFetch(Res, int(obase + ox)).x;
+      if (RESIDUAL == 1u) v += texelFetch(Res, int(obase + ox + pc.res0)).x;
       if (ACT == 1u) v = max(v, 0.0);
       else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
-      if (RESIDUAL == 2u) v += texelFetch(Res, int(obase + ox)).x;
-      outv[obase + ox] = v;
+      if (RESIDUAL == 2u) v += texelFetch(Res, int(obase + ox + pc.res0)).x;
+      outv[obase + ox + pc.out0] = v;
     }
   }
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "snvc/error.hpp"
+#include "split.hpp"
 
 namespace snvc::ops {
 
@@ -17,10 +18,16 @@ uint32_t tile_rows(uint32_t row_len) {
 
 struct PackPush {
   uint32_t C, Ca, C4, Di, Hi, Wi, Dp, Hp, Wp, pad_d, pad_h, pad_w, up_d, up_h, up_w;
+  uint32_t c4_0, C4d, zp0, yp0, rows, s_c, s_z, s_y, n_out, a_off, b_off, o_off;
 };
 struct ConvPush {
   uint32_t Wj, Hj, Dj, tiles_w, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
   uint32_t Wo, Ho, Do, osx, osy, osz, ax, ay, az;
+  uint32_t in0 = 0, out0 = 0, res0 = 0;
+};
+static_assert(sizeof(PackPush) <= 128 && sizeof(ConvPush) <= 128, "push constants over the 128-byte minimum");
+struct ScatterPush {
+  uint32_t np_rest, plane, s_skew, o_skew, r_skew;
 };
 
 uint32_t round_up(uint32_t v, uint32_t m) { return (v + m - 1) / m * m; }
@@ -157,10 +164,18 @@ vk::Shape Conv::output_shape(const vk::Shape& in) const {
   return {in[0], p_.cout, eo[0], eo[1], eo[2]};
 }
 
+std::array<uint64_t, 3> PackedLayout::strides() const {
+  const uint64_t e0 = ext[0], e1 = ext[1], e2 = ext[2];
+  if (!slab_major) return {e0 * e1 * e2, e1 * e2, e2};
+  if (slab_axis() == 0) return {e1 * e2, c4 * e1 * e2, e2};  // [D][c4][H][W]
+  return {e2, c4 * e1 * e2, c4 * e2};                        // [H][c4][W] (ext[0] == 1)
+}
+
 PackedLayout PackedLayout::cover(const PackedLayout& a, const PackedLayout& b) {
   if (a.c4 != b.c4) throw Error("PackedLayout::cover: different channel blocks");
   PackedLayout c;
   c.c4 = a.c4;
+  c.slab_major = a.slab_major || b.slab_major;
   for (int i = 0; i < 3; ++i) {
     c.pad[i] = std::max(a.pad[i], b.pad[i]);
     c.ext[i] = std::max(c.pad[i] - a.pad[i] + a.ext[i], c.pad[i] - b.pad[i] + b.ext[i]);
@@ -227,15 +242,19 @@ PackedLayout conv_packed_layout(const ConvParams& p, const vk::Shape& in) {
   return L;
 }
 
-PackedLayout Conv::packed_layout(const vk::Shape& in) const { return conv_packed_layout(p_, in); }
+PackedLayout Conv::packed_layout(const vk::Shape& in) const {
+  PackedLayout L = conv_packed_layout(p_, in);
+  // Only a sample too large for one RGBA32F binding changes the texel order (record_slabs binds slabs of it).
+  if (L.texels_per_n() > ctx_.max_texels(16)) L.slab_major = true;
+  return L;
+}
 
 vk::Shape Conv::scratch_shape(const vk::Shape& in) const { return packed_layout(in).shape(in[0]); }
 
 int64_t Conv::samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_per_n) const {
   const uint64_t lim1 = ctx_.max_texels(4), lim4 = ctx_.max_texels(16);
   const uint64_t worst1 = static_cast<uint64_t>(std::max(in_n, out_n));
-  if (worst1 > lim1 || texels_per_n > lim4)
-    throw Error(name_ + ": one sample exceeds the device's texel-buffer limit; use a smaller grid");
+  if (worst1 > lim1 || texels_per_n > lim4) return 0;
   return static_cast<int64_t>(std::min(lim1 / worst1, lim4 / texels_per_n));
 }
 
@@ -273,18 +292,25 @@ void Conv::pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, 
   expect_shape(packed, L.shape(N), name_ + " packed input");
   const auto ei = spatial_extent(full, p_.dims);
   const int64_t in_n = in.numel() / N, in2_n = in2 ? in2->numel() / N : 0;
-  const int64_t per = aligned_samples(samples_per_dispatch(std::max(in_n, in2_n), 1, L.texels_per_n()), N,
-                                      {in_n, in2 ? in2_n : 4}, name_);
+  const int64_t fit = samples_per_dispatch(std::max(in_n, in2_n), 1, L.texels_per_n());
+  if (L.slab_major || fit < 1) {
+    pack_slabs(rec, in, in2, packed, L);
+    return;
+  }
+  const int64_t per = aligned_samples(fit, N, {in_n, in2 ? in2_n : 4}, name_);
   const auto& pipe = ctx_.pipelines().get({"conv_pack",
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
                                            sizeof(PackPush), {}, 0});
   const uint32_t hw = L.ext[1] * L.ext[2];
+  const auto S = L.strides();
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
     PackPush pp{static_cast<uint32_t>(p_.cin), static_cast<uint32_t>(ca), L.c4,
                 static_cast<uint32_t>(ei[0]), static_cast<uint32_t>(ei[1]), static_cast<uint32_t>(ei[2]),
-                L.ext[0], L.ext[1], L.ext[2], L.pad[0], L.pad[1], L.pad[2], 1, 1, 1};
+                L.ext[0], L.ext[1], L.ext[2], L.pad[0], L.pad[1], L.pad[2], 1, 1, 1,
+                0, L.c4, 0, 0, L.ext[1], static_cast<uint32_t>(S[0]), static_cast<uint32_t>(S[1]),
+                static_cast<uint32_t>(S[2]), static_cast<uint32_t>(L.texels_per_n()), 0, 0, 0};
     const vk::Region a = in.region(n0 * in_n, cnt * in_n);
     const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
     const int64_t tpn = static_cast<int64_t>(L.texels_per_n()) * 4;
@@ -292,6 +318,129 @@ void Conv::pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, 
                                                                      VK_FORMAT_R32G32B32A32_SFLOAT)},
                  &pp, sizeof pp, groups(hw, 64), L.ext[0], static_cast<uint32_t>(cnt * L.c4), name_ + ".pack");
   }
+}
+
+// One sample at a time, in boxes of (channel blocks, padded planes of the slab axis) whose input spans (NCDHW
+// planes of the box's channels) and packed span (in L's texel order) each fit one binding: all channel blocks
+// at once when that fits, else one block at a time. A box's channels are read through two bindings (A: its
+// first half, or the channels from `in`; B: the rest), so one binding spans at most 2 channels of a block (3
+// where the concatenation boundary cuts the block) plus the box's planes.
+void Conv::pack_slabs(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
+                      const PackedLayout& L) const {
+  const int64_t N = in.dim(0);
+  const int64_t ca = in.dim(1), cb = in2 ? in2->dim(1) : 0, C = p_.cin;
+  vk::Shape full = in.shape();
+  full[1] = C;
+  const auto ei = spatial_extent(full, p_.dims);
+  const int ax = L.slab_axis();
+  const auto S = L.strides();
+  const int64_t P = L.ext[ax], pad = L.pad[ax];
+  const int64_t sa = static_cast<int64_t>(S[ax == 0 ? 1 : 2]);  // texels between planes
+  const int64_t rest = ax == 0 ? static_cast<int64_t>((L.ext[1] - 1) * S[2] + L.ext[2]) : L.ext[2];
+  const int64_t sc = static_cast<int64_t>(S[0]);
+  const int64_t vol = ei[0] * ei[1] * ei[2], ipl = ax == 0 ? ei[1] * ei[2] : ei[2];  // input elements per channel / plane
+  const int64_t lim1 = detail::span_limit(ctx_), lim4 = static_cast<int64_t>(ctx_.max_texels(16));
+  // Channel split point of a box of blocks [a4, a4 + g): the concatenation boundary if it cuts the box, else
+  // the middle.
+  auto split_at = [&](int64_t a4, int64_t g) {
+    const int64_t c0 = 4 * a4, c1 = std::min<int64_t>(4 * (a4 + g), C);
+    if (in2 && c0 < ca && ca < c1) return ca;
+    return c0 + (c1 - c0 + 1) / 2;
+  };
+  auto in_span = [&](int64_t nc, int64_t np) { return nc <= 0 ? 0 : (nc - 1) * vol + np * ipl; };
+  auto fits = [&](int64_t a4, int64_t g, int64_t np) {
+    const int64_t c0 = 4 * a4, c1 = std::min<int64_t>(4 * (a4 + g), C), m = split_at(a4, g);
+    return in_span(m - c0, np) <= lim1 && in_span(c1 - m, np) <= lim1 && (g - 1) * sc + (np - 1) * sa + rest <= lim4;
+  };
+  // The most planes a box of blocks [a4, a4 + g) fits (0: none).
+  auto planes_fit = [&](int64_t a4, int64_t g) {
+    if (!fits(a4, g, 1)) return int64_t{0};
+    int64_t lo = 1, hi = std::min<int64_t>(P, detail::kMaxGroups);
+    while (lo < hi) {
+      const int64_t mid = lo + (hi - lo + 1) / 2;
+      if (fits(a4, g, mid)) lo = mid; else hi = mid - 1;
+    }
+    return lo;
+  };
+  struct Box {
+    int64_t a4, g, p0, np;
+  };
+  std::vector<Box> boxes;
+  const int64_t all = planes_fit(0, L.c4);
+  for (int64_t a4 = 0; a4 < L.c4; a4 += all ? L.c4 : 1) {
+    const int64_t g = all ? L.c4 : 1, np = all ? all : planes_fit(a4, 1);
+    if (np == 0)
+      throw Error(name_ + ": one plane of channel block " + std::to_string(a4) + " of an input of " +
+                  vk::shape_str(full) + " exceeds the device's texel-buffer limit; use a smaller grid");
+    for (int64_t p0 = 0; p0 < P; p0 += np) boxes.push_back({a4, g, p0, std::min(np, P - p0)});
+  }
+  const auto& pipe = ctx_.pipelines().get({"conv_pack",
+                                           {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+                                            vk::BindKind::kStorageTexel},
+                                           sizeof(PackPush), {}, 0});
+  const int64_t tpn = static_cast<int64_t>(L.texels_per_n());
+  auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
+  for (int64_t n = 0; n < N; ++n)
+    for (const auto& box : boxes) {
+      // Input planes of this box (none where it lies in the padding).
+      const int64_t i0 = std::clamp<int64_t>(box.p0 - pad, 0, ei[ax]);
+      const int64_t i1 = std::clamp<int64_t>(box.p0 + box.np - pad, 0, ei[ax]);
+      const int64_t c0 = 4 * box.a4, c1 = std::min<int64_t>(4 * (box.a4 + box.g), C), m = split_at(box.a4, box.g);
+      // Channels [lo, hi) of the concatenated input, planes [i0, i1), from whichever tensor holds them; `skew`
+      // elements precede channel lo's first plane in the binding.
+      auto bind = [&](int64_t lo, int64_t hi, uint32_t& skew) {
+        skew = 0;
+        if (hi <= lo || i1 <= i0) return detail::read(detail::span(in, 0, 1));  // never read
+        const bool second = lo >= ca;
+        const vk::Tensor& t = second ? *in2 : in;
+        const int64_t tc = second ? cb : ca, tl = second ? lo - ca : lo;
+        const auto sp = detail::span(t, (n * tc + tl) * vol + i0 * ipl, (hi - lo - 1) * vol + (i1 - i0) * ipl);
+        skew = sp.skew;
+        return detail::read(sp);
+      };
+      uint32_t ska = 0, skb = 0;
+      const vk::Binding ba = bind(c0, m, ska), bb = bind(m, c1, skb);
+      // The shader reads channel c < m at A[c*vol + pos - a_off], c >= m at B[(c - m)*vol + pos - b_off].
+      const uint32_t a_off = u(c0 * vol + i0 * ipl) - ska, b_off = u(i0 * ipl) - skb;
+      const int64_t o_first = box.a4 * sc + box.p0 * sa;
+      const vk::Region o = packed.region((n * tpn + o_first) * 4, ((box.g - 1) * sc + (box.np - 1) * sa + rest) * 4);
+      const uint32_t rows = ax == 0 ? L.ext[1] : u(box.np);
+      PackPush pp{u(C), u(m), L.c4, u(ei[0]), u(ei[1]), u(ei[2]), L.ext[0], L.ext[1], L.ext[2],
+                  L.pad[0], L.pad[1], L.pad[2], 1, 1, 1,
+                  u(box.a4), u(box.g), ax == 0 ? u(box.p0) : 0u, ax == 0 ? 0u : u(box.p0), rows,
+                  u(sc), static_cast<uint32_t>(S[1]), static_cast<uint32_t>(S[2]), u(tpn), a_off, b_off, u(o_first)};
+      rec.dispatch(pipe, {ba, bb, write_texels(o, VK_FORMAT_R32G32B32A32_SFLOAT)}, &pp, sizeof pp,
+                   groups(static_cast<uint64_t>(rows) * L.ext[2], 64), ax == 0 ? u(box.np) : 1u, u(box.g),
+                   name_ + ".pack");
+    }
+}
+
+std::vector<vk::Tensor> Conv::koff_tables(vk::Recorder& rec, const PackedLayout& L) const {
+  // K-block texel offsets of each part from a row base, padded with block 0 (its weights are zero).
+  const auto S = L.strides();
+  const uint32_t c4 = L.c4;
+  std::vector<vk::Tensor> koffs;
+  for (const auto& part : parts_) {
+    std::vector<uint32_t> koff(part.k4p, 0);
+    for (uint32_t kb = 0; kb < part.taps.size() * c4; ++kb) {
+      const auto& o = part.taps[kb / c4];
+      koff[kb] = static_cast<uint32_t>((kb % c4) * S[0] + (o[0] + L.pad[0]) * S[1] + (o[1] + L.pad[1]) * S[2] +
+                                       (o[2] + L.pad[2]));
+    }
+    koffs.push_back(vk::Tensor::create(ctx_, {static_cast<int64_t>(part.k4p)}, name_ + ".koff"));
+    koffs.back().upload_words(ctx_, koff);
+    rec.keep(koffs.back().allocation());
+  }
+  return koffs;
+}
+
+const vk::Pipeline& Conv::conv_pipeline(uint32_t tm, bool epilogue) const {
+  const uint32_t res = epilogue ? static_cast<uint32_t>(p_.residual) : 0u, act = epilogue ? static_cast<uint32_t>(p_.act) : 0u;
+  return ctx_.pipelines().get(
+      {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+        vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
+       sizeof(ConvPush), {res, act}, sg_});
 }
 
 void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
@@ -307,49 +456,31 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
   if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
   if (!L.covers(packed_layout(in_shape))) throw Error(name_ + ": the packed input's layout does not cover the layer");
   expect_shape(packed, L.shape(N), name_ + " packed input");
-  const uint32_t *pad = L.pad.data(), *ext = L.ext.data();
   uint32_t cs[3], os[3];
   for (int a = 0; a < 3; ++a) {
     cs[a] = p_.transposed ? 1 : p_.stride[a];
     os[a] = p_.transposed ? p_.stride[a] : 1;
   }
-  const uint32_t c4 = L.c4;
   const uint64_t texels_per_n = L.texels_per_n();
-  const uint32_t hw = ext[1] * ext[2], plane = ext[0] * hw;
   const int64_t out_n = out.numel() / N;
+  const uint64_t out_bytes = static_cast<uint64_t>(out_n) * 4;
+  // A sample that does not fit one binding (packed input, output or residual) runs in slabs.
+  if (L.slab_major || out_bytes > ctx_.max_bind_range() || samples_per_dispatch(1, out_n, texels_per_n) < 1) {
+    record_slabs(rec, packed, L, in_shape, out, residual);
+    return;
+  }
+  const auto S = L.strides();
+  const uint32_t hw = static_cast<uint32_t>(S[1]), row = static_cast<uint32_t>(S[2]);
   // The output is a storage buffer (its scalar stores are much cheaper than a texel buffer's on lavapipe), so
   // each dispatch's slice must also stay under maxStorageBufferRange and start on its offset alignment.
   VkPhysicalDeviceProperties props;
   vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
   const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
-  const uint64_t out_bytes = static_cast<uint64_t>(out_n) * 4;
-  if (out_bytes > ctx_.max_bind_range())
-    throw Error(name_ + ": one sample's output (" + std::to_string(out_bytes >> 20) +
-                " MiB) exceeds the device's storage-buffer range; use a smaller grid");
   const int64_t fit = std::min<int64_t>(samples_per_dispatch(1, out_n, texels_per_n),
                                         static_cast<int64_t>(ctx_.max_bind_range() / out_bytes));
   int64_t per = aligned_samples(fit, N, {out_n}, name_);
   per = aligned_samples(per, N, {out_n}, name_, ssbo_align);
-  auto conv_pipeline = [&](uint32_t tm) -> const vk::Pipeline& {
-    return ctx_.pipelines().get(
-        {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
-         {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-          vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
-         sizeof(ConvPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, sg_});
-  };
-
-  // K-block texel offsets of each part from a row base, padded with block 0 (its weights are zero).
-  std::vector<vk::Tensor> koffs;
-  for (const auto& part : parts_) {
-    std::vector<uint32_t> koff(part.k4p, 0);
-    for (uint32_t kb = 0; kb < part.taps.size() * c4; ++kb) {
-      const auto& o = part.taps[kb / c4];
-      koff[kb] = (kb % c4) * plane + (o[0] + pad[0]) * hw + (o[1] + pad[1]) * ext[2] + (o[2] + pad[2]);
-    }
-    koffs.push_back(vk::Tensor::create(ctx_, {static_cast<int64_t>(part.k4p)}, name_ + ".koff"));
-    koffs.back().upload_words(ctx_, koff);
-    rec.keep(koffs.back().allocation());
-  }
+  const std::vector<vk::Tensor> koffs = koff_tables(rec, L);
 
   const uint32_t ly = 128 / sg_;
   const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
@@ -367,17 +498,17 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
         J[ax] = static_cast<uint32_t>(std::max<int64_t>(0, (eo[ax] - part.phase[ax] + os[ax] - 1) / os[ax]));
       if (J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
       const uint32_t tm = tile_rows(J[2]);
-      const auto& conv = conv_pipeline(tm);
+      const auto& conv = conv_pipeline(tm, true);
       const uint32_t tiles_w = (J[2] + tm - 1) / tm;
       const uint32_t tiles = J[0] * J[1] * tiles_w;
       const uint32_t per_dispatch = max_gy * ly * tiles_per_sg;
       for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
         const uint32_t nt = std::min(tiles - t0, per_dispatch);
-        ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, ext[2], hw,
+        ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, row, hw,
                     static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0],
                     static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
                     os[2], os[1], os[0], static_cast<uint32_t>(part.phase[2]), static_cast<uint32_t>(part.phase[1]),
-                    static_cast<uint32_t>(part.phase[0])};
+                    static_cast<uint32_t>(part.phase[0]), 0, 0, 0};
         // With no residual the Res binding is a dummy (the koff table); the shader never reads it then.
         rec.dispatch(conv,
                      {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT),
@@ -392,18 +523,182 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
   }
 }
 
+namespace {
+
+// Elements [first, first + count) of t for a binding whose start must be `align`-byte aligned: the view starts
+// at the aligned boundary at or below `first`, `skew` elements before it.
+detail::Span aligned_span(const vk::Tensor& t, int64_t first, int64_t count, uint64_t align) {
+  const vk::Region full = t.region();
+  const uint64_t byte = static_cast<uint64_t>(first) * 4;
+  const uint64_t skew_bytes = (full.offset + byte) % align;
+  vk::Region r = full;
+  r.offset = full.offset + byte - skew_bytes;
+  r.size = (skew_bytes + static_cast<uint64_t>(count) * 4 + 15) / 16 * 16;
+  if (full.mapped) r.mapped = full.mapped + static_cast<std::ptrdiff_t>(byte) - static_cast<std::ptrdiff_t>(skew_bytes);
+  return {r, static_cast<uint32_t>(skew_bytes / 4)};
+}
+
+}  // namespace
+
+// One sample that does not fit one binding, in slabs of output planes along the outermost spatial axis (D for
+// 3D, H for 2D; L.slab_axis()). Each conv dispatch binds only the packed planes its slab reads, the kernel's
+// halo included (the whole sample instead when the layout is channel-major and one sample of it fits), and
+// writes either straight into the output sample (when one sample's output and residual fit a binding) or into a
+// compact scratch [Co][slab planes][rest] without residual and activation, which conv_igemm_scatter then copies
+// into the NCDHW output a group of channels at a time, adding the residual and applying the activation.
+void Conv::record_slabs(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
+                        const vk::Tensor& out, const vk::Tensor* residual) const {
+  const int64_t N = in_shape[0];
+  const auto ei = spatial_extent(in_shape, p_.dims);
+  const auto eo = p_.output_extent(ei);
+  const int ax = L.slab_axis();
+  if (ax == 1 && eo[0] != 1)
+    throw Error(name_ + ": a sample of " + vk::shape_str(in_shape) +
+                " exceeds the device's binding limit and has a single packed D plane; it cannot be split");
+  int64_t cs[3], os[3];
+  for (int a = 0; a < 3; ++a) {
+    cs[a] = p_.transposed ? 1 : p_.stride[a];
+    os[a] = p_.transposed ? p_.stride[a] : 1;
+  }
+  std::array<int, 3> lo{}, hi{};
+  tap_offset_range(p_, lo, hi);
+  const auto S = L.strides();
+  const int64_t sa = static_cast<int64_t>(S[ax == 0 ? 1 : 2]);  // packed texels between planes of the slab axis
+  const int64_t T = static_cast<int64_t>(L.texels_per_n()), E = L.ext[ax];
+  const int64_t hi_plane = hi[ax] + static_cast<int64_t>(L.pad[ax]);  // furthest packed plane read from j*cs
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
+  const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
+  const int64_t lim1 = detail::span_limit(ctx_), lim4 = static_cast<int64_t>(ctx_.max_texels(16));
+  const int64_t out_lim =
+      std::min(lim1, static_cast<int64_t>(ctx_.max_bind_range() / 4) - static_cast<int64_t>(ssbo_align / 4));
+  const int64_t Co = p_.cout, out_n = out.numel() / N;
+  const int64_t orest = ax == 0 ? eo[1] * eo[2] : eo[2], oplane = eo[0] * eo[1] * eo[2];
+  const bool direct = out_n <= out_lim;
+  const bool slab_in = L.slab_major;
+  if (!slab_in && T > lim4)
+    throw Error(name_ + ": the packed input (" + std::to_string(T) +
+                " texels per sample, channel-major) exceeds the device's texel-buffer limit; lay it out as "
+                "Conv::packed_layout does (slab-major)");
+  const int64_t Q = (eo[ax] + os[ax] - 1) / os[ax];  // iteration positions along the slab axis
+  auto in_planes = [&](int64_t nq) { return std::min<int64_t>(E, (nq - 1) * cs[ax] + hi_plane + 1); };
+  auto out_planes = [&](int64_t nq) { return std::min<int64_t>(eo[ax], nq * os[ax]); };
+  auto fits = [&](int64_t nq) {
+    if (slab_in && in_planes(nq) * sa > lim4) return false;
+    if (!direct && Co * out_planes(nq) * orest > out_lim) return false;
+    return true;
+  };
+  if (!fits(1))
+    throw Error(name_ + ": one slab of a sample of " + vk::shape_str(in_shape) + " (" + std::to_string(in_planes(1)) +
+                " packed planes of " + std::to_string(sa) + " texels, " + std::to_string(Co * out_planes(1) * orest) +
+                " output elements) exceeds the device's binding limit; use a smaller grid");
+  int64_t nq = 1;
+  for (int64_t hi_q = Q; nq < hi_q;) {  // the largest slab that fits (fits is monotone)
+    const int64_t mid = nq + (hi_q - nq + 1) / 2;
+    if (fits(mid))
+      nq = mid;
+    else
+      hi_q = mid - 1;
+  }
+  // The scratch lives as long as the recording: keep it to ~16 MiB (slabs of at least one plane), which costs
+  // only a few more dispatches (each still thousands of tiles) on sample sizes that need it.
+  constexpr int64_t kScratchElems = 4 << 20;
+  if (!direct) nq = std::min(nq, std::max<int64_t>(1, kScratchElems / (Co * os[ax] * orest)));
+  vk::Tensor scratch;
+  if (!direct) {
+    scratch = vk::Tensor::create(ctx_, {Co * out_planes(nq) * orest}, name_ + ".slab_output");
+    rec.keep(scratch.allocation());
+  }
+  const std::vector<vk::Tensor> koffs = koff_tables(rec, L);
+  const auto& scatter = ctx_.pipelines().get(
+      {"conv_igemm_scatter",
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+       sizeof(ScatterPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, 0});
+  const uint32_t ly = 128 / sg_;
+  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t per_dispatch = 65535 * ly * tiles_per_sg;
+  auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
+  for (int64_t n = 0; n < N; ++n)
+    for (int64_t q0 = 0; q0 < Q; q0 += nq) {
+      const int64_t q1 = std::min(Q, q0 + nq), o0 = q0 * os[ax], npo = std::min(q1 * os[ax], eo[ax]) - o0;
+      vk::Region xp;
+      uint32_t in0 = 0;
+      if (slab_in) {
+        const int64_t p0 = q0 * cs[ax], p1 = std::min<int64_t>(E, (q1 - 1) * cs[ax] + hi_plane + 1);
+        xp = packed.region((n * T + p0 * sa) * 4, (p1 - p0) * sa * 4);
+      } else {
+        xp = packed.region(n * T * 4, T * 4);
+        in0 = u(q0 * cs[ax] * sa);
+      }
+      detail::Span so, sr;
+      uint32_t out0 = 0, res0 = 0, Do = u(eo[0]), Ho = u(eo[1]);
+      if (direct) {
+        so = aligned_span(out, n * out_n, out_n, ssbo_align);
+        out0 = u(so.skew + o0 * orest);
+        if (residual) {
+          sr = detail::span(*residual, n * out_n, out_n);
+          res0 = u(sr.skew + o0 * orest);
+        }
+      } else {
+        so = aligned_span(scratch, 0, Co * npo * orest, ssbo_align);
+        out0 = so.skew;
+        if (ax == 0) Do = u(npo); else Ho = u(npo);
+      }
+      for (size_t pi = 0; pi < parts_.size(); ++pi) {
+        const auto& part = parts_[pi];
+        uint32_t J[3];
+        for (int a = 0; a < 3; ++a)
+          J[a] = u(std::max<int64_t>(0, (eo[a] - part.phase[a] + os[a] - 1) / os[a]));
+        const int64_t j1 = std::min<int64_t>(q1, J[ax]);
+        if (j1 <= q0 || J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
+        J[ax] = u(j1 - q0);
+        const uint32_t tm = tile_rows(J[2]);
+        const auto& conv = conv_pipeline(tm, direct);
+        const uint32_t tiles_w = (J[2] + tm - 1) / tm, tiles = J[0] * J[1] * tiles_w;
+        for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
+          const uint32_t nt = std::min(tiles - t0, per_dispatch);
+          ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, u(Co), co4p_, part.k4p, u(S[2]), u(S[1]), u(T),
+                      u(cs[2]), u(cs[1]), u(cs[0]), u(eo[2]), Ho, Do, u(os[2]), u(os[1]), u(os[0]),
+                      u(part.phase[2]), u(part.phase[1]), u(part.phase[0]), in0, out0, res0};
+          rec.dispatch(conv,
+                       {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT),
+                        read_texels(part.weights, VK_FORMAT_R32G32B32A32_SFLOAT),
+                        read_texels(koffs[pi], VK_FORMAT_R32_SINT),
+                        read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                        direct && residual ? detail::read(sr) : read_texels(koffs[pi]),
+                        vk::Binding{vk::BindKind::kStorage, so.region, true}},
+                       &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), 1, name_);
+        }
+      }
+      if (direct) continue;
+      // Scatter the slab into the output, channel groups whose output (and residual) span fits one binding.
+      const int64_t np_rest = npo * orest;
+      const int64_t cg = std::min<int64_t>({Co, (lim1 - np_rest) / oplane + 1, detail::kMaxGroups});
+      for (int64_t c0 = 0; c0 < Co; c0 += cg) {
+        const int64_t nc = std::min(cg, Co - c0);
+        const auto ss = detail::span(scratch, c0 * np_rest, nc * np_rest);
+        const int64_t first = (n * Co + c0) * oplane + o0 * orest, count = (nc - 1) * oplane + np_rest;
+        const auto sw = detail::span(out, first, count);
+        const auto srr = residual ? detail::span(*residual, first, count) : ss;
+        ScatterPush sp{u(np_rest), u(oplane), ss.skew, sw.skew, residual ? srr.skew : 0u};
+        rec.dispatch(scatter, {detail::read(ss), detail::read(srr), detail::write(sw)}, &sp, sizeof sp,
+                     groups(static_cast<uint64_t>(np_rest), 64), u(nc), 1, name_ + ".scatter");
+      }
+    }
+}
+
 std::vector<float> pack_reference(const std::vector<float>& in, const vk::Shape& s, int dims, const PackedLayout& L) {
   const auto e = spatial_extent(s, dims);
   const int64_t N = s[0], C = s[1];
   std::vector<float> out(static_cast<size_t>(N) * L.texels_per_n() * 4, 0.0f);
+  const auto S = L.strides();
   for (int64_t n = 0; n < N; ++n)
     for (int64_t c = 0; c < C; ++c)
       for (int64_t z = 0; z < e[0]; ++z)
         for (int64_t y = 0; y < e[1]; ++y)
           for (int64_t x = 0; x < e[2]; ++x) {
-            const uint64_t texel =
-                (((static_cast<uint64_t>(n) * L.c4 + c / 4) * L.ext[0] + z + L.pad[0]) * L.ext[1] + y + L.pad[1]) *
-                    L.ext[2] + x + L.pad[2];
+            const uint64_t texel = static_cast<uint64_t>(n) * L.texels_per_n() + (c / 4) * S[0] +
+                                   (z + L.pad[0]) * S[1] + (y + L.pad[1]) * S[2] + x + L.pad[2];
             out[texel * 4 + c % 4] = in[static_cast<size_t>((((n * C + c) * e[0] + z) * e[1] + y) * e[2] + x)];
           }
   return out;

@@ -69,6 +69,7 @@ void grid_sample_packed(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& f
   expect_shape(grid_left, {N, P, 2}, what + " left grid");
   expect_shape(grid_right, {N, P, 2}, what + " right grid");
   if (L.c4 != static_cast<uint32_t>(2 * C / 4)) throw Error(what + ": layout has the wrong channel blocks");
+  if (L.slab_major) throw Error(what + ": writes channel-major packed layouts only (this one is slab-major)");
   for (int a = 0; a < 3; ++a)
     if (L.ext[a] < L.pad[a] + voxel[a]) throw Error(what + ": layout does not hold the voxel");
   expect_shape(out, L.shape(N), what + " output");

@@ -1,7 +1,7 @@
 // ops/conv on the device against conv_reference; and conv_reference itself against hand-computed values.
 #include <gtest/gtest.h>
 
-#include "common/vk_test.hpp"
+#include "ops_test.hpp"
 #include "snvc/error.hpp"
 #include "snvc/ops/conv.hpp"
 
@@ -33,10 +33,13 @@ ConvParams conv2(int ci, int co, int k, int s, int pad, int dil = 1) {
   return p;
 }
 
-void run_case(const Case& c) {
-  auto& ctx = test::context();
-  const uint32_t seed = test::fresh_seed();
-  SCOPED_TRACE("case " + c.name + ", seed " + std::to_string(seed) + " (rerun with SNVC_TEST_SEED)");
+struct Run {
+  double err = 0;
+  size_t dispatches = 0;
+};
+
+// Runs case c on ctx with inputs drawn from `seed` (the same data on every context), against conv_reference.
+Run run_on(vk::Context& ctx, const Case& c, uint32_t seed) {
   std::mt19937 rng(seed);
   int taps = 1;
   for (int a = (c.p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= c.p.kernel[a];
@@ -53,16 +56,42 @@ void run_case(const Case& c) {
   auto out = test::poisoned(ctx, oshape);
   vk::Tensor rt;
   if (!res.empty()) rt = test::upload(ctx, oshape, res, "residual");
+  Run r;
   {
     vk::Recorder rec(ctx);
     conv.record(rec, xin, out, res.empty() ? nullptr : &rt);
+    r.dispatches = rec.dispatches();
     rec.submit_and_wait();
   }
   const auto want = ops::conv_reference(c.p, w, x, c.in, res.empty() ? nullptr : &res);
-  const double err = test::rel_err(out.download(ctx), want);
-  // fp32 sums of up to ~10^4 products in a different order than the double reference.
-  EXPECT_LE(err, 1e-5) << c.name;
+  r.err = test::rel_err(out.download(ctx), want);
   test::expect_no_validation_messages(ctx);
+  return r;
+}
+
+void run_case(const Case& c) {
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE("case " + c.name + ", " + test::seed_note(seed));
+  // fp32 sums of up to ~10^4 products in a different order than the double reference.
+  EXPECT_LE(run_on(test::context(), c, seed).err, 1e-5) << c.name;
+}
+
+// Case c with one sample several times over the binding limit of `small` (64 KiB: test::small_bind_context()):
+// split into slabs (more dispatches than on the full device), and as exact as unsplit.
+void run_split_case(const Case& c, vk::Context& small = test::small_bind_context()) {
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE("case " + c.name + ", " + test::seed_note(seed));
+  const uint64_t lim = small.max_bind_range();
+  const auto eo = c.p.output_extent(ops::spatial_extent(c.in, c.p.dims));
+  const uint64_t in_b = static_cast<uint64_t>(vk::numel(c.in) / c.in[0]) * 4;
+  const uint64_t out_b = static_cast<uint64_t>(c.p.cout * eo[0] * eo[1] * eo[2]) * 4;
+  const uint64_t packed_b = ops::conv_packed_layout(c.p, c.in).texels_per_n() * 16;
+  EXPECT_GE(std::max({in_b, out_b, packed_b}), 3 * lim) << c.name << ": the case does not exceed the limit enough";
+  const Run full = run_on(test::context(), c, seed);
+  const Run split = run_on(small, c, seed);
+  EXPECT_LE(full.err, 1e-5) << c.name;
+  EXPECT_LE(split.err, 1e-5) << c.name;
+  EXPECT_GT(split.dispatches, full.dispatches) << c.name;
 }
 
 }  // namespace
@@ -236,4 +265,147 @@ TEST(Conv, BatchSplitThatWouldMisalignABindingIsAClearError) {
     EXPECT_NE(std::string(e.what()).find("16-byte"), std::string::npos) << e.what();
   }
   test::expect_no_validation_messages(*ctx);
+}
+
+TEST(Conv, Conv2dDilation2) {
+  // PSMNet layer4: 3x3, dilation 2, padding 2, stride 1 (output extent = input extent).
+  std::vector<Case> cases = {
+      {"dil2_32to32_bn", conv2(32, 32, 3, 1, 2, 2), {2, 32, 13, 22}, false, true},
+      {"dil2_odd_bias", conv2(5, 9, 3, 1, 2, 2), {1, 5, 7, 11}, true},
+      {"dil2_res", conv2(16, 16, 3, 1, 2, 2), {1, 16, 9, 17}, false, true},
+  };
+  cases[0].p.act = Activation::kRelu;
+  cases[2].p.residual = Residual::kAfterAct;  // a basic block's second conv: bn(conv(x)) + x
+  for (auto& c : cases) {
+    ops::Conv probe(test::context(), c.p, ConvWeights{std::vector<float>(c.p.cin * c.p.cout * 9), {}, {}, {}}, "p");
+    EXPECT_EQ(probe.output_shape(c.in), (vk::Shape{c.in[0], c.p.cout, c.in[2], c.in[3]})) << c.name;
+    run_case(c);
+  }
+}
+
+TEST(Conv, SplitsOneLargeSample3D) {
+  auto deconv = [](int ci, int co) {
+    ConvParams p = conv3(ci, co, 3, 2, 1);
+    p.transposed = true;
+    p.output_padding = {1, 1, 1};
+    return p;
+  };
+  std::vector<Case> cases = {
+      {"k3_s1_p1", conv3(8, 8, 3, 1, 1), {1, 8, 12, 20, 24}, false, true},
+      {"k3_s1_res_before", conv3(8, 12, 3, 1, 1), {2, 8, 12, 16, 24}, true, true},
+      {"k3_s2", conv3(8, 16, 3, 2, 1), {1, 8, 13, 20, 24}, false, true},
+      {"deconv_k3_s2_op1", deconv(16, 8), {1, 16, 6, 10, 14}, false, true},
+      {"k5_p4_d2_res", conv3(4, 4, 5, 1, 4, 2), {1, 4, 35, 8, 10}, false, true},
+      {"k1", conv3(24, 20, 1, 1, 0), {1, 24, 8, 14, 20}, true},
+      {"wide_out_64", conv3(8, 64, 3, 1, 1), {1, 8, 5, 12, 14}, false, true},
+  };
+  cases[0].p.act = Activation::kRelu;
+  cases[1].p.residual = Residual::kBeforeAct, cases[1].p.act = Activation::kRelu;
+  cases[3].p.residual = Residual::kBeforeAct;  // the hourglass: deconv + skip
+  cases[4].p.residual = Residual::kAfterAct, cases[4].p.act = Activation::kRelu;
+  cases[5].p.act = Activation::kSigmoid;
+  for (auto& c : cases) run_split_case(c);
+  // 7^3: its weights alone (5504 texels) exceed 64 KiB, so a 128 KiB context; 7 packed planes per slab at least.
+  static std::unique_ptr<vk::Context> ctx128 = [] {
+    vk::ContextOptions o = test::test_options();
+    o.max_bind_range = 128 * 1024;
+    o.pool_block_bytes = 16ull << 20;
+    return test::make_context(o);
+  }();
+  Case k7{"k7_p3", conv3(4, 8, 7, 1, 3), {1, 4, 26, 20, 24}, false, true};
+  k7.p.act = Activation::kRelu;
+  run_split_case(k7, *ctx128);
+}
+
+TEST(Conv, SplitsOneLargeSample2D) {
+  ConvParams dec = conv2(16, 12, 3, 2, 1);
+  dec.transposed = true;
+  dec.output_padding = {1, 1, 1};
+  std::vector<Case> cases = {
+      {"k3_s1", conv2(12, 16, 3, 1, 1), {1, 12, 60, 64}, true, true},
+      {"k3_s2_res", conv2(16, 24, 3, 2, 1), {2, 16, 63, 61}, false, true},
+      {"k3_d2_p2", conv2(16, 16, 3, 1, 2, 2), {1, 16, 50, 56}, false, true},
+      {"deconv_k3_s2_op1", dec, {1, 16, 30, 36}, false, true},
+  };
+  cases[0].p.act = Activation::kRelu;
+  cases[1].p.residual = Residual::kAfterAct, cases[1].p.act = Activation::kRelu;
+  cases[2].p.residual = Residual::kBeforeAct, cases[2].p.act = Activation::kRelu;
+  for (auto& c : cases) run_split_case(c);
+}
+
+TEST(Conv, SplitConcatOfTwoInputs) {
+  // A large sample whose channels come from two tensors, the boundary inside a channel block (6 = 4 + 2).
+  auto& ctx = test::small_bind_context();
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  std::mt19937 rng(seed);
+  ConvParams p = conv3(13, 9, 3, 1, 1);
+  ConvWeights w{test::random_vector(rng, 13 * 9 * 27), test::random_vector(rng, 9), {}, {}};
+  const vk::Shape sa{1, 6, 10, 14, 16}, sb{1, 7, 10, 14, 16}, sc{1, 13, 10, 14, 16};
+  auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
+  std::vector<float> cat = a;
+  cat.insert(cat.end(), b.begin(), b.end());
+  ops::Conv conv(ctx, p, w, "split_concat");
+  EXPECT_TRUE(conv.packed_layout(sc).slab_major);
+  auto ta = test::upload(ctx, sa, a), tb = test::upload(ctx, sb, b);
+  auto out = test::poisoned(ctx, conv.output_shape(sc));
+  vk::Recorder rec(ctx);
+  conv.record(rec, ta, out, nullptr, &tb);
+  rec.submit_and_wait();
+  EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, cat, sc)), 1e-5);
+  test::expect_no_validation_messages(ctx);
+}
+
+TEST(Conv, FittingSamplesKeepTheirLayoutAndDispatches) {
+  // The fast path: channel-major layout, one pack and one conv dispatch for a batch that fits.
+  auto& ctx = test::context();
+  ConvParams p = conv3(8, 8, 3, 1, 1);
+  ops::Conv conv(ctx, p, ConvWeights{std::vector<float>(8 * 8 * 27), {}, {}, {}}, "fits");
+  const vk::Shape in{3, 8, 6, 8, 10};
+  EXPECT_FALSE(conv.packed_layout(in).slab_major);
+  auto x = test::upload(ctx, in, std::vector<float>(vk::numel(in), 1.0f));
+  auto out = vk::Tensor::create(ctx, conv.output_shape(in));
+  vk::Recorder rec(ctx);
+  conv.record(rec, x, out);
+  EXPECT_EQ(rec.dispatches(), 2u);
+}
+
+TEST(Conv, OnePlaneOverTheLimitIsAClearError) {
+  // One packed D plane of 16 channel blocks x 42 x 42 texels (451 KiB) cannot fit a 64 KiB binding.
+  auto& ctx = test::small_bind_context();
+  ConvParams p = conv3(64, 8, 3, 1, 1);
+  ops::Conv conv(ctx, p, ConvWeights{std::vector<float>(64 * 8 * 27), {}, {}, {}}, "huge_plane_layer");
+  const vk::Shape in{1, 64, 2, 40, 40};
+  auto x = vk::Tensor::create(ctx, in, "x");
+  auto out = vk::Tensor::create(ctx, conv.output_shape(in), "y");
+  vk::Recorder rec(ctx);
+  try {
+    conv.record(rec, x, out);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("huge_plane_layer"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Conv, PackReferenceFollowsTheSlabMajorOrder) {
+  // A slab-major layout written by Conv::pack matches pack_reference (which other producers are tested against).
+  auto& ctx = test::small_bind_context();
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  std::mt19937 rng(seed);
+  for (int dims : {2, 3}) {
+    ConvParams p = dims == 3 ? conv3(7, 4, 3, 1, 1) : conv2(7, 4, 3, 1, 1);
+    const vk::Shape in = dims == 3 ? vk::Shape{1, 7, 9, 20, 22} : vk::Shape{1, 7, 60, 70};
+    ops::Conv conv(ctx, p, ConvWeights{std::vector<float>(7 * 4 * (dims == 3 ? 27 : 9)), {}, {}, {}}, "pk");
+    const auto L = conv.packed_layout(in);
+    ASSERT_TRUE(L.slab_major) << dims;
+    auto x = test::random_vector(rng, vk::numel(in));
+    auto xt = test::upload(ctx, in, x);
+    auto packed = test::poisoned(ctx, conv.scratch_shape(in));
+    vk::Recorder rec(ctx);
+    conv.pack(rec, xt, nullptr, packed);
+    rec.submit_and_wait();
+    EXPECT_EQ(packed.download(ctx), ops::pack_reference(x, in, dims, L)) << dims;
+  }
+  test::expect_no_validation_messages(ctx);
 }

@@ -143,7 +143,7 @@ TEST(Runtime, TimestampsPerDispatch) {
   test::expect_no_validation_messages(*ctx);
 }
 
-TEST(Runtime, RefusesBindingsAboveTheLimitAndSplitsBySample) {
+TEST(Runtime, SplitsBindingsAboveTheLimitBySampleThenByRows) {
   vk::ContextOptions o = test::test_options();
   o.max_bind_range = 64 << 10;  // 64 KiB: one sample of 1x8x24x24 (18 KiB) fits, a batch of 8 does not
   auto ctx = test::make_context(o);
@@ -158,12 +158,22 @@ TEST(Runtime, RefusesBindingsAboveTheLimitAndSplitsBySample) {
   EXPECT_GT(rec.dispatches(), 2u);  // split into several sample ranges
   rec.submit_and_wait();
   EXPECT_EQ(out.download(*ctx), x);
-  // One sample above the limit is an error naming the layer, not a silent out-of-range binding.
-  auto big = vk::Tensor::create(*ctx, {1, 8, 64, 64});
-  auto big_out = vk::Tensor::create(*ctx, {1, 8, 64, 64});
+  // One sample above the limit (8 x 64 x 64 floats = 128 KiB) is split along its rows (ops/conv.hpp).
+  auto bx = test::random_vector(rng, 8 * 64 * 64);
+  auto big = test::upload(*ctx, {1, 8, 64, 64}, bx);
+  auto big_out = test::poisoned(*ctx, {1, 8, 64, 64});
   vk::Recorder rec2(*ctx);
+  conv.record(rec2, big, big_out);
+  EXPECT_GT(rec2.dispatches(), 2u);
+  rec2.submit_and_wait();
+  EXPECT_EQ(big_out.download(*ctx), bx);
+  // Not even one row of one channel block fits (5000 RGBA texels = 78 KiB): an error naming the layer, not a
+  // silent out-of-range binding.
+  auto wide = vk::Tensor::create(*ctx, {1, 8, 2, 5000});
+  auto wide_out = vk::Tensor::create(*ctx, {1, 8, 2, 5000});
+  vk::Recorder rec3(*ctx);
   try {
-    conv.record(rec2, big, big_out);
+    conv.record(rec3, wide, wide_out);
     ADD_FAILURE() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("identity"), std::string::npos) << e.what();

@@ -42,14 +42,27 @@ double conv_macs(const ConvParams& p, const vk::Shape& in);
 // per voxel and block), each block a zero-padded (D, H, W) volume: input voxel (z, y, x) sits at
 // (z + pad[0], y + pad[1], x + pad[2]) of an ext[0] x ext[1] x ext[2] box. Several convs (or a producer such as
 // ops::grid_sample_packed) can share one layout that covers all of them.
+//
+// Texel order within a sample: channel-major by default, [c4][D][H][W]. A sample whose packed texels exceed one
+// texel-buffer binding (ctx.max_texels(16)) is laid out slab-major instead, so that a slab of planes along the
+// outermost spatial axis is contiguous across channel blocks: [D][c4][H][W] when ext[0] > 1 (3D), else
+// [H][c4][W] (2D). Conv::packed_layout picks slab-major automatically only when a sample does not fit (the
+// free conv_packed_layout never does); ops::grid_sample_packed writes channel-major layouts only (it rejects
+// samples that large). The size and the shape() are the same in both orders.
 struct PackedLayout {
   std::array<uint32_t, 3> pad{0, 0, 0}, ext{1, 1, 1};
   uint32_t c4 = 1;  // channel blocks
+  bool slab_major = false;
   uint64_t texels_per_n() const { return static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2]; }
   // The tensor shape holding N samples: [N, texels * 4].
   vk::Shape shape(int64_t n) const { return {n, static_cast<int64_t>(texels_per_n() * 4)}; }
-  // The smallest layout both a and b can read (same channel blocks).
+  // The spatial axis whose planes are outermost in slab-major order (0: D, 1: H).
+  int slab_axis() const { return ext[0] > 1 ? 0 : 1; }
+  // Texel strides of a channel block, a D plane and an H row within a sample (the W stride is 1).
+  std::array<uint64_t, 3> strides() const;
+  // The smallest layout both a and b can read (same channel blocks; slab-major if either is).
   static PackedLayout cover(const PackedLayout& a, const PackedLayout& b);
+  // Whether a conv needing `need` can read this layout (pads and extents; the texel order does not matter).
   bool covers(const PackedLayout& need) const;
 };
 
@@ -71,7 +84,7 @@ class Conv {
   // Re-lays `in` (++ `in2`) into `packed` (shape scratch_shape of the concatenated input): the first half of
   // record(); record_packed() is the second.
   void pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed) const;
-  // This conv's own re-layout of an input of shape `in`.
+  // This conv's own re-layout of an input of shape `in` (slab-major when one sample exceeds a binding).
   PackedLayout packed_layout(const vk::Shape& in) const;
   // The convolution of an input of shape `in_shape` already re-laid into `packed` with `layout` (which must cover
   // packed_layout(in_shape)).
@@ -96,7 +109,17 @@ class Conv {
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
 
+  // Samples per dispatch of the fast path (whole samples per binding), 0 when one sample does not fit.
   int64_t samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_per_n) const;
+  // K-block texel offsets of each part in layout L (uploaded; kept alive by rec).
+  std::vector<vk::Tensor> koff_tables(vk::Recorder& rec, const PackedLayout& L) const;
+  // The conv_igemm pipeline for tiles of tm rows, with this layer's residual and activation or without them.
+  const vk::Pipeline& conv_pipeline(uint32_t tm, bool epilogue) const;
+  // A sample too large for one binding, split into slabs of its outermost spatial axis (see conv.cpp).
+  void pack_slabs(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
+                  const PackedLayout& L) const;
+  void record_slabs(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
+                    const vk::Tensor& out, const vk::Tensor* residual) const;
 };
 
 // Reference CPU re-layout into a PackedLayout (for tests of producers that write packed inputs directly).
