@@ -74,3 +74,27 @@ TEST(BenchCli, BadArgumentsAreUsageErrors) {
   EXPECT_EQ(run("bench --help", dir / "l.txt").code, 0);
   fs::remove_all(dir);
 }
+
+TEST(BenchCli, MainModelTinyWritesConsistentJson) {
+  const fs::path dir = fs::temp_directory_path() / ("snvc_bench_main_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const CliRun r = run("bench model --model main --preset tiny --reps 1 --per-layer --json '" +
+                           (dir / "m.json").string() + "'",
+                       dir / "log.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("peak of live activations"), std::string::npos) << r.output;
+  std::ifstream f(dir / "m.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["model"], "snvc-m");
+  EXPECT_EQ(j["config"]["preset"], "tiny");
+  EXPECT_GT(j["ms_per_frame"].get<double>(), 0.0);
+  // R-tiny: 16.0 GMAC per frame by the spec's PyTorch forward-hook count (MAIN_SCALE_SPEC.md §12.2, rounded to
+  // 0.1), less what the engine skips: the right image's F_sem (3x3 224->32 and 32->16 on 32x104: 0.23 GMAC) and
+  // the centerness head (0.01 GMAC).
+  EXPECT_NEAR(j["gflop"].get<double>(), 2 * (16.0 - 0.24), 2 * 0.06);
+  EXPECT_LE(j["live_peak_mib"].get<double>(), j["arena_mib"].get<double>() + 1e-9);
+  EXPECT_FALSE(j["layers"].empty());
+  EXPECT_EQ(run("bench model --model main --preset tiny --batch 2", dir / "l.txt").code, 2);
+  EXPECT_EQ(run("bench model --model other --preset tiny", dir / "l.txt").code, 2);
+  fs::remove_all(dir);
+}
