@@ -3,6 +3,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "config_json.hpp"
 #include "snvc/error.hpp"
 
 namespace snvc::model {
@@ -72,21 +73,9 @@ Config Config::preset_named(const std::string& name) {
 }
 
 Config Config::from_json(const std::string& text, const std::string& where) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const std::exception& e) {
-    throw Error(where + ": model config is not valid JSON: " + e.what());
-  }
+  const nlohmann::json j = detail::parse_config(text, where);
+  auto get = [&](const char* key, auto& dst) { detail::get_key(j, key, dst, where); };
   Config c;
-  auto get = [&](const char* key, auto& dst) {
-    if (!j.contains(key)) throw Error(where + ": model config lacks \"" + std::string(key) + "\"");
-    try {
-      dst = j.at(key).get<std::decay_t<decltype(dst)>>();
-    } catch (const std::exception& e) {
-      throw Error(where + ": model config \"" + std::string(key) + "\" has the wrong type: " + e.what());
-    }
-  };
   std::string model;
   get("model", model);
   if (model != "snvc-va") throw Error(where + ": model config is for \"" + model + "\", expected \"snvc-va\"");

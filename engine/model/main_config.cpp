@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 
+#include "config_json.hpp"
 #include "snvc/error.hpp"
 
 namespace snvc::model {
@@ -119,21 +120,9 @@ MainConfig MainConfig::preset_named(const std::string& name) {
 }
 
 MainConfig MainConfig::from_json(const std::string& text, const std::string& where) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const std::exception& e) {
-    throw Error(where + ": model config is not valid JSON: " + e.what());
-  }
+  const nlohmann::json j = detail::parse_config(text, where);
+  auto get = [&](const char* key, auto& dst) { detail::get_key(j, key, dst, where); };
   MainConfig c;
-  auto get = [&](const char* key, auto& dst) {
-    if (!j.contains(key)) throw Error(where + ": model config lacks \"" + std::string(key) + "\"");
-    try {
-      dst = j.at(key).get<std::decay_t<decltype(dst)>>();
-    } catch (const std::exception& e) {
-      throw Error(where + ": model config \"" + std::string(key) + "\" has the wrong type: " + e.what());
-    }
-  };
   std::string model;
   get("model", model);
   if (model != "snvc-m") throw Error(where + ": model config is for \"" + model + "\", expected \"snvc-m\"");
@@ -227,12 +216,7 @@ std::string MainConfig::to_json() const {
 }
 
 std::string model_kind(const std::string& config_json, const std::string& where) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(config_json);
-  } catch (const std::exception& e) {
-    throw Error(where + ": model config is not valid JSON: " + e.what());
-  }
+  const nlohmann::json j = detail::parse_config(config_json, where);
   if (!j.is_object() || !j.contains("model") || !j.at("model").is_string())
     throw Error(where + ": model config lacks a \"model\" string");
   const std::string m = j.at("model").get<std::string>();

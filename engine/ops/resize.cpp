@@ -55,20 +55,6 @@ struct RBox {
   int64_t a0 = 0, y0 = 0, x0 = 0, ea = 1, ey = 1, ex = 1;
 };
 
-// The largest v in [1, hi] with ok(v) (ok monotone: true up to some point); 0 if ok(1) fails.
-int64_t largest(int64_t hi, const std::function<bool(int64_t)>& ok) {
-  if (hi < 1 || !ok(1)) return 0;
-  int64_t lo = 1;
-  while (lo < hi) {
-    const int64_t mid = lo + (hi - lo + 1) / 2;
-    if (ok(mid))
-      lo = mid;
-    else
-      hi = mid - 1;
-  }
-  return lo;
-}
-
 }  // namespace
 
 void resize_linear(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor& out,
@@ -114,7 +100,7 @@ void resize_linear(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, co
   const int64_t gmax = detail::kMaxGroups;
   for (int64_t a = 0; a < A;) {
     if (Ho <= gmax && Wo <= gmax * 256 && fits({a, 0, 0, 1, Ho, Wo})) {
-      const int64_t ea = largest(std::min(A - a, gmax), [&](int64_t v) {
+      const int64_t ea = detail::largest(std::min(A - a, gmax), [&](int64_t v) {
         return fits({a, 0, 0, v, Ho, Wo});
       });
       boxes.push_back({a, 0, 0, ea, Ho, Wo});
@@ -123,7 +109,7 @@ void resize_linear(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, co
     }
     for (int64_t y = 0; y < Ho;) {
       if (Wo <= gmax * 256 && fits({a, y, 0, 1, 1, Wo})) {
-        const int64_t ey = largest(std::min(Ho - y, gmax), [&](int64_t v) {
+        const int64_t ey = detail::largest(std::min(Ho - y, gmax), [&](int64_t v) {
           return fits({a, y, 0, 1, v, Wo});
         });
         boxes.push_back({a, y, 0, 1, ey, Wo});
@@ -131,7 +117,7 @@ void resize_linear(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in, co
         continue;
       }
       for (int64_t x = 0; x < Wo;) {
-        const int64_t ex = largest(std::min(Wo - x, gmax * 256), [&](int64_t v) {
+        const int64_t ex = detail::largest(std::min(Wo - x, gmax * 256), [&](int64_t v) {
           return fits({a, y, x, 1, 1, v});
         });
         if (ex == 0)

@@ -26,11 +26,8 @@ Span span(const vk::Tensor& t, int64_t first, int64_t count) {
 
 int64_t span_limit(const vk::Context& ctx) { return static_cast<int64_t>(ctx.max_texels(4)) - 3; }
 
-namespace {
-
-// The largest v in [1, hi] with ok(v) (ok is monotone: true up to some point); 0 if ok(1) fails.
 int64_t largest(int64_t hi, const std::function<bool(int64_t)>& ok) {
-  if (!ok(1)) return 0;
+  if (hi < 1 || !ok(1)) return 0;
   int64_t lo = 1;
   while (lo < hi) {
     const int64_t mid = lo + (hi - lo + 1) / 2;
@@ -41,8 +38,6 @@ int64_t largest(int64_t hi, const std::function<bool(int64_t)>& ok) {
   }
   return lo;
 }
-
-}  // namespace
 
 std::vector<Box> split_boxes(const Ext& dims, const Ext& max_extent,
                              const std::function<bool(const Ext&)>& fits, const std::string& what) {

@@ -33,6 +33,9 @@ inline int64_t box_span(const Ext& e, int64_t s0, int64_t s1) {
   return (e[0] - 1) * s0 + (e[1] - 1) * s1 + e[2];
 }
 
+// The largest v in [1, hi] with ok(v) (ok is monotone: true up to some point); 0 if hi < 1 or ok(1) fails.
+int64_t largest(int64_t hi, const std::function<bool(int64_t)>& ok);
+
 struct Box {
   Ext origin{0, 0, 0}, extent{1, 1, 1};
 };
