@@ -1,8 +1,14 @@
 // Helpers shared by the ops tests beyond tests/common/vk_test.hpp.
 #pragma once
+#include <fstream>
+#include <map>
 #include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "common/vk_test.hpp"
+#include "snvc/error.hpp"
 
 namespace snvc::test {
 
@@ -16,6 +22,39 @@ inline vk::Context& small_bind_context() {
     return make_context(o);
   }();
   return *ctx;
+}
+
+// A PyTorch-made fixture of tools/fixtures/*.py: one tensor per line, "name d0xd1x... : v0 v1 ...".
+struct FixtureTensor {
+  vk::Shape shape;
+  std::vector<float> values;
+};
+
+inline std::map<std::string, FixtureTensor> read_fixture(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Error("cannot open fixture " + path);
+  std::map<std::string, FixtureTensor> t;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream s(line);
+    std::string name, dims, colon;
+    s >> name >> dims >> colon;
+    auto& ft = t[name];
+    std::istringstream d(dims);
+    std::string part;
+    while (std::getline(d, part, 'x')) ft.shape.push_back(std::stoll(part));
+    float v;
+    while (s >> v) ft.values.push_back(v);
+  }
+  return t;
+}
+
+// The same, values only.
+inline std::map<std::string, std::vector<float>> read_fixture_values(const std::string& path) {
+  std::map<std::string, std::vector<float>> out;
+  for (auto& [k, v] : read_fixture(path)) out[k] = std::move(v.values);
+  return out;
 }
 
 inline std::string seed_note(uint32_t seed) {

@@ -61,22 +61,6 @@ void run_case(vk::Context& ctx, const vk::Shape& fs, const vk::Shape& voxel, boo
   test::expect_no_validation_messages(ctx);
 }
 
-std::map<std::string, std::vector<float>> read_fixture(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error("cannot open fixture " + path);
-  std::map<std::string, std::vector<float>> t;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream s(line);
-    std::string name, dims, colon;
-    s >> name >> dims >> colon;
-    float v;
-    while (s >> v) t[name].push_back(v);
-  }
-  return t;
-}
-
 }  // namespace
 
 TEST(GridSampleReference, HandComputed) {
@@ -104,7 +88,7 @@ TEST(GridSampleReference, HandComputed) {
 }
 
 TEST(GridSample, MatchesPyTorch) {
-  auto t = read_fixture(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/grid_sample.txt");
+  auto t = test::read_fixture_values(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/grid_sample.txt");
   const vk::Shape fs{2, 3, 5, 7};
   ASSERT_EQ(t["feat"].size(), 210u);
   ASSERT_EQ(t["grid"].size(), 96u);

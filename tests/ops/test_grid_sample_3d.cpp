@@ -70,22 +70,6 @@ size_t run_case(vk::Context& ctx, const vk::Shape& vs, const vk::Shape& trailing
   return rec.dispatches();
 }
 
-std::map<std::string, std::vector<float>> read_fixture(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error("cannot open fixture " + path);
-  std::map<std::string, std::vector<float>> t;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream s(line);
-    std::string name, dims, colon;
-    s >> name >> dims >> colon;
-    float x;
-    while (s >> x) t[name].push_back(x);
-  }
-  return t;
-}
-
 }  // namespace
 
 TEST(GridSample3dReference, HandComputed) {
@@ -112,7 +96,7 @@ TEST(GridSample3dReference, HandComputed) {
 }
 
 TEST(GridSample3d, MatchesPyTorch) {
-  auto t = read_fixture(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/grid_sample_3d.txt");
+  auto t = test::read_fixture_values(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/grid_sample_3d.txt");
   const vk::Shape vs{2, 3, 4, 5, 6};
   ASSERT_EQ(t["vol"].size(), 720u);
   ASSERT_EQ(t["grid"].size(), 144u);

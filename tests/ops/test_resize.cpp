@@ -35,31 +35,6 @@ size_t run_case(vk::Context& ctx, const vk::Shape& s, const vk::Shape& os, bool 
   return rec.dispatches();
 }
 
-struct FixtureTensor {
-  vk::Shape shape;
-  std::vector<float> values;
-};
-
-std::map<std::string, FixtureTensor> read_fixture(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw Error("cannot open fixture " + path);
-  std::map<std::string, FixtureTensor> t;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream s(line);
-    std::string name, dims, colon;
-    s >> name >> dims >> colon;
-    auto& ft = t[name];
-    std::istringstream d(dims);
-    std::string part;
-    while (std::getline(d, part, 'x')) ft.shape.push_back(std::stoll(part));
-    float v;
-    while (s >> v) ft.values.push_back(v);
-  }
-  return t;
-}
-
 }  // namespace
 
 TEST(ResizeReference, HandComputed) {
@@ -82,7 +57,7 @@ TEST(ResizeReference, HandComputed) {
 }
 
 TEST(Resize, MatchesPyTorch) {
-  auto t = read_fixture(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/resize.txt");
+  auto t = test::read_fixture(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/resize.txt");
   auto& ctx = test::context();
   int cases = 0;
   for (int k = 0;; ++k) {

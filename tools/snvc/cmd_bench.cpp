@@ -159,29 +159,37 @@ std::vector<int> parse_batches(const std::string& s) {
   return out;
 }
 
+// The weights (or none) and the config of a benchmark: from the file's metadata, or the named preset.
+template <class Cfg>
+Cfg load_config(const std::string& weights, const std::string& preset, std::unique_ptr<snvc::model::SafeTensors>& st) {
+  if (weights.empty()) {
+    try {
+      return Cfg::preset_named(preset);
+    } catch (const snvc::Error& e) {
+      throw UsageError(e.what());
+    }
+  }
+  st = std::make_unique<snvc::model::SafeTensors>(snvc::model::SafeTensors::read(weights));
+  auto it = st->metadata().find("snvc_config");
+  if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
+  return Cfg::from_json(it->second, weights);
+}
+
+snvc::vk::ContextOptions context_options(bool timestamps, const std::string& device) {
+  snvc::vk::ContextOptions o;
+  o.timestamps = timestamps;
+  o.device = device;
+  return o;
+}
+
 // The main-scale network M, one frame per run: random normalised images, KITTI's usual camera (P2 of the
 // object benchmark's first calibration, f_u 721.5 px, baseline 0.54 m) scaled to the config's input, so the world
 // grid samples the volumes as on real frames.
 int bench_main(const std::string& weights, const std::string& preset, int reps, bool per_layer,
                const std::string& json_path, const std::string& device) {
   std::unique_ptr<snvc::model::SafeTensors> st;
-  snvc::model::MainConfig cfg;
-  if (!weights.empty()) {
-    st = std::make_unique<snvc::model::SafeTensors>(snvc::model::SafeTensors::read(weights));
-    auto it = st->metadata().find("snvc_config");
-    if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
-    cfg = snvc::model::MainConfig::from_json(it->second, weights);
-  } else {
-    try {
-      cfg = snvc::model::MainConfig::preset_named(preset);
-    } catch (const snvc::Error& e) {
-      throw UsageError(e.what());
-    }
-  }
-  snvc::vk::ContextOptions o;
-  o.timestamps = per_layer;
-  o.device = device;
-  snvc::vk::Context ctx(o);
+  const auto cfg = load_config<snvc::model::MainConfig>(weights, preset, st);
+  snvc::vk::Context ctx(context_options(per_layer, device));
   const auto g = cfg.grid_zyx();
   std::printf("device: %s; model: main-scale M %s (input %dx%d, %d depth planes, world grid %dx%dx%d, %s)%s\n",
               ctx.info().name.c_str(), cfg.preset.c_str(), cfg.input_hw[0], cfg.input_hw[1], cfg.depth_planes, g[0],
@@ -287,23 +295,8 @@ int bench_model(const std::vector<std::string>& args) {
     return bench_main(weights, preset, reps, per_layer, json_path, device);
   }
   std::unique_ptr<snvc::model::SafeTensors> st;
-  snvc::model::Config cfg;
-  if (!weights.empty()) {
-    st = std::make_unique<snvc::model::SafeTensors>(snvc::model::SafeTensors::read(weights));
-    auto it = st->metadata().find("snvc_config");
-    if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
-    cfg = snvc::model::Config::from_json(it->second, weights);
-  } else {
-    try {
-      cfg = snvc::model::Config::preset_named(preset);
-    } catch (const snvc::Error& e) {
-      throw UsageError(e.what());
-    }
-  }
-  snvc::vk::ContextOptions o;
-  o.timestamps = per_layer;
-  o.device = device;
-  snvc::vk::Context ctx(o);
+  const auto cfg = load_config<snvc::model::Config>(weights, preset, st);
+  snvc::vk::Context ctx(context_options(per_layer, device));
   nlohmann::json report{{"device", ctx.info().name}, {"driver", ctx.info().driver},
                         {"config", nlohmann::json::parse(cfg.to_json())},
                         {"weights", st ? weights : std::string("synthesised")}, {"reps", reps},
