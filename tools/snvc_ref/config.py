@@ -9,6 +9,8 @@ import math
 from dataclasses import dataclass, field, asdict
 from typing import List
 
+from .config_json import JsonConfig
+
 MODEL_NAME = "snvc-va"
 
 KEYS = ("model", "preset", "crop", "grid", "x_range", "y_range", "z_range", "grid_range", "dim", "hrnet_width",
@@ -20,7 +22,11 @@ class ConfigError(ValueError):
 
 
 @dataclass
-class Config:
+class Config(JsonConfig):
+    KEYS = KEYS
+    ERROR = ConfigError
+    LABEL = "snvc config"
+
     model: str = MODEL_NAME
     preset: str = "paper"
     crop: int = 512
@@ -138,46 +144,6 @@ class Config:
             fail(f"'img_std' {self.img_std} must be positive")
         return self
 
-    # ---- JSON ----
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        return {k: d[k] for k in KEYS}
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), separators=(", ", ": "))
-
-    @staticmethod
-    def from_dict(d: dict, where: str = "config") -> "Config":
-        if not isinstance(d, dict):
-            raise ConfigError(f"snvc config ({where}): must be a JSON object, got {type(d).__name__}")
-        missing = [k for k in KEYS if k not in d]
-        if missing:
-            raise ConfigError(f"snvc config ({where}): missing key(s) {', '.join(missing)}")
-        unknown = sorted(k for k in d if k not in KEYS)
-        if unknown:
-            raise ConfigError(f"snvc config ({where}): unknown key(s) {', '.join(unknown)}")
-        c = Config(**{k: copy.deepcopy(d[k]) for k in KEYS})
-        try:
-            c.validate()
-        except ConfigError as e:
-            raise ConfigError(f"{e} ({where})") from None
-        return c
-
-    @staticmethod
-    def from_json(text: str, where: str = "config") -> "Config":
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"snvc config ({where}): invalid JSON: {e}") from None
-        return Config.from_dict(d, where)
-
-    def replace(self, **kw) -> "Config":
-        d = self.to_dict()
-        for k in kw:
-            if k not in KEYS:
-                raise ConfigError(f"snvc config: unknown key {k}")
-        d.update(copy.deepcopy(kw))
-        return Config(**d)
 
 
 def preset(name: str) -> Config:

@@ -32,6 +32,8 @@ import math
 from dataclasses import dataclass, field, asdict
 from typing import List
 
+from .config_json import JsonConfig
+
 MODEL_NAME = "snvc-m"
 
 KEYS = ("model", "preset", "input_hw", "image_scale", "crop_rows", "stem", "stage_widths", "stage_blocks",
@@ -49,7 +51,11 @@ class MainConfigError(ValueError):
 
 
 @dataclass
-class MainConfig:
+class MainConfig(JsonConfig):
+    KEYS = KEYS
+    ERROR = MainConfigError
+    LABEL = "snvc-m config"
+
     model: str = MODEL_NAME
     preset: str = "D"
     input_hw: List[int] = field(default_factory=lambda: [384, 1248])
@@ -261,46 +267,6 @@ class MainConfig:
             fail(f"'img_std' {self.img_std} must be positive")
         return self
 
-    # ------------------------------------------------------------------ JSON
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        return {k: d[k] for k in KEYS}
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), separators=(", ", ": "))
-
-    @staticmethod
-    def from_dict(d: dict, where: str = "config") -> "MainConfig":
-        if not isinstance(d, dict):
-            raise MainConfigError(f"snvc-m config ({where}): must be a JSON object, got {type(d).__name__}")
-        missing = [k for k in KEYS if k not in d]
-        if missing:
-            raise MainConfigError(f"snvc-m config ({where}): missing key(s) {', '.join(missing)}")
-        unknown = sorted(k for k in d if k not in KEYS)
-        if unknown:
-            raise MainConfigError(f"snvc-m config ({where}): unknown key(s) {', '.join(unknown)}")
-        c = MainConfig(**{k: copy.deepcopy(d[k]) for k in KEYS})
-        try:
-            c.validate()
-        except MainConfigError as e:
-            raise MainConfigError(f"{e} ({where})") from None
-        return c
-
-    @staticmethod
-    def from_json(text: str, where: str = "config") -> "MainConfig":
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise MainConfigError(f"snvc-m config ({where}): invalid JSON: {e}") from None
-        return MainConfig.from_dict(d, where)
-
-    def replace(self, **kw) -> "MainConfig":
-        d = self.to_dict()
-        for k in kw:
-            if k not in KEYS:
-                raise MainConfigError(f"snvc-m config: unknown key {k}")
-        d.update(copy.deepcopy(kw))
-        return MainConfig(**d)
 
 
 CAR_ONLY = dict(num_classes=1, class_names=["Car"], anchor_sizes=[[1.56, 1.6, 3.9]], anchor_y=[0.825])
