@@ -467,6 +467,30 @@ TEST(SynthCli, DatasetLayoutParsesAndFramesDoNotDependOnCountOrJobs) {
   EXPECT_EQ(rc, 1);
   EXPECT_NE(msg.find("--force"), std::string::npos) << msg;
   EXPECT_EQ(run(exe + " --out " + A.string() + " --frames 1 --aa 1 --quiet --force"), 0);
+  // --depth writes the left view's depth map in KITTI's convention; without it there is no depth_2/.
+  EXPECT_FALSE(fs::exists(A / "training" / "depth_2"));
+  {
+    const fs::path D = temp_dir("d");
+    ASSERT_EQ(run(exe + " --out " + D.string() + " --frames 2 --seed 3 --aa 1 --depth --quiet"), 0);
+    const cv::Mat png = cv::imread((D / "training" / "depth_2" / "000001.png").string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(png.type(), CV_16U);
+    snvc::synth::FrameOptions fo;
+    fo.supersample = 1;
+    const Frame f = generate_frame(3, 1, fo);
+    ASSERT_EQ(png.size(), f.left.depth.size());
+    long valid = 0, wrong = 0;
+    for (int y = 0; y < png.rows; ++y)
+      for (int x = 0; x < png.cols; ++x) {
+        const float z = f.left.depth.at<float>(y, x);
+        const int v = png.at<uint16_t>(y, x);
+        valid += v > 0;
+        // Beyond 65535 / 256 = 256 m (the far ground) the encoding saturates.
+        wrong += z > 0 ? std::abs(v - std::min(65535.0, z * 256.0)) > 0.5 : v != 0;
+      }
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GT(valid, png.total() / 3) << "most pixels show one surface";
+    fs::remove_all(D);
+  }
   // --no-lidar leaves velodyne/ out.
   const fs::path C = temp_dir("c");
   ASSERT_EQ(run(exe + " --out " + C.string() + " --frames 1 --aa 1 --no-lidar --quiet"), 0);

@@ -157,7 +157,17 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
   return f;
 }
 
-void write_frame(const std::string& training_dir, int frame, const Frame& f, int png_level) {
+cv::Mat depth_png(const cv::Mat& depth) {
+  cv::Mat out(depth.rows, depth.cols, CV_16U);
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const double z = depth.at<float>(y, x);
+      out.at<uint16_t>(y, x) = z > 0 ? static_cast<uint16_t>(std::min(65535.0, std::round(z * 256.0))) : 0;
+    }
+  return out;
+}
+
+void write_frame(const std::string& training_dir, int frame, const Frame& f, int png_level, bool depth) {
   const fs::path root(training_dir);
   const std::string id = id6(frame);
   write_png(root / "image_2" / (id + ".png"), f.left.image, png_level);
@@ -166,6 +176,7 @@ void write_frame(const std::string& training_dir, int frame, const Frame& f, int
   kitti::write_label_file((root / "label_2" / (id + ".txt")).string(), f.labels);
   if (f.has_lidar)
     write_file_atomically(root / "velodyne" / (id + ".bin"), f.velo.data(), f.velo.size() * sizeof(float));
+  if (depth) write_png(root / "depth_2" / (id + ".png"), depth_png(f.left.depth), png_level);
 }
 
 void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train,
@@ -188,9 +199,10 @@ void generate_dataset(const DatasetOptions& opt, const std::function<void(int, i
   const fs::path out(opt.out), training = out / "training";
   if (fs::exists(training) && !opt.force)
     throw Error(training.string() + " already exists (use --force to overwrite the frames in it)");
-  for (const char* d : {"image_2", "image_3", "label_2", "calib", "velodyne"}) {
+  for (const char* d : {"image_2", "image_3", "label_2", "calib", "velodyne", "depth_2"}) {
     if (!opt.frame.right && std::string(d) == "image_3") continue;
     if (!opt.frame.lidar && std::string(d) == "velodyne") continue;
+    if (!opt.frame.depth && std::string(d) == "depth_2") continue;
     fs::create_directories(training / d);
   }
   fs::create_directories(out / "ImageSets");
@@ -222,7 +234,7 @@ void generate_dataset(const DatasetOptions& opt, const std::function<void(int, i
       if (i >= opt.frames) return;
       try {
         const Frame f = generate_frame(opt.seed, i, opt.frame);
-        write_frame(training.string(), i, f, opt.png_level);
+        write_frame(training.string(), i, f, opt.png_level, opt.frame.depth);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lk(mu);
         if (error.empty()) error = "frame " + id6(i) + ": " + e.what();

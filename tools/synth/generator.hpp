@@ -1,5 +1,6 @@
 // One synthetic KITTI frame (render, labels, LiDAR) and whole datasets in the KITTI object layout:
 //   DIR/training/{image_2,image_3,label_2,calib,velodyne}/NNNNNN.{png,png,txt,txt,bin}
+//   (+ depth_2/NNNNNN.png with FrameOptions::depth: the left view's depth, KITTI depth convention)
 //   DIR/ImageSets/{train,val,trainval}.txt, DIR/synth_info.txt
 #pragma once
 #include <array>
@@ -18,6 +19,7 @@ struct FrameOptions {
   int supersample = 2;  // antialiasing: samples per pixel along each axis (1..4)
   bool lidar = true;
   bool right = true;
+  bool depth = false;  // write depth_2/ (the left view's rendered depth)
 };
 
 // Visibility of one car in the left image, counted at pixel centres (1 sample per pixel).
@@ -55,8 +57,12 @@ bool project_box(const Eigen::Matrix<double, 3, 4>& P, const std::vector<Eigen::
 
 Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt = {});
 
-// Writes one frame under DIR/training/ (directories must exist). png_level: 0..9.
-void write_frame(const std::string& training_dir, int frame, const Frame& f, int png_level = 6);
+// Writes one frame under DIR/training/ (directories must exist). png_level: 0..9. With `depth`, also
+// depth_2/NNNNNN.png: 16-bit, value = round(rect-camera z in metres * 256), 0 where the render has no single
+// surface (sky, object boundaries inside the pixel) -- KITTI's depth-map convention.
+void write_frame(const std::string& training_dir, int frame, const Frame& f, int png_level = 6, bool depth = false);
+// The left view's depth in that encoding.
+cv::Mat depth_png(const cv::Mat& depth);
 
 // Train / val ids for N frames: a seeded shuffle, round(N * val_fraction) of them in val; both sorted.
 void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train,

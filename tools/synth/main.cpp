@@ -34,6 +34,8 @@ const char* kUsage =
     "  --jobs J             frames generated in parallel, 1..64 (default 1)\n"
     "  --png-level L        PNG compression level 0..9 (default 6)\n"
     "  --no-lidar           do not write velodyne/\n"
+    "  --depth              also write depth_2/NNNNNN.png: the left view's depth, 16-bit, metres * 256, 0 = no\n"
+    "                       single surface in the pixel (KITTI depth convention; depth supervision for M)\n"
     "  --force              overwrite frames in an existing DIR/training\n"
     "  --quiet              no progress output\n"
     "\n"
@@ -122,6 +124,8 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
       opt.png_level = static_cast<int>(parse_int(o, value(), 0, 9));
     else if (o == "--no-lidar")
       opt.frame.lidar = false;
+    else if (o == "--depth")
+      opt.frame.depth = true;
     else if (o == "--force")
       opt.force = true;
     else if (o == "--quiet")
