@@ -29,6 +29,7 @@ import torch
 from .main_config import main_preset
 from .main_model import MainNet, STAGES, export_main_weights
 from .main_postprocess import postprocess, boxes_array
+from .main_preprocess import network_camera, preprocess_bgr
 from . import safetensors_io as st
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -64,49 +65,20 @@ def read_calib(path):
     return mats["P2"], mats["P3"]
 
 
-def resize_bilinear(img, s):
-    """img [H0, W0, 3] float64 -> [round(s H0), round(s W0), 3]; source coordinate = destination / s."""
-    h0, w0 = img.shape[:2]
-    hs, ws = int(round(h0 * s)), int(round(w0 * s))
-    y = np.minimum(np.arange(hs) / s, h0 - 1)
-    x = np.minimum(np.arange(ws) / s, w0 - 1)
-    y0 = np.floor(y).astype(int)
-    x0 = np.floor(x).astype(int)
-    y1 = np.minimum(y0 + 1, h0 - 1)
-    x1 = np.minimum(x0 + 1, w0 - 1)
-    wy = (y - y0)[:, None, None]
-    wx = (x - x0)[None, :, None]
-    top = img[y0][:, x0] * (1 - wx) + img[y0][:, x1] * wx
-    bot = img[y1][:, x0] * (1 - wx) + img[y1][:, x1] * wx
-    return top * (1 - wy) + bot * wy
-
-
 def preprocess(cfg, path):
     """-> (normalised padded [3, H, W] float32, (H0, W0), crop_y0)."""
     bgr = cv2.imread(path, cv2.IMREAD_COLOR)
     if bgr is None:
         raise FileNotFoundError(path)
-    rgb = bgr[:, :, ::-1].astype(np.float64) / 255.0
-    h0, w0 = rgb.shape[:2]
-    img = resize_bilinear(rgb, cfg.image_scale) if cfg.image_scale != 1.0 else rgb
-    y0 = cfg.crop_offset(h0)
-    img = img[y0:]
-    img = (img - np.array(cfg.img_mean)) / np.array(cfg.img_std)
-    h, w = cfg.input_hw
-    out = np.zeros((h, w, 3), dtype=np.float64)
-    hh, ww = min(h, img.shape[0]), min(w, img.shape[1])
-    out[:hh, :ww] = img[:hh, :ww]
-    return out.transpose(2, 0, 1).astype(np.float32), (h0, w0), y0
+    return preprocess_bgr(cfg, bgr)
 
 
 def make_inputs(cfg):
     left, hw, y0 = preprocess(cfg, os.path.join(SAMPLE, "image_2", FRAME + ".png"))
     right, _, _ = preprocess(cfg, os.path.join(SAMPLE, "image_3", FRAME + ".png"))
     P2, P3 = read_calib(os.path.join(SAMPLE, "calib", FRAME + ".txt"))
-    s = cfg.image_scale
-    A = np.array([[s, 0, 0], [0, s, -y0], [0, 0, 1]], dtype=np.float64)
-    P2n = (A @ P2).astype(np.float32)
-    fub = np.float32(float(P2n[0, 0]) * abs(P2[0, 3] - P3[0, 3]) / P2[0, 0])
+    P2n, fub = network_camera(cfg, P2, P3, y0)
+    P2n, fub = P2n.astype(np.float32), np.float32(fub)
     return OrderedDict(left=torch.from_numpy(left[None]), right=torch.from_numpy(right[None]),
                        P2=torch.from_numpy(P2n[None]), fub=torch.tensor([fub], dtype=torch.float32),
                        orig_hw=torch.tensor([hw], dtype=torch.float32),
