@@ -17,6 +17,7 @@
 #include "snvc/kitti/velodyne.hpp"
 #include "snvc/model/main_net.hpp"
 #include "snvc/model/safetensors.hpp"
+#include "snvc/refine/box_refiner.hpp"
 #include "snvc/util/file_io.hpp"
 #include "snvc/viz/box_pictures.hpp"
 
@@ -88,6 +89,37 @@ FrameInput prepare_frame(const model::MainConfig& cfg, const cv::Mat& left_bgr, 
   return f;
 }
 
+RefineBudget RefineBudget::parse(const std::string& text) {
+  RefineBudget b;
+  if (text == "all") return b;
+  const size_t colon = text.find(':');
+  const std::string kind = text.substr(0, colon);
+  char* end = nullptr;
+  const std::string num = colon == std::string::npos ? "" : text.substr(colon + 1);
+  b.value = std::strtod(num.c_str(), &end);
+  const bool number = !num.empty() && end == num.c_str() + num.size() && std::isfinite(b.value) && b.value >= 0;
+  if (kind == "beyond" && number)
+    b.kind = Kind::kBeyond;
+  else if (kind == "top" && number && b.value >= 1 && b.value == std::floor(b.value))
+    b.kind = Kind::kTop;
+  else if (kind == "time" && number && b.value > 0)
+    b.kind = Kind::kTime;
+  else
+    throw Error("refine budget '" + text + "' is not all, beyond:METRES, top:K or time:MILLISECONDS");
+  return b;
+}
+
+std::string RefineBudget::str() const {
+  char buf[64];
+  switch (kind) {
+    case Kind::kAll: return "all";
+    case Kind::kBeyond: std::snprintf(buf, sizeof buf, "beyond %g m", value); return buf;
+    case Kind::kTop: std::snprintf(buf, sizeof buf, "top %g", value); return buf;
+    case Kind::kTime: std::snprintf(buf, sizeof buf, "%g ms per frame", value); return buf;
+  }
+  return "?";
+}
+
 namespace {
 
 cv::Mat read_bgr(const std::string& path) {
@@ -115,6 +147,60 @@ cv::Mat depth_png(const std::vector<float>& depth, const model::MainConfig& cfg,
 }
 
 void write_png(const std::string& path, const cv::Mat& img) { viz::write_png(path, img); }
+
+cv::Mat read_rgb(const std::string& path) {
+  cv::Mat rgb;
+  cv::cvtColor(read_bgr(path), rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+// The cascade on one frame: the boxes (descending score) the budget selects go through V-A; x, z, ry, alpha of the
+// refined ones are replaced (M's 2D box is kept, as snvc refine keeps a proposal's).
+void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const std::string& left_path,
+                  const std::string& right_path, const kitti::Calib& calib, std::vector<kitti::Object>& boxes,
+                  Summary& sum) {
+  std::vector<size_t> chosen;
+  for (size_t b = 0; b < boxes.size(); ++b) {
+    if (budget.kind == RefineBudget::Kind::kBeyond && !(boxes[b].z > budget.value)) continue;
+    if (budget.kind == RefineBudget::Kind::kTop && chosen.size() >= static_cast<size_t>(budget.value)) continue;
+    chosen.push_back(b);
+  }
+  sum.refine_skipped += boxes.size() - chosen.size();
+  if (chosen.empty()) return;
+  const cv::Mat left = read_rgb(left_path), right = read_rgb(right_path);
+  const size_t step = budget.kind == RefineBudget::Kind::kTime ? static_cast<size_t>(refiner.batch()) : chosen.size();
+  double spent_ms = 0, last_ms = 0;
+  for (size_t c0 = 0; c0 < chosen.size(); c0 += step) {
+    if (budget.kind == RefineBudget::Kind::kTime && c0 > 0 && spent_ms + last_ms > budget.value) {
+      sum.refine_skipped += chosen.size() - c0;
+      break;
+    }
+    std::vector<geometry::Box3d> in;
+    const size_t c1 = std::min(chosen.size(), c0 + step);
+    for (size_t c = c0; c < c1; ++c) {
+      const auto& o = boxes[chosen[c]];
+      in.push_back({o.h, o.w, o.l, o.x, o.y, o.z, o.ry});
+    }
+    const double before = refiner.network_seconds();
+    const auto res = refiner.refine(left, right, calib, in);
+    last_ms = (refiner.network_seconds() - before) * 1e3;
+    spent_ms += last_ms;
+    for (size_t c = c0; c < c1; ++c) {
+      const auto& r = res[c - c0];
+      kitti::Object& o = boxes[chosen[c]];
+      switch (r.kind) {
+        case refine::BoxRefiner::Result::Kind::kRefined:
+          o.x = r.x, o.z = r.z, o.ry = r.ry;
+          o.alpha = refine::wrap_pi(o.ry - std::atan2(o.x, o.z));
+          ++sum.refined;
+          break;
+        case refine::BoxRefiner::Result::Kind::kFiltered: ++sum.refine_filtered; break;
+        case refine::BoxRefiner::Result::Kind::kPassedThrough: ++sum.refine_passed; break;
+      }
+    }
+  }
+  sum.refine_seconds = refiner.network_seconds();
+}
 
 }  // namespace
 
@@ -182,6 +268,17 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     throw Error(std::string(e.what()) + (weights ? " (weights " + opt.weights + " do not fit their config)" : ""));
   }
   sum.activation_bytes = net->arena_bytes();
+  std::unique_ptr<refine::BoxRefiner> refiner;
+  if (opt.refine == "va") {
+    if (opt.refine_weights.empty()) throw Error("--refine va needs V-A weights (--refine-weights FILE)");
+    const auto vw = model::SafeTensors::read(opt.refine_weights);
+    const auto meta = vw.metadata().find("snvc_config");
+    if (meta != vw.metadata().end() && model::model_kind(meta->second, opt.refine_weights) != "snvc-va")
+      throw Error(opt.refine_weights + ": holds the main-scale network M, not the Vernier network V-A");
+    refiner = std::make_unique<refine::BoxRefiner>(ctx, vw, opt.refine_batch);
+  } else if (opt.refine != "none") {
+    throw Error("--refine '" + opt.refine + "' is not none or va");
+  }
 
   // ---- 3. frames
   for (const auto& d : {opt.out, opt.depth_out, opt.bev_out})
@@ -199,7 +296,9 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       net->run(f.left, f.right, {model::main_geometry(cfg, f.P2, f.fub)});
       const auto cls = net->read("bbox_cls"), reg = net->read("bbox_reg");
       sum.network_seconds += since(tn);
-      const auto boxes = postprocess(cfg, cls.data(), reg.data(), calibs[i].P[2], f.width, f.height);
+      auto boxes = postprocess(cfg, cls.data(), reg.data(), calibs[i].P[2], f.width, f.height);
+      if (refiner) refine_boxes(*refiner, opt.budget, lp, (root / "image_3" / (id + ".png")).string(), calibs[i], boxes,
+                                sum);
       const std::string lab = (fs::path(opt.out) / (id + ".txt")).string();
       kitti::write_label_file(lab, boxes);
       written.push_back(lab);

@@ -6,6 +6,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -127,4 +128,71 @@ TEST(DetectCli, BadInputFailsCleanly) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("cut.safetensors"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(d / "out3") && !fs::is_empty(d / "out3"));
+}
+
+namespace {
+
+std::vector<std::vector<std::string>> token_lines(const fs::path& p) {
+  std::ifstream f(p);
+  std::vector<std::vector<std::string>> out;
+  std::string line;
+  while (std::getline(f, line)) {
+    std::istringstream s(line);
+    std::vector<std::string> t;
+    std::string w;
+    while (s >> w) t.push_back(w);
+    out.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(DetectCascade, BudgetsChooseWhichBoxesV_ARefines) {
+  const fs::path d = fresh_dir("cascade");
+  std::ofstream(d / "split.txt") << "000000\n";
+  const std::string common = "--data '" + kSample + "' --random-weights 1 --split '" + (d / "split.txt").string() + "'";
+  ASSERT_EQ(run(common + " --out '" + (d / "none").string() + "'", d / "log.txt").code, 0);
+  const CliRun top = run(common + " --out '" + (d / "top").string() + "' --refine va --refine-budget top:2", d / "l2.txt");
+  ASSERT_EQ(top.code, 0) << top.output;
+  EXPECT_NE(top.output.find("V-A (budget top 2)"), std::string::npos) << top.output;
+  EXPECT_NE(top.output.find("outside the budget"), std::string::npos) << top.output;
+  const auto a = token_lines(d / "none" / "000000.txt"), b = token_lines(d / "top" / "000000.txt");
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 2u);
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].size(), 16u);
+    for (size_t k = 0; k < 16; ++k) {
+      // Only the two best boxes may change, and only in alpha (3), x (11), z (13) and rotation_y (14).
+      const bool may_change = i < 2 && (k == 3 || k == 11 || k == 13 || k == 14);
+      if (!may_change) {
+        EXPECT_EQ(a[i][k], b[i][k]) << "line " << i << " field " << k;
+      }
+    }
+  }
+  // The counts add up, and a refined box moved.
+  size_t R = 0, F = 0, P = 0, S = 0;
+  const size_t at = top.output.find("refined ", top.output.find("V-A (budget"));
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_EQ(std::sscanf(top.output.c_str() + at, "refined %zu (%zu kept by the filter, %zu outside a view, %zu outside",
+                        &R, &F, &P, &S),
+            4)
+      << top.output;
+  EXPECT_EQ(R + F + P, 2u);
+  EXPECT_EQ(S, a.size() - 2);
+  if (R > 0) {
+    EXPECT_TRUE(a[0] != b[0] || a[1] != b[1]);
+  }
+  // Nothing is beyond 1 km: nothing refined, the output equals M's.
+  const CliRun far = run(common + " --out '" + (d / "far").string() + "' --refine va --refine-budget beyond:1000",
+                         d / "l3.txt");
+  ASSERT_EQ(far.code, 0) << far.output;
+  EXPECT_NE(far.output.find("refined 0 (0 kept by the filter, 0 outside a view, " + std::to_string(a.size()) +
+                            " outside the budget)"),
+            std::string::npos)
+      << far.output;
+  EXPECT_EQ(token_lines(d / "far" / "000000.txt"), a);
+  EXPECT_EQ(run(common + " --out x --refine vs", d / "l4.txt").code, 2);
+  EXPECT_EQ(run(common + " --out x --refine va --refine-budget top:0", d / "l4.txt").code, 2);
+  EXPECT_EQ(run(common + " --out x --refine va --refine-budget soon", d / "l4.txt").code, 2);
 }

@@ -148,3 +148,18 @@ TEST(DetectPostprocess, KittiFieldsByHand) {
   EXPECT_NEAR(o.box2d[1], 700 * yt / (yt > 0 ? zf : zn) + 180, 1e-6);
   EXPECT_NEAR(o.box2d[3], 700 * y / zn + 180, 1e-6);
 }
+
+#include "snvc/detect/pipeline.hpp"
+#include "snvc/error.hpp"
+
+TEST(DetectBudget, ParsesThePolicies) {
+  using K = detect::RefineBudget::Kind;
+  EXPECT_EQ(detect::RefineBudget::parse("all").kind, K::kAll);
+  const auto b = detect::RefineBudget::parse("beyond:30");
+  EXPECT_EQ(b.kind, K::kBeyond);
+  EXPECT_EQ(b.value, 30);
+  EXPECT_EQ(detect::RefineBudget::parse("top:5").str(), "top 5");
+  EXPECT_EQ(detect::RefineBudget::parse("time:2000").str(), "2000 ms per frame");
+  for (const char* bad : {"", "top", "top:0", "top:1.5", "time:0", "beyond:-1", "beyond:x", "some:3"})
+    EXPECT_THROW(detect::RefineBudget::parse(bad), Error) << bad;
+}

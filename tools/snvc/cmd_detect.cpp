@@ -16,6 +16,7 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc detect --data DIR --out DIR (--weights FILE | --random-weights SEED [--preset tiny|S|D])
                    [--split FILE] [--score S] [--max-boxes N] [--depth-out DIR] [--bev-out DIR] [--device D]
+                   [--refine none|va] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
 
 Detects 3D boxes in KITTI stereo frames with the main-scale network M (DSGN-style: a plane-sweep volume, a
 depth head, a 3D world volume, a bird's-eye-view hourglass and an anchor head; MAIN_SCALE_SPEC.md). The boxes
@@ -42,6 +43,16 @@ options:
   --bev-out DIR       also write <id>_bev.png: a bird's-eye view with the detections (yellow) and the ground truth
                       (green, when label_2/ exists)
   --device D          Vulkan device: an index from `snvc devices` or a substring of its name
+  --refine none|va    the cascade: va refines the detections with the Vernier network V-A in the same run (one
+                      device, no files in between; x, z, rotation_y and alpha of a refined box change). Default none
+  --refine-weights FILE
+                      V-A weights (default: SNVC_WEIGHTS, else the shipped weights/snvc-va-tiny-synthetic.safetensors,
+                      a synthetic-domain model)
+  --refine-budget POLICY
+                      which detections are refined, highest score first: all (default), beyond:M (depth z > M
+                      metres), top:K (the K best), time:MS (batches while the frame's V-A time stays under MS
+                      milliseconds; the first batch always runs)
+  --refine-batch N    proposals per V-A run (default 4)
   -h, --help          this text
 
 Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
@@ -70,7 +81,8 @@ int run_detect(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--weights" && a != "--random-weights" && a != "--preset" &&
         a != "--split" && a != "--score" && a != "--max-boxes" && a != "--depth-out" && a != "--bev-out" &&
-        a != "--device")
+        a != "--device" && a != "--refine" && a != "--refine-weights" && a != "--refine-budget" &&
+        a != "--refine-batch")
       return usage_error("unknown argument '" + a + "'");
     if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
     const std::string& v = args[++i];
@@ -89,6 +101,22 @@ int run_detect(const std::vector<std::string>& args) {
       o.bev_out = v;
     else if (a == "--device")
       o.device = v;
+    else if (a == "--refine") {
+      if (v != "none" && v != "va") return usage_error("--refine: '" + v + "' is not none or va");
+      o.refine = v;
+    } else if (a == "--refine-weights")
+      o.refine_weights = v;
+    else if (a == "--refine-budget") {
+      try {
+        o.budget = snvc::detect::RefineBudget::parse(v);
+      } catch (const snvc::Error& e) {
+        return usage_error(e.what());
+      }
+    } else if (a == "--refine-batch") {
+      if (!parse_double(v, d) || d < 1 || d != std::floor(d) || d > 4096)
+        return usage_error("--refine-batch: '" + v + "' is not an integer in 1..4096");
+      o.refine_batch = static_cast<int>(d);
+    }
     else if (a == "--preset") {
       if (v != "tiny" && v != "S" && v != "D") return usage_error("--preset: '" + v + "' is not tiny, S or D");
       o.preset = v, preset_given = true;
@@ -108,6 +136,10 @@ int run_detect(const std::vector<std::string>& args) {
   if (o.data.empty() || o.out.empty()) return usage_error("--data and --out are required");
   if (o.weights.empty() == !o.random_weights.has_value())
     return usage_error("give exactly one of --weights FILE and --random-weights SEED");
+  if (o.refine == "va" && o.refine_weights.empty()) {
+    const char* env = std::getenv("SNVC_WEIGHTS");
+    o.refine_weights = env && *env ? env : SNVC_DEFAULT_WEIGHTS;
+  }
   if (preset_given && !o.random_weights) return usage_error("--preset goes with --random-weights (a weight file has its own config)");
 
   const bool tty = ::isatty(2);
@@ -127,11 +159,21 @@ int run_detect(const std::vector<std::string>& args) {
     throw;
   }
   if (shown) std::fprintf(stderr, "\n");
+  std::string cascade;
+  if (o.refine == "va") {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "; V-A (budget %s) refined %zu (%zu kept by the filter, %zu outside a view, %zu outside the budget) "
+                  "in %.2f s, %.1f ms per refined proposal",
+                  o.budget.str().c_str(), s.refined, s.refine_filtered, s.refine_passed, s.refine_skipped,
+                  s.refine_seconds, s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);
+    cascade = buf;
+  }
   std::printf("detected %zu box%s in %zu frame%s with M (%s%s): %.2f s per frame in the network, %.2f s in all, "
-              "%.1f MiB of activations, on %s\n",
+              "%.1f MiB of activations, on %s%s\n",
               s.boxes, s.boxes == 1 ? "" : "es", s.frames, s.frames == 1 ? "" : "s", s.preset.c_str(),
               o.random_weights ? ", random weights" : "", s.frames ? s.network_seconds / s.frames : 0.0, s.seconds,
-              s.activation_bytes / 1048576.0, s.device.c_str());
+              s.activation_bytes / 1048576.0, s.device.c_str(), cascade.c_str());
   return 0;
 }
 

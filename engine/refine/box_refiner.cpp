@@ -1,0 +1,73 @@
+#include "snvc/refine/box_refiner.hpp"
+
+#include <chrono>
+
+#include "snvc/error.hpp"
+#include "snvc/model/vernier_net.hpp"
+
+namespace snvc::refine {
+
+BoxRefiner::BoxRefiner(vk::Context& ctx, const model::SafeTensors& weights, int batch) : ctx_(ctx), batch_(batch) {
+  const auto meta = weights.metadata().find("snvc_config");
+  if (meta == weights.metadata().end())
+    throw Error(weights.path() + ": not an snvc weight file (no \"snvc_config\" in the safetensors metadata)");
+  cfg_ = model::Config::from_json(meta->second, weights.path());
+  if (cfg_.num_parts != 9)
+    throw Error(weights.path() + ": the refinement registers 9 parts; this model predicts " +
+                std::to_string(cfg_.num_parts));
+  if (batch_ < 1) throw Error("BoxRefiner: batch must be >= 1");
+  net_ = std::make_unique<model::VernierNet>(ctx, cfg_, weights, batch_);
+}
+
+BoxRefiner::~BoxRefiner() = default;
+
+std::vector<BoxRefiner::Result> BoxRefiner::refine(const cv::Mat& left_rgb, const cv::Mat& right_rgb,
+                                                   const kitti::Calib& calib,
+                                                   const std::vector<geometry::Box3d>& boxes, PartsMode mode) {
+  std::vector<Result> out(boxes.size());
+  const int S = cfg_.crop;
+  const size_t crop_n = 3 * static_cast<size_t>(S) * S, grid_n = 2 * static_cast<size_t>(net_->points());
+  const size_t map_n = 9 * static_cast<size_t>(cfg_.grid[1]) * cfg_.grid[2];
+  std::vector<float> crops[2] = {std::vector<float>(batch_ * crop_n, 0.0f), std::vector<float>(batch_ * crop_n, 0.0f)};
+  std::vector<float> grids[2] = {std::vector<float>(batch_ * grid_n, 0.0f), std::vector<float>(batch_ * grid_n, 0.0f)};
+  const cv::Mat* rgb[2] = {&left_rgb, &right_rgb};
+  std::vector<size_t> slots;
+  auto flush = [&] {
+    if (slots.empty()) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    net_->run(crops[0], crops[1], grids[0], grids[1]);
+    const auto ncf = net_->read("ncf"), coords = net_->read("coordinates");
+    network_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (size_t s = 0; s < slots.size(); ++s) {
+      const auto r = refine_box(boxes[slots[s]], cfg_, ncf.data() + s * map_n, coords.data() + s * 18, mode);
+      Result& res = out[slots[s]];
+      res.kind = r.kept ? Result::Kind::kRefined : Result::Kind::kFiltered;
+      res.x = r.x, res.z = r.z, res.ry = mode == PartsMode::kAll ? r.ry : boxes[slots[s]].ry;
+    }
+    slots.clear();
+  };
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    const auto& b = boxes[i];
+    out[i].x = b.x, out[i].z = b.z, out[i].ry = b.ry;
+    geometry::ViewGeometry view[2];
+    for (int v = 0; v < 2 && out[i].why.empty(); ++v) {
+      view[v] = geometry::view_geometry(b, cfg_, calib.P[2 + v]);
+      const auto st = geometry::check_view(view[v], rgb[v]->cols, rgb[v]->rows);
+      if (st != geometry::ViewStatus::kOk)
+        out[i].why = std::string(geometry::view_status_name(st)) + (v == 0 ? " (left view)" : " (right view)");
+    }
+    if (!out[i].why.empty()) continue;
+    const size_t s = slots.size();
+    for (int v = 0; v < 2; ++v) {
+      const cv::Mat crop = geometry::crop_image(*rgb[v], view[v].affine, S);
+      geometry::normalise_crop(crop, cfg_, crops[v].data() + s * crop_n);
+      geometry::grid_coordinates(b, cfg_, calib.P[2 + v], view[v].affine, grids[v].data() + s * grid_n);
+    }
+    slots.push_back(i);
+    if (static_cast<int>(slots.size()) == batch_) flush();
+  }
+  flush();
+  return out;
+}
+
+}  // namespace snvc::refine
