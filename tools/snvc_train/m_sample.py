@@ -18,6 +18,7 @@ import os
 import cv2
 import numpy as np
 
+from snvc_ref.main_postprocess import corners3d
 from snvc_ref.main_preprocess import depth_target, network_camera, preprocess_bgr
 
 from .kitti import Frame, read_calib, read_labels, read_velodyne, velo_to_rect
@@ -32,17 +33,6 @@ def bottom_corners(x, z, w, l, ry):
     zo = np.array([w / 2, -w / 2, -w / 2, w / 2])
     c, s = np.asarray(c)[..., None], np.asarray(s)[..., None]
     return np.stack([np.asarray(x)[..., None] + c * xo + s * zo, np.asarray(z)[..., None] - s * xo + c * zo], -1)
-
-
-def box_corners(x, yc, z, h, w, l, ry):
-    """The 8 corners [8, 3] (bottom four, then top four; object-frame order of bottom_corners) of a box with
-    geometric centre (x, yc, z)."""
-    c, s = math.cos(ry), math.sin(ry)
-    out = []
-    for yo in (h / 2, -h / 2):
-        for xo, zo in ((l / 2, w / 2), (l / 2, -w / 2), (-l / 2, -w / 2), (-l / 2, w / 2)):
-            out.append((x + c * xo + s * zo, yc + yo, z - s * xo + c * zo))
-    return np.array(out, dtype=np.float64)
 
 
 class AnchorSet:
@@ -90,7 +80,7 @@ class AnchorSet:
         for n, (i, j, a) in enumerate(pos):
             g = boxes[owner[i, j, a]]
             labels[a * K + cls_index, i, j] = 1.0
-            corners = box_corners(g["x"], g["y"] - g["h"] / 2, g["z"], g["h"], g["w"], g["l"], g["ry"])
+            corners = corners3d(g["x"], g["y"] - g["h"] / 2, g["z"], g["h"], g["w"], g["l"], g["ry"])
             targets[n] = corners - np.array([self.xs[j], ay, self.zs[i]])
             cts[n] = ctr[i, j, a]
         positives = np.array([(cls_index, a, i, j) for (i, j, a) in pos], dtype=np.int64).reshape(-1, 4)

@@ -17,7 +17,7 @@ from snvc_ref.main_model import MainNet, export_main_weights
 
 from .m_losses import total_loss
 from .m_sample import FrameSampleBuilder
-from .trainer import RangeSampler, atomic_torch_save, lr_at
+from .trainer import RangeSampler, atomic_torch_save, log_progress, lr_at
 
 VERSION = "snvc-train-m 1"
 
@@ -135,15 +135,8 @@ class MainTrainer:
                 sums[k] = sums.get(k, 0.0) + v
             n += 1
             if it % a.log_every == 0 or it == a.iters:
-                dt = time.time() - tr
-                rate = n * a.batch / dt
-                means = {k: v / n for k, v in sums.items()}
-                self.log(f"train-m: it {it}/{a.iters} " + " ".join(f"{k} {v:.4f}" for k, v in means.items()) +
-                         f" lr {opt.param_groups[0]['lr']:.2e} {rate:.2f} frames/s "
-                         f"eta {(a.iters - it) * a.batch / rate / 60:.1f} min")
-                logf.write(json.dumps(dict(event="train", iteration=it, elapsed_s=round(elapsed(), 1),
-                                           frames_per_s=rate, lr=opt.param_groups[0]["lr"], **means)) + "\n")
-                logf.flush()
+                log_progress(self.log, logf, "train-m", "frames", it, a.iters, sums, n, time.time() - tr, a.batch,
+                             opt.param_groups[0]["lr"], elapsed())
                 sums, n, tr = {}, 0, time.time()
             if a.val_every and it % a.val_every == 0 and it < a.iters:
                 validate()

@@ -194,6 +194,17 @@ def recalibrate_bn(model, loader, log):
     log(f"train: BatchNorm statistics recalibrated over {n} batches ({len(bns)} layers)")
 
 
+def log_progress(log, logf, prefix, unit, it, iters, sums, n, dt, batch, lr, elapsed_s):
+    """The progress line (means of the running sums, rate, ETA) and its train_log.jsonl event."""
+    means = {k: v / n for k, v in sums.items()}
+    rate = n * batch / dt
+    log(f"{prefix}: it {it}/{iters} " + " ".join(f"{k} {v:.4f}" for k, v in means.items()) +
+        f" lr {lr:.2e} {rate:.2f} {unit}/s eta {(iters - it) * batch / rate / 60:.1f} min")
+    logf.write(json.dumps(dict(event="train", iteration=it, elapsed_s=round(elapsed_s, 1),
+                               **{f"{unit}_per_s": rate}, lr=lr, **means)) + "\n")
+    logf.flush()
+
+
 def atomic_torch_save(obj, path):
     tmp = path + ".tmp"
     torch.save(obj, tmp)
@@ -295,15 +306,8 @@ class Trainer:
                 run_sums[k] = run_sums.get(k, 0.0) + v
             run_n += 1
             if it % a.log_every == 0 or it == a.iters:
-                dt = time.time() - run_t
-                means = {k: v / run_n for k, v in run_sums.items()}
-                rate = run_n * a.batch / dt
-                eta = (a.iters - it) * a.batch / rate
-                self.log(f"train: it {it}/{a.iters} " + " ".join(f"{k} {v:.4f}" for k, v in means.items()) +
-                         f" lr {opt.param_groups[0]['lr']:.2e} {rate:.2f} samples/s eta {eta / 60:.1f} min")
-                logf.write(json.dumps(dict(event="train", iteration=it, elapsed_s=round(elapsed(), 1),
-                                           samples_per_s=rate, lr=opt.param_groups[0]["lr"], **means)) + "\n")
-                logf.flush()
+                log_progress(self.log, logf, "train", "samples", it, a.iters, run_sums, run_n, time.time() - run_t,
+                             a.batch, opt.param_groups[0]["lr"], elapsed())
                 run_sums, run_n, run_t = {}, 0, time.time()
             if a.val_every and it % a.val_every == 0 and it < a.iters:
                 do_validate()
