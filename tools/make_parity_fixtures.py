@@ -12,17 +12,13 @@ norm fingerprints. `--check` verifies files against it; `--write-manifest` recor
 usage: /usr/bin/python3 tools/make_parity_fixtures.py [--out DIR] [--cases tiny_bn,...]
                                                        [--write-manifest | --check | --ensure]
 """
-import argparse
-import json
 import os
 import sys
-from collections import OrderedDict
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from snvc_ref import fixtures as fx  # noqa: E402
-from snvc_ref import safetensors_io as st  # noqa: E402
-from snvc_ref.manifest import check_files, dump_manifest  # noqa: E402
+from snvc_ref.manifest import fixture_cli  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_OUT = os.path.join(REPO, "tests", "model", "fixtures")
@@ -30,63 +26,12 @@ MANIFEST = os.path.join(DEFAULT_OUT, "manifest.json")
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=DEFAULT_OUT)
-    ap.add_argument("--cases", default=",".join(fx.CASES))
-    g = ap.add_mutually_exclusive_group()
-    g.add_argument("--write-manifest", action="store_true", help=f"record {MANIFEST} from the generated files")
-    g.add_argument("--check", action="store_true", help="verify existing files against the manifest; generate nothing")
-    g.add_argument("--ensure", action="store_true",
-                   help="generate only the cases whose files are missing or do not match the manifest")
-    ap.add_argument("--manifest", default=MANIFEST)
-    ap.add_argument("--debug", action="store_true",
-                    help="also write <case>.debug.safetensors with finer intermediates (model.DEBUG_STAGES)")
-    a = ap.parse_args(argv)
-    cases = [c for c in a.cases.split(",") if c]
-    for c in cases:
-        if c not in fx.SEEDS:
-            ap.error(f"unknown case {c!r} (known: {', '.join(fx.SEEDS)})")
-    os.makedirs(a.out, exist_ok=True)
-    if a.check:
-        with open(a.manifest) as f:
-            manifest = json.load(f)
-        errors = check_files(a.out, cases, manifest)
-        for e in errors:
-            print("MISMATCH", e, file=sys.stderr)
-        print("fixtures match the manifest" if not errors else f"{len(errors)} mismatches")
-        return 1 if errors else 0
-    if a.ensure:
-        with open(a.manifest) as f:
-            manifest = json.load(f)
-        todo = []
-        for c in cases:
-            try:
-                if check_files(a.out, [c], manifest):
-                    todo.append(c)
-            except (OSError, st.SafetensorsError):
-                todo.append(c)
-        for c in todo:
-            fx.write_case(c, a.out, debug=a.debug)
-        errors = check_files(a.out, cases, manifest)
-        for e in errors:
-            print("MISMATCH", e, file=sys.stderr)
-        print(f"regenerated {', '.join(todo) or 'nothing'}; " +
-              ("fixtures match the manifest" if not errors else f"{len(errors)} mismatches"))
-        return 1 if errors else 0
-    manifest = OrderedDict(format="snvc-parity-fixtures-v1", batch=fx.BATCH, cases=OrderedDict())
-    for c in cases:
-        wpath, spath = fx.write_case(c, a.out, debug=a.debug)
-        if a.write_manifest:
-            entry = OrderedDict(seed=fx.SEEDS[c], config=fx.case_config(c).to_dict())
-            for kind, path in (("weights", wpath), ("stages", spath)):
-                tensors, _ = st.load(path)
-                entry[kind] = fx.file_fingerprints(tensors)
-            manifest["cases"][c] = entry
-        print(f"{c}: {wpath} ({os.path.getsize(wpath)} B), {spath} ({os.path.getsize(spath)} B)")
-    if a.write_manifest:
-        st.atomic_write_bytes(a.manifest, [dump_manifest(manifest).encode()])
-        print("wrote", a.manifest)
-    return 0
+    def debug_arg(ap):
+        ap.add_argument("--debug", action="store_true",
+                        help="also write <case>.debug.safetensors with finer intermediates (model.DEBUG_STAGES)")
+    return fixture_cli(argv, __doc__, seeds=fx.SEEDS, write_case=fx.write_case, case_config=fx.case_config,
+                       default_out=DEFAULT_OUT, manifest_path=MANIFEST, fmt="snvc-parity-fixtures-v1", batch=fx.BATCH,
+                       default_cases=fx.CASES, extra_args=debug_arg, write_kwargs=lambda a: dict(debug=a.debug))
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from snvc_ref import safetensors_io as st
 
 TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(fx.__file__)))
 sys.path.insert(0, TOOLS)
-import make_parity_fixtures as mpf  # noqa: E402
+from snvc_ref import manifest as mpf  # noqa: E402  (check_files)
 
 REPO = os.path.dirname(TOOLS)
 FIXTURES = os.path.join(REPO, "tests", "model", "fixtures")
