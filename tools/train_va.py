@@ -65,6 +65,9 @@ def parse(argv):
     ap.add_argument("--batch-renorm", action="store_true",
                     help="Batch Renormalization in every BatchNorm (training then normalises as inference does, "
                          "with BatchNorm's gradients); statistics re-estimated at the start over --bn-batches")
+    ap.add_argument("--fixed-samples", type=int, default=0,
+                    help="train on the first N samples only, over and over (the same proposals and noise): a check "
+                         "that the network can fit its targets at all; 0 = the normal stream (default)")
     ap.add_argument("--stop-at", type=int, default=0,
                     help="stop (with a checkpoint) after this iteration, keeping the schedule of --iters; 0 = no")
     ap.add_argument("--resume", action="store_true", help="continue RUN_DIR/checkpoint.pt")
@@ -72,8 +75,8 @@ def parse(argv):
     for name in ("iters", "batch", "warmup", "val_samples", "log_every", "sigma"):
         if getattr(a, name) <= 0:
             ap.error(f"--{name.replace('_', '-')} must be positive")
-    if a.workers < 0 or a.threads <= 0 or a.val_every < 0 or a.bn_batches < 0:
-        ap.error("--workers, --val-every and --bn-batches must be >= 0, --threads > 0")
+    if a.workers < 0 or a.threads <= 0 or a.val_every < 0 or a.bn_batches < 0 or a.fixed_samples < 0:
+        ap.error("--workers, --val-every, --bn-batches and --fixed-samples must be >= 0, --threads > 0")
     if a.freeze_bn and a.batch_renorm:
         ap.error("--freeze-bn and --batch-renorm exclude each other")
     a.noise = {k: getattr(a, f"noise_{k}") for k in ("x", "y", "z", "h", "w", "l")}

@@ -116,6 +116,15 @@ class TestSamples(unittest.TestCase):
         self.assertEqual(a["occ"].shape, tuple(cfg.grid))
         self.assertGreater(int((a["occ"] == 1).sum()), 0)  # the sample has LiDAR points on its cars
 
+    def test_fixed_samples_cycle_through_the_same_proposals(self):
+        from snvc_train.kitti import read_split
+        from snvc_train.trainer import SampleDataset
+        root = os.path.join(SAMPLE, "training")
+        db = S.InstanceDB(root, read_split(os.path.join(SAMPLE, "ImageSets", "train.txt")))
+        ds = SampleDataset(S.SampleBuilder(db, preset("tiny"), S.DEFAULT_NOISE, 5), cycle=3)
+        np.testing.assert_array_equal(ds[7]["proposal"], ds[1]["proposal"])     # 7 % 3 == 1
+        self.assertFalse(np.array_equal(ds[1]["proposal"], ds[2]["proposal"]))
+
 
 class TestTrainingRun(unittest.TestCase):
     def run_tool(self, *args):

@@ -25,11 +25,13 @@ BOX_KEYS = ("h", "w", "l", "x", "y", "z", "ry")
 
 
 class SampleDataset(torch.utils.data.Dataset):
-    """Index = global sample number; see SampleBuilder."""
+    """Index = global sample number; see SampleBuilder. cycle > 0: sample s is sample s % cycle (a fixed set of
+    proposals, noise included, seen over and over: the overfitting check of --fixed-samples)."""
 
-    def __init__(self, builder, fixed=None):
+    def __init__(self, builder, fixed=None, cycle=0):
         self.builder = builder
         self.fixed = fixed      # for validation: a list of (sample number, instance index)
+        self.cycle = cycle
 
     def __len__(self):
         return len(self.fixed) if self.fixed is not None else 1 << 40
@@ -38,7 +40,7 @@ class SampleDataset(torch.utils.data.Dataset):
         if self.fixed is not None:
             num, idx = self.fixed[s]
             return self.builder.build(num, idx)
-        return self.builder.build(s)
+        return self.builder.build(s % self.cycle if self.cycle else s)
 
 
 class RangeSampler(torch.utils.data.Sampler):
@@ -257,7 +259,8 @@ class Trainer:
             use_batch_renorm(model)
         set_train_mode(model, a.freeze_bn)
         loader = torch.utils.data.DataLoader(
-            SampleDataset(builder), batch_size=a.batch, sampler=RangeSampler(start_it * a.batch, a.iters * a.batch),
+            SampleDataset(builder, cycle=a.fixed_samples), batch_size=a.batch,
+            sampler=RangeSampler(start_it * a.batch, a.iters * a.batch),
             num_workers=a.workers, collate_fn=collate, persistent_workers=False, prefetch_factor=4 if a.workers else 2)
         vbuilder = SampleBuilder(self.val_db, cfg, a.noise, a.seed + 1_000_003, a.sigma)
         vrng = np.random.default_rng(a.seed + 7)
@@ -340,7 +343,7 @@ class Trainer:
                     noise=a.noise, sigma=a.sigma, loss_weights=a.loss_weights, weight_decay=a.weight_decay,
                     data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_db),
                     init=a.init and os.path.abspath(a.init), freeze_bn=a.freeze_bn, bn_batches=a.bn_batches,
-                    batch_renorm=a.batch_renorm)
+                    batch_renorm=a.batch_renorm, fixed_samples=a.fixed_samples)
 
     def export_metadata(self, it, elapsed_s):
         a = self.a
