@@ -131,7 +131,7 @@ class MainTrainer:
             loss.backward()
             opt.step()
             it += 1
-            for k, v in dict(parts, total=float(loss)).items():
+            for k, v in dict(parts, total=float(loss.detach())).items():
                 sums[k] = sums.get(k, 0.0) + v
             n += 1
             if it % a.log_every == 0 or it == a.iters:
