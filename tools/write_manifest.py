@@ -1,12 +1,13 @@
 #!/usr/bin/python3
 """Write the manifest of a shipped weight file: what it is, how it was trained, and how it validates.
 
-usage: /usr/bin/python3 tools/write_manifest.py --weights weights/X.safetensors --data DATA --report OUT_OF_VALIDATE
-       --phase "COMMAND" [--phase "COMMAND" ...] --out weights/X.json
+usage: /usr/bin/python3 tools/write_manifest.py [--kind va|m] --weights weights/X.safetensors --data DATA
+       --report OUT_OF_VALIDATE --phase "COMMAND" [--phase "COMMAND" ...] --out weights/X.json
 
 Reads the config and the training metadata (iterations, batch, seed, wall time, tool and torch versions) from the
 weight file, the data set's generator command from DATA/synth_info.txt, and the validation figures from the
-folder tools/validate_va.sh wrote (ap.json, depth_bins.json, depth_bins_x2.json, report.md's agreement line).
+folder tools/validate_va.sh wrote (ap.json, depth_bins.json, depth_bins_x2.json, report.md's agreement line), or
+with --kind m (the main-scale network M) the folder tools/validate_m.sh wrote (eval/<run>.json, <run>.log).
 """
 import argparse
 import hashlib
@@ -17,10 +18,15 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from snvc_ref import safetensors_io as st  # noqa: E402
+from snvc_ref.main_model import read_main_config  # noqa: E402
+from va_report import ap_rows  # noqa: E402
+
+M_RUNS = ("m", "m_va_all", "m_va_top5", "m_va_beyond20")   # tools/validate_m.sh's runs
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--kind", choices=("va", "m"), default="va", help="V-A (default) or the main-scale network M")
     ap.add_argument("--weights", required=True)
     ap.add_argument("--data", required=True, help="the training data set root (with synth_info.txt)")
     ap.add_argument("--report", required=True, help="the output folder of tools/validate_va.sh")
@@ -29,7 +35,7 @@ def main(argv=None):
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     tensors, meta = st.load(a.weights, check_finite=True)
-    cfg = st.read_config(meta, a.weights)
+    cfg = read_main_config(meta, a.weights) if a.kind == "m" else st.read_config(meta, a.weights)
     with open(a.weights, "rb") as f:
         digest = hashlib.sha256(f.read()).hexdigest()
     with open(os.path.join(a.data, "synth_info.txt")) as f:
@@ -43,8 +49,22 @@ def main(argv=None):
         with open(os.path.join(a.report, name)) as f:
             return json.load(f)
 
-    with open(os.path.join(a.report, "report.md")) as f:
-        agreement = [ln for ln in f.read().splitlines() if "max |dx|" in ln]
+    if a.kind == "m":
+        runs = [r for r in M_RUNS if os.path.exists(os.path.join(a.report, "eval", r + ".json"))]
+        summaries = {}
+        for r in runs:
+            with open(os.path.join(a.report, r + ".log")) as f:
+                summaries[r] = f.read().strip().splitlines()[-1]
+        validation = dict(command=f"bash tools/validate_m.sh DATA {a.weights} OUT",
+                          ap=ap_rows([(r, os.path.join(a.report, "eval", r + ".json")) for r in runs]),
+                          summaries=summaries)
+    else:
+        with open(os.path.join(a.report, "report.md")) as f:
+            agreement = [ln for ln in f.read().splitlines() if "max |dx|" in ln]
+        validation = dict(command=f"bash tools/validate_va.sh DATA {a.weights} OUT --ablations reference",
+                          ap=load("ap.json"), depth_bins=load("depth_bins.json"),
+                          depth_bins_noise_x2=load("depth_bins_x2.json"),
+                          engine_vs_reference=agreement[0] if agreement else None)
     manifest = dict(
         file=os.path.basename(a.weights), sha256=digest, bytes=os.path.getsize(a.weights),
         parameters=int(sum(v.size for v in tensors.values())),
@@ -55,10 +75,7 @@ def main(argv=None):
                               for i, c in enumerate(a.phase)]),
         data=dict(generator_command=synth.get("command"), seed=synth.get("seed"), frames=synth.get("frames"),
                   train_frames=count("train"), val_frames=count("val")),
-        validation=dict(command=f"bash tools/validate_va.sh DATA {a.weights} OUT --ablations reference",
-                        ap=load("ap.json"), depth_bins=load("depth_bins.json"),
-                        depth_bins_noise_x2=load("depth_bins_x2.json"),
-                        engine_vs_reference=agreement[0] if agreement else None))
+        validation=validation)
     st.atomic_write_bytes(a.out, [json.dumps(manifest, indent=1).encode() + b"\n"])
     print(f"write_manifest: {a.out}")
     return 0
