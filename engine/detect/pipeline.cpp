@@ -146,8 +146,6 @@ cv::Mat depth_png(const std::vector<float>& depth, const model::MainConfig& cfg,
   return out;
 }
 
-void write_png(const std::string& path, const cv::Mat& img) { viz::write_png(path, img); }
-
 cv::Mat read_rgb(const std::string& path) {
   cv::Mat rgb;
   cv::cvtColor(read_bgr(path), rgb, cv::COLOR_BGR2RGB);
@@ -304,7 +302,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       written.push_back(lab);
       if (!opt.depth_out.empty()) {
         const std::string p = (fs::path(opt.depth_out) / (id + ".png")).string();
-        write_png(p, depth_png(net->read("depth"), cfg, f));
+        viz::write_png(p, depth_png(net->read("depth"), cfg, f));
         written.push_back(p);
       }
       if (!opt.bev_out.empty()) {
@@ -322,7 +320,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
         if (calibs[i].has_velo && fs::exists(vp)) lidar = kitti::read_velodyne_rect(vp.string(), calibs[i]);
         const double rx = std::max(std::abs(cfg.grid_x[0]), std::abs(cfg.grid_x[1])) + 5, rz = cfg.grid_z[1] + 5;
         const std::string p = (fs::path(opt.bev_out) / (id + "_bev.png")).string();
-        write_png(p, viz::draw_bev(sets, lidar, rx, rz, id));
+        viz::write_png(p, viz::draw_bev(sets, lidar, rx, rz, id));
         written.push_back(p);
       }
       sum.boxes += boxes.size();
