@@ -83,10 +83,21 @@ TEST(DetectCli, SampleFramesGiveLabelsDepthAndPictures) {
   EXPECT_FALSE(fs::exists(d / "out" / "000001.txt")) << "only the split's frames";
 }
 
+TEST(DetectCli, DefaultsToTheShippedWeights) {
+  const fs::path d = fresh_dir("default");
+  std::ofstream(d / "split.txt") << "000001\n";
+  const CliRun r = run("--data '" + kSample + "' --out '" + (d / "out").string() + "' --split '" +
+                           (d / "split.txt").string() + "'",
+                       d / "log.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("with M (tiny)"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(d / "out" / "000001.txt"));
+}
+
 TEST(DetectCli, UsageErrorsExitTwo) {
   const fs::path d = fresh_dir("usage");
   EXPECT_EQ(run("--out x --random-weights 1", d / "log.txt").code, 2);
-  EXPECT_EQ(run("--data '" + kSample + "' --out x", d / "log.txt").code, 2);
+  EXPECT_EQ(run("--data '" + kSample + "' --out x --weights w.safetensors --random-weights 1", d / "log.txt").code, 2);
   EXPECT_EQ(run("--data '" + kSample + "' --out x --random-weights 1 --weights w.safetensors", d / "log.txt").code, 2);
   EXPECT_EQ(run("--data '" + kSample + "' --out x --random-weights 1 --score 1.5", d / "log.txt").code, 2);
   EXPECT_EQ(run("--data '" + kSample + "' --out x --random-weights 1 --preset Q", d / "log.txt").code, 2);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,7 @@
 namespace {
 
 constexpr const char* kUsage =
-    R"(usage: snvc detect --data DIR --out DIR (--weights FILE | --random-weights SEED [--preset tiny|S|D])
+    R"(usage: snvc detect --data DIR --out DIR [--weights FILE | --random-weights SEED [--preset tiny|S|D]]
                    [--split FILE] [--score S] [--max-boxes N] [--depth-out DIR] [--bev-out DIR] [--device D]
                    [--refine none|va] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
 
@@ -28,8 +29,10 @@ options:
   --out DIR           output folder (created when missing): <id>.txt per frame, one KITTI label line per box,
                       `Car -1.00 -1 alpha x1 y1 x2 y2 h w l x y z ry score` (2D box = the projected 3D box,
                       clipped to the image; y = bottom centre), highest score first
-  --weights FILE      snvc weight file of model "snvc-m" (.safetensors; the config is read from its metadata):
-                      tools/convert_dsgn.py converts a DSGN checkpoint (preset D)
+  --weights FILE      snvc weight file of model "snvc-m" (.safetensors; the config is read from its metadata).
+                      Default: SNVC_M_WEIGHTS, else the shipped weights/snvc-m-tiny-synthetic.safetensors (trained
+                      on synthetic scenes only; real KITTI images need weights trained on KITTI, e.g. a DSGN
+                      checkpoint converted with tools/convert_dsgn.py, preset D)
   --random-weights SEED
                       no weight file: synthesised weights of --preset (pipeline checks and timing only; the boxes
                       mean nothing)
@@ -134,8 +137,15 @@ int run_detect(const std::vector<std::string>& args) {
     }
   }
   if (o.data.empty() || o.out.empty()) return usage_error("--data and --out are required");
-  if (o.weights.empty() == !o.random_weights.has_value())
-    return usage_error("give exactly one of --weights FILE and --random-weights SEED");
+  if (!o.weights.empty() && o.random_weights)
+    return usage_error("give one of --weights FILE and --random-weights SEED, not both");
+  if (o.weights.empty() && !o.random_weights) {
+    const char* env = std::getenv("SNVC_M_WEIGHTS");
+    o.weights = env && *env ? env : SNVC_DEFAULT_M_WEIGHTS;
+    if (!std::filesystem::exists(o.weights))
+      return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
+                         (env && *env ? " (from SNVC_M_WEIGHTS)" : "") + " does not exist");
+  }
   if (o.refine == "va" && o.refine_weights.empty()) {
     const char* env = std::getenv("SNVC_WEIGHTS");
     o.refine_weights = env && *env ? env : SNVC_DEFAULT_WEIGHTS;
