@@ -7,8 +7,9 @@
 #   M_WEIGHTS   snvc-m weight file (tools/train_m.py's RUN/model.safetensors)
 #   OUT         output folder (created)
 #   VA_WEIGHTS  snvc-va weight file (default: the shipped weights/snvc-va-tiny-synthetic.safetensors)
-# Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json, OUT/report.md. Needs
-# build/snvc and Debian's python3 (tools/va_report.py).
+# VALIDATE_M_RUNS picks the runs (default "m m_va_all m_va_top5 m_va_beyond20"; m_va_all refines up to 30 boxes a
+# frame, the slowest). Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json,
+# OUT/report.md. Needs build/snvc and Debian's python3 (tools/va_report.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 3 || $# -gt 4 ]]; then sed -n 5,11p "$0"; exit 2; fi
@@ -23,21 +24,28 @@ run() {  # name, extra detect options...
   ./build/snvc eval --gt "$DATA/training/label_2" --det "$OUT/$name" --split "$SPLIT" --classes Car \
     --json "$OUT/eval/$name.json" > "$OUT/eval/$name.txt"
 }
-run m
-run m_va_all --refine va --refine-weights "$VA"
-run m_va_top5 --refine va --refine-weights "$VA" --refine-budget top:5
-run m_va_beyond20 --refine va --refine-weights "$VA" --refine-budget beyond:20
+RUNS=${VALIDATE_M_RUNS:-m m_va_all m_va_top5 m_va_beyond20}
+declare -A OPTS=([m]="" [m_va_all]="--refine va" [m_va_top5]="--refine va --refine-budget top:5"
+                 [m_va_beyond20]="--refine va --refine-budget beyond:20")
+declare -A NAMES=([m]="M alone" [m_va_all]="M + V-A (all)" [m_va_top5]="M + V-A (top 5)"
+                  [m_va_beyond20]="M + V-A (beyond 20 m)")
+for r in $RUNS; do
+  [[ -n "${NAMES[$r]:-}" ]] || { echo "validate_m: unknown run '$r'" >&2; exit 2; }
+  read -r -a extra <<< "${OPTS[$r]}"
+  if [[ ${#extra[@]} -gt 0 ]]; then extra+=(--refine-weights "$VA"); fi
+  run "$r" "${extra[@]}"
+done
+APS=()
+for r in $RUNS; do APS+=(--ap "${NAMES[$r]}=$OUT/eval/$r.json"); done
 {
   echo "# M and the cascade on $(wc -l < "$SPLIT") frames of $DATA"
   echo
   echo "M: \`$MW\`; V-A: \`$VA\`. Car, IoU 0.7."
   echo
-  /usr/bin/python3 tools/va_report.py --split "$SPLIT" --ap "M alone=$OUT/eval/m.json" \
-    --ap "M + V-A (all)=$OUT/eval/m_va_all.json" --ap "M + V-A (top 5)=$OUT/eval/m_va_top5.json" \
-    --ap "M + V-A (beyond 20 m)=$OUT/eval/m_va_beyond20.json"
+  /usr/bin/python3 tools/va_report.py --split "$SPLIT" "${APS[@]}"
   echo
   echo "Per run, snvc detect's summary line:"
   echo
-  for n in m m_va_all m_va_top5 m_va_beyond20; do echo "- $n: \`$(tail -1 "$OUT/$n.log")\`"; done
+  for n in $RUNS; do echo "- $n: \`$(tail -1 "$OUT/$n.log")\`"; done
 } > "$OUT/report.md"
 log "wrote $OUT/report.md"
