@@ -146,16 +146,16 @@ cv::Mat depth_png(const std::vector<float>& depth, const model::MainConfig& cfg,
   return out;
 }
 
-cv::Mat read_rgb(const std::string& path) {
+cv::Mat to_rgb(const cv::Mat& bgr) {
   cv::Mat rgb;
-  cv::cvtColor(read_bgr(path), rgb, cv::COLOR_BGR2RGB);
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   return rgb;
 }
 
 // The cascade on one frame: the boxes (descending score) the budget selects go through V-A; x, z, ry, alpha of the
 // refined ones are replaced (M's 2D box is kept, as snvc refine keeps a proposal's).
-void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const std::string& left_path,
-                  const std::string& right_path, const kitti::Calib& calib, std::vector<kitti::Object>& boxes,
+void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const cv::Mat& left_bgr,
+                  const cv::Mat& right_bgr, const kitti::Calib& calib, std::vector<kitti::Object>& boxes,
                   Summary& sum) {
   std::vector<size_t> chosen;
   for (size_t b = 0; b < boxes.size(); ++b) {
@@ -165,7 +165,7 @@ void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const
   }
   sum.refine_skipped += boxes.size() - chosen.size();
   if (chosen.empty()) return;
-  const cv::Mat left = read_rgb(left_path), right = read_rgb(right_path);
+  const cv::Mat left = to_rgb(left_bgr), right = to_rgb(right_bgr);
   const size_t step = budget.kind == RefineBudget::Kind::kTime ? static_cast<size_t>(refiner.batch()) : chosen.size();
   double spent_ms = 0, last_ms = 0;
   for (size_t c0 = 0; c0 < chosen.size(); c0 += step) {
@@ -288,14 +288,15 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     for (size_t i = 0; i < ids.size(); ++i) {
       const std::string& id = ids[i];
       const std::string lp = (root / "image_2" / (id + ".png")).string();
-      const FrameInput f =
-          prepare_frame(cfg, read_bgr(lp), read_bgr((root / "image_3" / (id + ".png")).string()), calibs[i], lp);
+      // Each image is read once: M's input and, with --refine va, V-A's crops.
+      const cv::Mat left_bgr = read_bgr(lp), right_bgr = read_bgr((root / "image_3" / (id + ".png")).string());
+      const FrameInput f = prepare_frame(cfg, left_bgr, right_bgr, calibs[i], lp);
       const auto tn = std::chrono::steady_clock::now();
       net->run(f.left, f.right, {model::main_geometry(cfg, f.P2, f.fub)});
       const auto cls = net->read("bbox_cls"), reg = net->read("bbox_reg");
       sum.network_seconds += since(tn);
       auto boxes = postprocess(cfg, cls.data(), reg.data(), calibs[i].P[2], f.width, f.height);
-      if (refiner) refine_boxes(*refiner, opt.budget, lp, (root / "image_3" / (id + ".png")).string(), calibs[i], boxes,
+      if (refiner) refine_boxes(*refiner, opt.budget, left_bgr, right_bgr, calibs[i], boxes,
                                 sum);
       const std::string lab = (fs::path(opt.out) / (id + ".txt")).string();
       kitti::write_label_file(lab, boxes);
