@@ -1,7 +1,9 @@
 #!/usr/bin/python3
-"""Train the SNVC V-A network (the PyTorch reference, tools/snvc_ref) on a KITTI-layout dataset with ESA proposals.
+"""Train the SNVC V-A network (the PyTorch reference, tools/snvc_ref) on a KITTI-layout dataset with ESA proposals;
+with --m-weights, train V-S instead: V's trunk and heads on the trained, frozen M's geometric volume.
 
 usage: /usr/bin/python3 tools/train_va.py --data DIR --out RUN_DIR [--preset tiny] [--iters N] [--resume] ...
+       /usr/bin/python3 tools/train_va.py --m-weights M.safetensors --gv-cache GV_DIR --data DIR --out RUN_DIR ...
 
 DIR holds training/{image_2,image_3,calib,label_2,velodyne} and ImageSets/{train,val}.txt (what snvc-synth writes,
 and the KITTI object layout). Every iteration draws --batch ground-truth cars of the train split at random and
@@ -9,7 +11,10 @@ perturbs each by independent Gaussian noise (the ESA proposals; --noise-* in met
 grids and targets are built as tools/snvc_train/sample.py documents. RUN_DIR gets checkpoint.pt (every
 --checkpoint-minutes and at the end), model.safetensors (the snvc weight file, exported with every checkpoint)
 and train_log.jsonl. A run is deterministic given --seed (sample s depends only on the seed and s) and continues
-with --resume after a stop or --max-minutes. Exit status 0 on success, 1 on a data or training error, 2 on bad usage.
+with --resume after a stop or --max-minutes. V-S (MAIN_SCALE_SPEC.md §14): each frame's GV is computed once by M
+(PyTorch reference, inference mode) and cached in GV_DIR as float16 (tools/snvc_train/gv_cache.py); V-S has no
+foreground head, so it needs no LiDAR and its loss is ncf + coordinates. Exit status 0 on success, 1 on a data or
+training error, 2 on bad usage.
 """
 import argparse
 import json
@@ -18,7 +23,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from snvc_ref.config import ConfigError, preset  # noqa: E402
+from snvc_ref.config import VS_MODEL_NAME, ConfigError, preset  # noqa: E402
 from snvc_train.kitti import DataError, read_split  # noqa: E402
 from snvc_train.losses import DEFAULT_WEIGHTS  # noqa: E402
 from snvc_train.sample import DEFAULT_NOISE, InstanceDB  # noqa: E402
@@ -71,6 +76,9 @@ def parse(argv):
     ap.add_argument("--stop-at", type=int, default=0,
                     help="stop (with a checkpoint) after this iteration, keeping the schedule of --iters; 0 = no")
     ap.add_argument("--resume", action="store_true", help="continue RUN_DIR/checkpoint.pt")
+    ap.add_argument("--m-weights", help="train V-S on the GV of this trained M (an snvc-m .safetensors), M frozen")
+    ap.add_argument("--gv-cache", help="with --m-weights: directory of the cached per-frame GVs (made on first use; "
+                                       "default RUN_DIR/gv-cache)")
     a = ap.parse_args(argv)
     for name in ("iters", "batch", "warmup", "val_samples", "log_every", "sigma"):
         if getattr(a, name) <= 0:
@@ -84,6 +92,11 @@ def parse(argv):
     if any(v < 0 for v in a.noise.values()):
         ap.error("noise sigmas must be >= 0")
     a.loss_weights = {k: getattr(a, f"w_{k}") for k in DEFAULT_WEIGHTS}
+    if a.gv_cache and not a.m_weights:
+        ap.error("--gv-cache needs --m-weights")
+    if a.m_weights:
+        a.gv_cache = a.gv_cache or os.path.join(a.out, "gv-cache")
+        del a.loss_weights["occupancy"]   # V-S has no foreground head
     return a, ap
 
 
@@ -93,6 +106,8 @@ def main(argv=None):
         cfg = preset(a.preset)
     except ConfigError as e:
         ap.error(str(e))
+    if a.m_weights:
+        cfg.model = VS_MODEL_NAME
     a.config_json = json.dumps(cfg.to_dict(), sort_keys=True)
     root = os.path.join(a.data, "training")
     try:
@@ -107,7 +122,9 @@ def main(argv=None):
         if not len(train_db) or not len(val_db):
             raise DataError(f"{root}: no trainable cars in split {a.train_split if not len(train_db) else a.val_split}")
         print(f"train: {len(train_db)} cars in {len(train_ids)} train frames, {len(val_db)} cars in "
-              f"{len(val_ids)} val frames; preset {a.preset}, batch {a.batch}, {a.iters} iterations", flush=True)
+              f"{len(val_ids)} val frames; {'V-S' if a.m_weights else 'V-A'} preset {a.preset}, batch {a.batch}, {a.iters} iterations", flush=True)
+        if a.m_weights and not os.path.exists(a.m_weights):
+            raise DataError(f"--m-weights: {a.m_weights} does not exist")
         if a.init and not os.path.exists(a.init):
             raise DataError(f"--init: {a.init} does not exist")
         if a.resume and not os.path.exists(os.path.join(a.out, "checkpoint.pt")):

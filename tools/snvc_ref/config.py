@@ -12,6 +12,8 @@ from typing import List
 from .config_json import JsonConfig
 
 MODEL_NAME = "snvc-va"
+VS_MODEL_NAME = "snvc-vs"   # V-S: the same keys; its input voxel is M's GV (2*hrnet_width = GV channels)
+MODEL_NAMES = (MODEL_NAME, VS_MODEL_NAME)
 
 KEYS = ("model", "preset", "crop", "grid", "x_range", "y_range", "z_range", "grid_range", "dim", "hrnet_width",
         "hrnet_modules", "hrnet_blocks", "norm", "gn_groups", "num_parts", "img_mean", "img_std")
@@ -87,8 +89,8 @@ class Config(JsonConfig):
             if not isinstance(v, (list, tuple)) or len(v) != n or not all(is_num(x) for x in v):
                 fail(f"'{name}' must be a list of {n} finite numbers, got {v!r}")
 
-        if self.model != MODEL_NAME:
-            fail(f"'model' must be '{MODEL_NAME}', got {self.model!r}")
+        if self.model not in MODEL_NAMES:
+            fail(f"'model' must be one of {', '.join(MODEL_NAMES)}, got {self.model!r}")
         if not isinstance(self.preset, str):
             fail(f"'preset' must be a string, got {self.preset!r}")
         for name in ("crop", "dim", "hrnet_width", "hrnet_blocks", "gn_groups", "num_parts"):

@@ -8,7 +8,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .config import Config
+from .config import Config, VS_MODEL_NAME
 
 BN_MOMENTUM = 0.1
 
@@ -243,8 +243,10 @@ class VernierScale(nn.Module):
         self.conv3 = nn.Sequential(convbn_3d(cfg, d, d, 5, 1, 4, 2), relu())
         self.conv4 = nn.Sequential(convbn_3d(cfg, 2 * d, d, 3, 1, 1), relu())
         self.hg_conv3d = Hourglass16(cfg, d, 2 * d, 3)
-        self.fg_cls_head = nn.Sequential(convbn_3d(cfg, d, d, 3, 1, 1), relu(),
-                                         nn.Conv3d(d, 1, 3, 1, 1, bias=False), nn.Sigmoid())
+        self.sampled = cfg.model == VS_MODEL_NAME
+        if not self.sampled:
+            self.fg_cls_head = nn.Sequential(convbn_3d(cfg, d, d, 3, 1, 1), relu(),
+                                             nn.Conv3d(d, 1, 3, 1, 1, bias=False), nn.Sigmoid())
         self.pool_3d = nn.AvgPool3d((4, 1, 1), stride=(4, 1, 1))
         self.conv5 = nn.Sequential(convbn(cfg, cfg.bev_channels(), 64, 3, 1, 1, 1), relu())
         self.hm1 = Hourglass16(cfg, 64, 128, 2)
@@ -256,7 +258,8 @@ class VernierScale(nn.Module):
             blocks.append(BasicBlock(np2, np2, 2, nn.Sequential(
                 nn.Conv2d(np2, np2, 1, 2, bias=False), nn.BatchNorm2d(np2, momentum=BN_MOMENTUM))))
         self.coord_head = nn.Sequential(*blocks, nn.Conv2d(np2, np2, (6, 4), 1, 0, bias=True), nn.Sigmoid())
-        self.feat_net = HRNet(cfg)
+        if not self.sampled:
+            self.feat_net = HRNet(cfg)
         nh, nw, nl = cfg.grid
         xmap = torch.linspace(0, 1, nw).view(1, nw).expand(nl, nw)   # xmap[k, j] = j / (N_w - 1)
         zmap = torch.linspace(0, 1, nl).view(nl, 1).expand(nl, nw)   # zmap[k, j] = k / (N_l - 1)
@@ -272,12 +275,22 @@ class VernierScale(nn.Module):
 
     def forward(self, left_crop, right_crop, left_grid, right_grid, debug=False):
         """-> dict of stages (spec §3.3-3.4); with debug, also every intermediate named in DEBUG_STAGES."""
-        cfg = self.cfg
-        n = left_crop.shape[0]
-        dbg = {}
+        if self.sampled:
+            raise TypeError("a V-S network (model snvc-vs) takes M's sampled GV: call forward_voxel")
         feat_left = self.feat_net(left_crop)
         feat_right = self.feat_net(right_crop)
         voxel = torch.cat([self.sample_voxel(feat_left, left_grid), self.sample_voxel(feat_right, right_grid)], 1)
+        out = self.forward_voxel(voxel, debug)
+        out.update(feat_left=feat_left, feat_right=feat_right)
+        return out
+
+    def forward_voxel(self, voxel, debug=False):
+        """The trunk and heads on the input voxel [N, 2*hrnet_width, N_h, N_w, N_l]: V-A's left ++ right features,
+        or V-S's GV samples. V-S has no foreground head (MAIN_SCALE_SPEC.md §14): conv4 takes cat(v, vimg_feat(F))
+        ungated, so every layer it keeps has V-A's name and shape."""
+        cfg = self.cfg
+        n = voxel.shape[0]
+        dbg = {}
         f_img = self.vimg_feat(voxel)
         v = self.conv1(voxel)
         if debug:
@@ -292,8 +305,8 @@ class VernierScale(nn.Module):
         if debug:
             dbg["hourglass3d"] = h
         v = h + v
-        occ = self.fg_cls_head(v)
-        u = self.conv4(torch.cat([v, f_img * occ], 1))
+        occ = None if self.sampled else self.fg_cls_head(v)
+        u = self.conv4(torch.cat([v, f_img if occ is None else f_img * occ], 1))
         pooled = self.pool_3d(u)
         nh, nw, nl = cfg.grid
         bev = pooled.reshape(n, cfg.dim * (nh // 4), nw, nl)   # channel = c * (N_h/4) + h'
@@ -303,8 +316,9 @@ class VernierScale(nn.Module):
         coord_in = torch.cat([ncf, self.coord_maps.expand(n, -1, -1, -1)], 1)
         q = self.coord_head(coord_in)
         coords = q.reshape(n, cfg.num_parts, 2)
-        out = {"feat_left": feat_left, "feat_right": feat_right, "voxel": voxel, "trunk": v,
-               "occupancy": occ, "ncf": ncf, "coordinates": coords}
+        out = {"voxel": voxel, "trunk": v, "ncf": ncf, "coordinates": coords}
+        if occ is not None:
+            out["occupancy"] = occ
         if debug:
             dbg.update(conv4=u, bev=bev, conv5=c5, hm1=b, coord_in=coord_in)
             out.update(dbg)

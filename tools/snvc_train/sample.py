@@ -16,8 +16,10 @@ Targets (spec §5.3, with the official label bugs fixed):
 import math
 
 import numpy as np
+import torch
 
 import snvc_ref_geometry as geo
+from snvc_ref.vs_sampling import proposal_gv_grid, sample_gv
 
 from .kitti import Frame, read_calib, read_labels, read_rgb, read_velodyne, velo_to_rect
 
@@ -139,10 +141,14 @@ class SampleBuilder:
     """Build sample number s: instance and noise drawn from a generator seeded by (seed, s), so a sample depends only
     on (seed, s): deterministic with any number of workers and across --resume."""
 
-    def __init__(self, db, cfg, noise, seed, sigma=1, with_occupancy=True):
+    def __init__(self, db, cfg, noise, seed, sigma=1, with_occupancy=True, gv_cache=None):
+        """gv_cache (a GVCache): build V-S samples, the input voxel sampled from M's GV, instead of V-A's crops
+        and grids."""
         self.db, self.cfg, self.noise, self.seed, self.sigma = db, cfg.to_dict(), noise, seed, sigma
+        self.config = cfg
         self.num_parts = cfg.num_parts
         self.with_occupancy = with_occupancy
+        self.gv_cache = gv_cache
         self._cache = {}
 
     def _frame(self, fid):
@@ -166,11 +172,17 @@ class SampleBuilder:
                 break
         else:
             box = dict(gt)
-        lc, rc, lg, rg = network_inputs(box, self.cfg, left, right, calib)
         ncf, coords, _ = part_targets(gt, box, self.cfg, self.num_parts, self.sigma)
-        out = dict(left_crop=lc, right_crop=rc, left_grid=lg, right_grid=rg, ncf=ncf, coords=coords,
+        out = dict(ncf=ncf, coords=coords,
                    proposal=np.array([box[k] for k in ("h", "w", "l", "x", "y", "z", "ry")], np.float64),
                    gt=np.array([gt[k] for k in ("h", "w", "l", "x", "y", "z", "ry")], np.float64))
+        if self.gv_cache is not None:
+            gv = torch.from_numpy(self.gv_cache.get(fid).astype(np.float32))[None]
+            grid = proposal_gv_grid(self.gv_cache.m_cfg, box, self.cfg)[None]
+            out["voxel"] = sample_gv(gv, grid, self.config)[0].numpy()
+        else:
+            lc, rc, lg, rg = network_inputs(box, self.cfg, left, right, calib)
+            out.update(left_crop=lc, right_crop=rc, left_grid=lg, right_grid=rg)
         if self.with_occupancy:
             out["occ"] = occupancy_target(gt, box, self.cfg, lidar)
         return out

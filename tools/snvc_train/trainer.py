@@ -18,6 +18,7 @@ from snvc_ref.config import Config
 from snvc_ref.model import VernierScale
 
 from .losses import total_loss
+from .gv_cache import GVCache, file_sha256
 from .sample import SampleBuilder
 
 VERSION = "snvc-train 1"
@@ -60,6 +61,13 @@ def collate(items):
         a = np.stack([it[k] for it in items])
         out[k] = torch.from_numpy(a.astype(np.int64) if k == "occ" else a)
     return out
+
+
+def run_model(model, batch):
+    """V-A on its crops and grids, or V-S on its sampled voxel."""
+    if "voxel" in batch:
+        return model.forward_voxel(batch["voxel"])
+    return model(batch["left_crop"], batch["right_crop"], batch["left_grid"], batch["right_grid"])
 
 
 def kaiming_init(model):
@@ -153,7 +161,7 @@ def validate(model, loader, cfg, weights, freeze_bn=False):
     cdict = cfg.to_dict()
     with torch.inference_mode():
         for batch in loader:
-            out = model(batch["left_crop"], batch["right_crop"], batch["left_grid"], batch["right_grid"])
+            out = run_model(model, batch)
             _, parts = total_loss(out, batch, weights)
             b = len(batch["ncf"])
             for k, v in parts.items():
@@ -189,7 +197,7 @@ def recalibrate_bn(model, loader, log):
     n = 0
     with torch.no_grad():
         for batch in loader:
-            model(batch["left_crop"], batch["right_crop"], batch["left_grid"], batch["right_grid"])
+            run_model(model, batch)
             n += 1
     for m, mom in zip(bns, saved):
         m.momentum = mom
@@ -247,7 +255,17 @@ class Trainer:
             start_it, elapsed_before = ck["iteration"], ck["elapsed_s"]
             self.bn_done = bool(ck.get("bn_recalibrated", False))
             self.log(f"train: resumed {ckpt_path} at iteration {start_it} ({elapsed_before / 60:.1f} min trained)")
-        builder = SampleBuilder(self.train_db, cfg, a.noise, a.seed, a.sigma)
+        gv = None
+        if a.m_weights:
+            gv = GVCache(self.train_db.root, a.gv_cache, a.m_weights)
+            ch = gv.get(self.train_db.items[0][0]).shape[0]
+            if ch != cfg.voxel_channels():
+                raise ValueError(f"{a.m_weights}: M's GV has {ch} channels, V-S preset {a.preset} takes "
+                                 f"{cfg.voxel_channels()} (2 * hrnet_width)")
+            todo = sorted({f for f, _ in self.train_db.items} | {f for f, _ in self.val_db.items})
+            if gv.fill(todo, self.log):
+                self.log(f"train: GV cache {a.gv_cache} complete")
+        builder = SampleBuilder(self.train_db, cfg, a.noise, a.seed, a.sigma, gv is None, gv)
         if (a.freeze_bn or a.batch_renorm) and not a.resume and a.bn_batches > 0:
             # The statistics the frozen layers will use from now on: precise BN over samples past the schedule's.
             start = (a.iters + a.bn_batches) * a.batch
@@ -262,7 +280,7 @@ class Trainer:
             SampleDataset(builder, cycle=a.fixed_samples), batch_size=a.batch,
             sampler=RangeSampler(start_it * a.batch, a.iters * a.batch),
             num_workers=a.workers, collate_fn=collate, persistent_workers=False, prefetch_factor=4 if a.workers else 2)
-        vbuilder = SampleBuilder(self.val_db, cfg, a.noise, a.seed + 1_000_003, a.sigma)
+        vbuilder = SampleBuilder(self.val_db, cfg, a.noise, a.seed + 1_000_003, a.sigma, gv is None, gv)
         vrng = np.random.default_rng(a.seed + 7)
         fixed = [(i, int(vrng.integers(len(self.val_db)))) for i in range(a.val_samples)]
         vloader = torch.utils.data.DataLoader(SampleDataset(vbuilder, fixed), batch_size=a.batch, num_workers=0,
@@ -297,7 +315,7 @@ class Trainer:
         for batch in loader:
             for g in opt.param_groups:
                 g["lr"] = lr_at(it, a.lr, a.iters, a.warmup)
-            out = model(batch["left_crop"], batch["right_crop"], batch["left_grid"], batch["right_grid"])
+            out = run_model(model, batch)
             loss, parts = total_loss(out, batch, a.loss_weights)
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"loss is {float(loss)} at iteration {it} ({parts})")
@@ -343,7 +361,8 @@ class Trainer:
                     noise=a.noise, sigma=a.sigma, loss_weights=a.loss_weights, weight_decay=a.weight_decay,
                     data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_db),
                     init=a.init and os.path.abspath(a.init), freeze_bn=a.freeze_bn, bn_batches=a.bn_batches,
-                    batch_renorm=a.batch_renorm, fixed_samples=a.fixed_samples)
+                    batch_renorm=a.batch_renorm, fixed_samples=a.fixed_samples,
+                    m_weights=a.m_weights and file_sha256(a.m_weights))
 
     def export_metadata(self, it, elapsed_s):
         a = self.a
@@ -353,4 +372,6 @@ class Trainer:
                                                  init=a.init and os.path.basename(a.init), freeze_bn=a.freeze_bn,
                                                  batch_renorm=a.batch_renorm,
                                                  torch=torch.__version__,
+                                                 m_weights=a.m_weights and os.path.basename(a.m_weights),
+                                                 m_weights_sha256=a.m_weights and file_sha256(a.m_weights),
                                                  data=os.path.abspath(a.data)))}
