@@ -48,7 +48,8 @@ target_compile_options(snvc PRIVATE ${SNVC_WARNINGS})
 # The shipped V-A weights (weights/README.md): snvc refine's default when neither --weights nor SNVC_WEIGHTS is given.
 target_compile_definitions(snvc PRIVATE
   SNVC_DEFAULT_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-va-tiny-synthetic.safetensors"
-  SNVC_DEFAULT_M_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-m-tiny-synthetic.safetensors")
+  SNVC_DEFAULT_M_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-m-tiny-synthetic.safetensors"
+  SNVC_DEFAULT_VS_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-vs-tiny-synthetic.safetensors")
 
 # Further C++ tools with their own CMakeLists (tools/<name>/CMakeLists.txt).
 file(GLOB SNVC_TOOL_DIRS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*/CMakeLists.txt)

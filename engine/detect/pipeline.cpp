@@ -165,7 +165,8 @@ void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const
   }
   sum.refine_skipped += boxes.size() - chosen.size();
   if (chosen.empty()) return;
-  const cv::Mat left = to_rgb(left_bgr), right = to_rgb(right_bgr);
+  const bool vs = refiner.config().sampled();  // V-S samples M's volume, not the images
+  const cv::Mat left = vs ? cv::Mat() : to_rgb(left_bgr), right = vs ? cv::Mat() : to_rgb(right_bgr);
   const size_t step = budget.kind == RefineBudget::Kind::kTime ? static_cast<size_t>(refiner.batch()) : chosen.size();
   double spent_ms = 0, last_ms = 0;
   for (size_t c0 = 0; c0 < chosen.size(); c0 += step) {
@@ -246,7 +247,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     if (meta == weights->metadata().end())
       throw Error(opt.weights + ": not an snvc weight file (no \"snvc_config\" in the safetensors metadata)");
     if (model::model_kind(meta->second, opt.weights) != "snvc-m")
-      throw Error(opt.weights + ": holds the Vernier network V-A (snvc refine's model), not the main-scale network M");
+      throw Error(opt.weights + ": holds a Vernier network (V-A or V-S), not the main-scale network M");
     cfg = model::MainConfig::from_json(meta->second, opt.weights);
   }
   if (opt.score) cfg.score_threshold = *opt.score;
@@ -258,6 +259,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   sum.device = ctx.info().name;
   model::MainNetOptions mo;
   mo.depth_map = !opt.depth_out.empty();
+  mo.keep_gv = opt.refine == "vs";
   std::unique_ptr<model::MainNet> net;
   try {
     net = weights ? std::make_unique<model::MainNet>(ctx, cfg, *weights, 1, mo)
@@ -267,15 +269,22 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   }
   sum.activation_bytes = net->arena_bytes();
   std::unique_ptr<refine::BoxRefiner> refiner;
-  if (opt.refine == "va") {
-    if (opt.refine_weights.empty()) throw Error("--refine va needs V-A weights (--refine-weights FILE)");
+  if (opt.refine == "va" || opt.refine == "vs") {
+    const std::string want = "snvc-" + opt.refine, name = opt.refine == "va" ? "V-A" : "V-S";
+    if (opt.refine_weights.empty())
+      throw Error("--refine " + opt.refine + " needs " + name + " weights (--refine-weights FILE)");
     const auto vw = model::SafeTensors::read(opt.refine_weights);
     const auto meta = vw.metadata().find("snvc_config");
-    if (meta != vw.metadata().end() && model::model_kind(meta->second, opt.refine_weights) != "snvc-va")
-      throw Error(opt.refine_weights + ": holds the main-scale network M, not the Vernier network V-A");
-    refiner = std::make_unique<refine::BoxRefiner>(ctx, vw, opt.refine_batch);
+    if (meta != vw.metadata().end()) {
+      const std::string kind = model::model_kind(meta->second, opt.refine_weights);
+      if (kind != want)
+        throw Error(opt.refine_weights + ": holds " + (kind == "snvc-m" ? std::string("the main-scale network M") :
+                    kind == "snvc-va" ? std::string("V-A") : std::string("V-S")) + ", not " + name +
+                    " (--refine " + opt.refine + ")");
+    }
+    refiner = std::make_unique<refine::BoxRefiner>(ctx, vw, opt.refine_batch, net.get());
   } else if (opt.refine != "none") {
-    throw Error("--refine '" + opt.refine + "' is not none or va");
+    throw Error("--refine '" + opt.refine + "' is not none, va or vs");
   }
 
   // ---- 3. frames

@@ -55,6 +55,17 @@ Eigen::Vector3d grid_point(const Box3d& b, const model::Config& cfg, int i, int 
   return roi_centre(b) + B * Eigen::Vector3d(xj, yi, zk);
 }
 
+void gv_grid(const Box3d& b, const model::Config& cfg, const VolumeRange& gv, float* out) {
+  for (int i = 0; i < cfg.grid[0]; ++i)
+    for (int j = 0; j < cfg.grid[1]; ++j)
+      for (int k = 0; k < cfg.grid[2]; ++k) {
+        const Eigen::Vector3d p = grid_point(b, cfg, i, j, k);
+        *out++ = static_cast<float>(2 * (p.x() - gv.x[0]) / (gv.x[1] - gv.x[0]) - 1);
+        *out++ = static_cast<float>(2 * (gv.y[1] - p.y()) / (gv.y[1] - gv.y[0]) - 1);
+        *out++ = static_cast<float>(2 * (gv.z[1] - p.z()) / (gv.z[1] - gv.z[0]) - 1);
+      }
+}
+
 Projected project(const Mat34& P, const Eigen::Vector3d& X) {
   const Eigen::Vector3d h = P.leftCols<3>() * X + P.col(3);
   return {Eigen::Vector2d(h.x() / h.z(), h.y() / h.z()), h.z()};

@@ -76,9 +76,9 @@ Config Config::from_json(const std::string& text, const std::string& where) {
   const nlohmann::json j = detail::parse_config(text, where);
   auto get = [&](const char* key, auto& dst) { detail::get_key(j, key, dst, where); };
   Config c;
-  std::string model;
-  get("model", model);
-  if (model != "snvc-va") throw Error(where + ": model config is for \"" + model + "\", expected \"snvc-va\"");
+  get("model", c.model);
+  if (c.model != "snvc-va" && c.model != "snvc-vs")
+    throw Error(where + ": model config is for \"" + c.model + "\", expected \"snvc-va\" or \"snvc-vs\"");
   get("preset", c.preset);
   get("crop", c.crop);
   get("grid", c.grid);
@@ -104,7 +104,7 @@ Config Config::from_json(const std::string& text, const std::string& where) {
 }
 
 std::string Config::to_json() const {
-  nlohmann::json j{{"model", "snvc-va"}, {"preset", preset}, {"crop", crop}, {"grid", grid},
+  nlohmann::json j{{"model", model}, {"preset", preset}, {"crop", crop}, {"grid", grid},
                    {"x_range", x_range}, {"y_range", y_range}, {"z_range", z_range}, {"grid_range", grid_range},
                    {"dim", dim}, {"hrnet_width", hrnet_width}, {"hrnet_modules", hrnet_modules},
                    {"hrnet_blocks", hrnet_blocks}, {"norm", norm}, {"gn_groups", gn_groups},

@@ -220,8 +220,8 @@ std::string model_kind(const std::string& config_json, const std::string& where)
   if (!j.is_object() || !j.contains("model") || !j.at("model").is_string())
     throw Error(where + ": model config lacks a \"model\" string");
   const std::string m = j.at("model").get<std::string>();
-  if (m != "snvc-va" && m != "snvc-m")
-    throw Error(where + ": unknown model \"" + m + "\" (expected \"snvc-va\" or \"snvc-m\")");
+  if (m != "snvc-va" && m != "snvc-vs" && m != "snvc-m")
+    throw Error(where + ": unknown model \"" + m + "\" (expected \"snvc-va\", \"snvc-vs\" or \"snvc-m\")");
   return m;
 }
 

@@ -263,6 +263,7 @@ void MainNet::build(WeightReader& wr, const MainNetOptions& opt) {
 
   stages_ = {{"bbox_cls", out_cls}, {"bbox_reg", out_reg}};
   if (depth >= 0) stages_["depth"] = depth;
+  if (opt.keep_gv) stages_["gv"] = gv;
   if (opt.keep_stages) {
     stages_["feat_stereo_left"] = fst_left;
     stages_["feat_stereo_right"] = fst_right;
@@ -308,6 +309,12 @@ vk::Shape MainNet::stage_shape(const std::string& stage) const {
   auto it = stages_.find(stage);
   if (it == stages_.end()) throw Error("MainNet: no stage '" + stage + "' (keep_stages / depth_map off?)");
   return graph_.shape(it->second);
+}
+
+const vk::Tensor& MainNet::tensor(const std::string& stage) const {
+  auto it = stages_.find(stage);
+  if (it == stages_.end()) throw Error("MainNet: no stage '" + stage + "' (keep_stages / keep_gv off?)");
+  return graph_.t(it->second);
 }
 
 std::vector<float> MainNet::read(const std::string& stage) const {

@@ -8,6 +8,7 @@
 #include "snvc/ops/conv.hpp"
 #include "snvc/ops/eltwise.hpp"
 #include "snvc/ops/grid_sample.hpp"
+#include "snvc/ops/grid_sample_3d.hpp"
 #include "snvc/ops/group_norm.hpp"
 #include "snvc/ops/pool.hpp"
 #include "snvc/ops/transpose.hpp"
@@ -191,9 +192,20 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
   if (batch < 1) throw Error("VernierNet: batch must be >= 1");
   const int64_t N = batch, S = cfg.crop, P = points();
   const int nh = cfg.grid[0], nw = cfg.grid[1], nl = cfg.grid[2], dim = cfg.dim, w = cfg.hrnet_width;
-  crops_ = vk::Tensor::create(ctx, {2 * N, 3, S, S}, "crops");
-  left_grid_ = vk::Tensor::create(ctx, {N, P, 2}, "left_grid");
-  right_grid_ = vk::Tensor::create(ctx, {N, P, 2}, "right_grid");
+  if (cfg.sampled()) {
+    if (!opt.gv)
+      throw Error("VernierNet: V-S weights (model snvc-vs) refine from M's geometric volume: run them in the "
+                  "cascade (snvc detect --refine vs), not on image crops");
+    const vk::Shape gs = opt.gv->shape();
+    if (gs.size() != 5 || gs[0] != 1 || gs[1] != 2 * w)
+      throw Error("VernierNet: V-S takes a GV [1, " + std::to_string(2 * w) + ", Z, Y, X], M gives " +
+                  vk::shape_str(gs) + " (V-S and M configs do not match)");
+    gv_grid_ = vk::Tensor::create(ctx, {N, P, 3}, "gv_grid");
+  } else {
+    crops_ = vk::Tensor::create(ctx, {2 * N, 3, S, S}, "crops");
+    left_grid_ = vk::Tensor::create(ctx, {N, P, 2}, "left_grid");
+    right_grid_ = vk::Tensor::create(ctx, {N, P, 2}, "right_grid");
+  }
   // Coordinate maps (spec §3.4 step 15): channel 0 = j / (N_w - 1), channel 1 = k / (N_l - 1) on the [L, W] map.
   coord_maps_ = vk::Tensor::create(ctx, {N, 2, nl, nw}, "coord_maps");
   {
@@ -210,11 +222,7 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
   Builder b{{ctx, g, wr, *layers_, macs_}, cfg_};
   const Norm tn = b.trunk_norm();
 
-  const Id crops = g.external(crops_), lgrid = g.external(left_grid_), rgrid = g.external(right_grid_);
   const Id maps = g.external(coord_maps_);
-  const Id feat = b.hrnet(crops);
-  if (g.shape(feat) != vk::Shape{2 * N, w, S / 4, S / 4})
-    throw Error("VernierNet: HRNet output has shape " + vk::shape_str(g.shape(feat)));
   const vk::Shape vshape{N, 2 * w, nh, nw, nl};
   const int vc = 2 * w;
   auto c3 = [&](const std::string& key, ConvParams p, Id in, Id res = -1, Id in2 = -1,
@@ -222,8 +230,24 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
     return b.conv(key, p, in, tn, key + ".0.0.weight", key + ".0.1.", res, in2, "", pk);
   };
   const ConvParams p_vimg = cp(3, vc, dim, 1, 1, 0, Activation::kRelu), p_conv1 = cp(3, vc, dim, 7, 1, 3, Activation::kRelu);
-  Id voxel = -1, fimg = -1, v = -1;
-  if (opt.keep_stages || w % 4 != 0) {
+  Id voxel = -1, fimg = -1, v = -1, feat = -1, lgrid = -1, rgrid = -1;
+  if (!cfg.sampled()) {
+    feat = b.hrnet(g.external(crops_));
+    if (g.shape(feat) != vk::Shape{2 * N, w, S / 4, S / 4})
+      throw Error("VernierNet: HRNet output has shape " + vk::shape_str(g.shape(feat)));
+    lgrid = g.external(left_grid_), rgrid = g.external(right_grid_);
+  }
+  if (cfg.sampled()) {
+    // One trilinear sampling of the frame's GV per proposal (the volume is shared, the grids are not).
+    const Id gv = g.external(*opt.gv), grid = g.external(gv_grid_);
+    voxel = g.value(vshape, "voxel");
+    g.step({gv, grid}, {voxel}, [this, &g, gv, grid, voxel, N](vk::Recorder& r) {
+      for (int64_t n = 0; n < N; ++n)
+        ops::grid_sample_3d(ctx_, r, g.t(gv), g.t(grid).slice0(n, 1), g.t(voxel).slice0(n, 1), false);
+    });
+    fimg = c3("vimg_feat", p_vimg, voxel);
+    v = c3("conv1", p_conv1, voxel);
+  } else if (opt.keep_stages || w % 4 != 0) {
     // The voxel tensor itself (parity tests read it; views of a width not a multiple of 4 need it).
     voxel = g.value(vshape, "voxel");
     g.step({feat, lgrid, rgrid}, {voxel}, [this, &g, feat, lgrid, rgrid, voxel, N, w](vk::Recorder& r) {
@@ -258,14 +282,17 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
   v = c3("conv3", p3, v, v);
   v = b.hourglass("hg_conv3d.", 3, dim, 2 * dim, v, v);  // v = hg(v) + v
   const Id trunk = v;
-  const Id f1 = b.conv("fg_cls_head.0", cp(3, dim, dim, 3, 1, 1, Activation::kRelu), v, tn, "fg_cls_head.0.0.weight",
-                       "fg_cls_head.0.1.");
-  const Id occ = b.conv("fg_cls_head.2", cp(3, dim, 1, 3, 1, 1, Activation::kSigmoid), f1, Norm::kNone,
-                        "fg_cls_head.2.weight", "");
-  const Id gated = g.value(g.shape(fimg), "gated_image_features");
-  g.step({fimg, occ}, {gated}, [this, &g, fimg, occ, gated](vk::Recorder& r) {
-    ops::mul_channel_broadcast(ctx_, r, g.t(fimg), g.t(occ), g.t(gated));
-  });
+  Id occ = -1, gated = fimg;  // V-S: no foreground head, conv4 reads vimg_feat ungated
+  if (!cfg.sampled()) {
+    const Id f1 = b.conv("fg_cls_head.0", cp(3, dim, dim, 3, 1, 1, Activation::kRelu), v, tn,
+                         "fg_cls_head.0.0.weight", "fg_cls_head.0.1.");
+    occ = b.conv("fg_cls_head.2", cp(3, dim, 1, 3, 1, 1, Activation::kSigmoid), f1, Norm::kNone,
+                 "fg_cls_head.2.weight", "");
+    gated = g.value(g.shape(fimg), "gated_image_features");
+    g.step({fimg, occ}, {gated}, [this, &g, fimg, occ, gated](vk::Recorder& r) {
+      ops::mul_channel_broadcast(ctx_, r, g.t(fimg), g.t(occ), g.t(gated));
+    });
+  }
   const Id u = c3("conv4", cp(3, 2 * dim, dim, 3, 1, 1, Activation::kRelu), v, -1, gated);  // cat(v, gated)
   const Id pooled = g.value(ops::avg_pool_axis_shape(g.shape(u), 2, 4), "pooled");
   g.step({u}, {pooled}, [this, &g, u, pooled](vk::Recorder& r) { ops::avg_pool_axis(ctx_, r, g.t(u), g.t(pooled), 2, 4); });
@@ -305,11 +332,12 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
   g.pin(ncf);
   g.pin(head);
   if (opt.keep_stages) {
-    stages_["feat"] = feat;
-    stages_["voxel"] = voxel;  // materialised only with keep_stages
-    stages_["trunk"] = trunk;
-    stages_["occupancy"] = occ;
-    for (Id id : {feat, voxel, trunk, occ}) g.pin(id);
+    std::map<std::string, Id> keep{{"feat", feat}, {"voxel", voxel}, {"trunk", trunk}, {"occupancy", occ}};
+    for (const auto& [name, id] : keep) {
+      if (id < 0) continue;  // V-S has no feat and no occupancy
+      stages_[name] = id;    // the V-A voxel is materialised only with keep_stages
+      g.pin(id);
+    }
   }
   rec_ = std::make_unique<vk::Recorder>(ctx);
   g.build(*rec_);
@@ -319,11 +347,18 @@ VernierNet::~VernierNet() = default;
 
 void VernierNet::run(std::span<const float> left_crops, std::span<const float> right_crops,
                      std::span<const float> left_grid, std::span<const float> right_grid) {
+  if (cfg_.sampled()) throw Error("VernierNet: a V-S network takes M's GV (run_sampled), not crops");
   const int64_t N = batch_;
   crops_.slice0(0, N).upload(ctx_, left_crops);
   crops_.slice0(N, N).upload(ctx_, right_crops);
   left_grid_.upload(ctx_, left_grid);
   right_grid_.upload(ctx_, right_grid);
+  rec_->submit_and_wait();
+}
+
+void VernierNet::run_sampled(std::span<const float> gv_grid) {
+  if (!cfg_.sampled()) throw Error("VernierNet: run_sampled is V-S's input; V-A takes crops and grids (run)");
+  gv_grid_.upload(ctx_, gv_grid);
   rec_->submit_and_wait();
 }
 

@@ -17,7 +17,7 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc detect --data DIR --out DIR [--weights FILE | --random-weights SEED [--preset tiny|S|D]]
                    [--split FILE] [--score S] [--max-boxes N] [--depth-out DIR] [--bev-out DIR] [--device D]
-                   [--refine none|va] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
+                   [--refine none|va|vs] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
 
 Detects 3D boxes in KITTI stereo frames with the main-scale network M (DSGN-style: a plane-sweep volume, a
 depth head, a 3D world volume, a bird's-eye-view hourglass and an anchor head; MAIN_SCALE_SPEC.md). The boxes
@@ -46,16 +46,20 @@ options:
   --bev-out DIR       also write <id>_bev.png: a bird's-eye view with the detections (yellow) and the ground truth
                       (green, when label_2/ exists)
   --device D          Vulkan device: an index from `snvc devices` or a substring of its name
-  --refine none|va    the cascade: va refines the detections with the Vernier network V-A in the same run (one
-                      device, no files in between; x, z, rotation_y and alpha of a refined box change). Default none
+  --refine none|va|vs the cascade: the detections are refined in the same run (one device, no files in between;
+                      x, z, rotation_y and alpha of a refined box change) by the Vernier network V-A (va: from crops
+                      of both images) or V-S (vs: from M's own geometric volume, no second image network; boxes
+                      centred outside M's volume pass through). Default none
   --refine-weights FILE
-                      V-A weights (default: SNVC_WEIGHTS, else the shipped weights/snvc-va-tiny-synthetic.safetensors,
-                      a synthetic-domain model)
+                      V weights. Default for va: SNVC_WEIGHTS, else the shipped
+                      weights/snvc-va-tiny-synthetic.safetensors; for vs: SNVC_VS_WEIGHTS, else the shipped
+                      weights/snvc-vs-tiny-synthetic.safetensors (trained on the shipped M's volume). Both are
+                      synthetic-domain models
   --refine-budget POLICY
                       which detections are refined, highest score first: all (default), beyond:M (depth z > M
-                      metres), top:K (the K best), time:MS (batches while the frame's V-A time stays under MS
+                      metres), top:K (the K best), time:MS (batches while the frame's V time stays under MS
                       milliseconds; the first batch always runs)
-  --refine-batch N    proposals per V-A run (default 4)
+  --refine-batch N    proposals per V run (default 4)
   -h, --help          this text
 
 Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
@@ -105,7 +109,7 @@ int run_detect(const std::vector<std::string>& args) {
     else if (a == "--device")
       o.device = v;
     else if (a == "--refine") {
-      if (v != "none" && v != "va") return usage_error("--refine: '" + v + "' is not none or va");
+      if (v != "none" && v != "va" && v != "vs") return usage_error("--refine: '" + v + "' is not none, va or vs");
       o.refine = v;
     } else if (a == "--refine-weights")
       o.refine_weights = v;
@@ -146,9 +150,13 @@ int run_detect(const std::vector<std::string>& args) {
       return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
                          (env && *env ? " (from SNVC_M_WEIGHTS)" : "") + " does not exist");
   }
-  if (o.refine == "va" && o.refine_weights.empty()) {
-    const char* env = std::getenv("SNVC_WEIGHTS");
-    o.refine_weights = env && *env ? env : SNVC_DEFAULT_WEIGHTS;
+  if (o.refine != "none" && o.refine_weights.empty()) {
+    const char* var = o.refine == "va" ? "SNVC_WEIGHTS" : "SNVC_VS_WEIGHTS";
+    const char* env = std::getenv(var);
+    o.refine_weights = env && *env ? env : o.refine == "va" ? SNVC_DEFAULT_WEIGHTS : SNVC_DEFAULT_VS_WEIGHTS;
+    if (!std::filesystem::exists(o.refine_weights))
+      return usage_error("no --refine-weights given and the default weight file " + o.refine_weights +
+                         (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
   }
   if (preset_given && !o.random_weights) return usage_error("--preset goes with --random-weights (a weight file has its own config)");
 
@@ -170,12 +178,13 @@ int run_detect(const std::vector<std::string>& args) {
   }
   if (shown) std::fprintf(stderr, "\n");
   std::string cascade;
-  if (o.refine == "va") {
+  if (o.refine != "none") {
     char buf[320];
     std::snprintf(buf, sizeof buf,
-                  "; V-A (budget %s) refined %zu (%zu kept by the filter, %zu outside a view, %zu outside the budget) "
+                  "; %s (budget %s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget) "
                   "in %.2f s, %.1f ms per refined proposal",
-                  o.budget.str().c_str(), s.refined, s.refine_filtered, s.refine_passed, s.refine_skipped,
+                  o.refine == "va" ? "V-A" : "V-S", o.budget.str().c_str(), s.refined, s.refine_filtered,
+                  s.refine_passed, o.refine == "va" ? "outside a view" : "outside M's volume", s.refine_skipped,
                   s.refine_seconds, s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);
     cascade = buf;
   }

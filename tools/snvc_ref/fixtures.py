@@ -2,7 +2,9 @@
 
 Cases (CASES): tiny_bn (the tiny preset), tiny_gn (tiny with GroupNorm, gn_groups 8), paperwidth_bn (paper widths
 W32/dim 32 and HRNet layout on crop 128, grid [16, 32, 48]: every weight shape of the released checkpoint except
-the grid-dependent conv5 and coord_head).
+the grid-dependent conv5 and coord_head), vs_tiny (V-S at the tiny preset on a random GV of M-tiny's shape, two
+proposals, one of them reaching out of M's volume: inputs gv, gv_grid, boxes; stages voxel, trunk, ncf,
+coordinates).
 """
 import hashlib
 import math
@@ -11,12 +13,19 @@ from collections import OrderedDict
 import numpy as np
 import torch
 
-from .config import preset
+from .config import VS_MODEL_NAME, preset
+from .main_config import main_preset
+from .vs_sampling import proposal_gv_grid, sample_gv
 from .model import VernierScale, DEBUG_STAGES
 from . import safetensors_io as st
 
 BATCH = 2
 STAGES = ("feat_left", "feat_right", "voxel", "trunk", "occupancy", "ncf", "coordinates")
+VS_STAGES = ("voxel", "trunk", "ncf", "coordinates")
+# V-S proposals (KITTI boxes h, w, l, x, y, z, ry; exact in float32): one inside M-tiny's volume, one whose grid
+# leaves it (x > 16 m).
+VS_BOXES = np.array([[1.5, 1.625, 3.875, 2.3125, 1.640625, 15.75, 0.625],
+                     [1.4375, 1.6875, 4.1875, 14.875, 1.6875, 29.75, -1.1875]])
 INPUTS = ("left_crop", "right_crop", "left_grid", "right_grid")
 
 
@@ -27,12 +36,14 @@ def case_config(name):
         return preset("tiny").replace(preset="custom", norm="gn", gn_groups=8).validate()
     if name == "paper_bn":
         return preset("paper")
+    if name == "vs_tiny":
+        return preset("tiny").replace(model=VS_MODEL_NAME).validate()
     if name == "paperwidth_bn":
         return preset("paper").replace(preset="custom", crop=128, grid=[16, 32, 48]).validate()
     raise KeyError(f"unknown fixture case {name!r} (known: {', '.join(CASES)})")
 
 
-CASES = OrderedDict((n, 1000 + i) for i, n in enumerate(("tiny_bn", "tiny_gn", "paperwidth_bn")))
+CASES = OrderedDict((n, 1000 + i) for i, n in enumerate(("tiny_bn", "tiny_gn", "paperwidth_bn", "vs_tiny")))
 # Generated on demand by the slow test only (the full paper config, one proposal; ~330 MB of files, minutes of
 # CPU time); not in the manifest.
 SLOW_CASES = OrderedDict(paper_bn=2000)
@@ -99,7 +110,27 @@ def make_grids(cfg, rng, n):
     return np.stack(lefts), np.stack(rights)
 
 
+def make_vs_inputs(cfg, seed):
+    """gv [1, 2w, Z, Y, X] of M-tiny's grid, gv_grid [N, P, 3] of VS_BOXES, boxes [N, 7]."""
+    m_cfg = main_preset("tiny")
+    g = torch.Generator().manual_seed(seed + 1)
+    gv = torch.randn(1, cfg.voxel_channels(), *m_cfg.grid_size(), generator=g)
+    keys = ("h", "w", "l", "x", "y", "z", "ry")
+    grids = [proposal_gv_grid(m_cfg, dict(zip(keys, b)), cfg.to_dict()) for b in VS_BOXES]
+    return OrderedDict(gv=gv, gv_grid=torch.from_numpy(np.stack(grids)), boxes=torch.from_numpy(VS_BOXES.astype(np.float32)))
+
+
+def run_model(model, inputs, debug=False):
+    if model.sampled:
+        n = inputs["gv_grid"].shape[0]
+        voxel = sample_gv(inputs["gv"].expand(n, -1, -1, -1, -1), inputs["gv_grid"], model.cfg)
+        return model.forward_voxel(voxel, debug=debug)
+    return model(*inputs.values(), debug=debug)
+
+
 def make_inputs(cfg, seed, n=BATCH):
+    if cfg.model == VS_MODEL_NAME:
+        return make_vs_inputs(cfg, seed)
     g = torch.Generator().manual_seed(seed + 1)
     left = torch.randn(n, 3, cfg.crop, cfg.crop, generator=g)
     right = torch.randn(n, 3, cfg.crop, cfg.crop, generator=g)
@@ -121,7 +152,7 @@ def calibrate(model, inputs, seed):
         for m in bns:
             m.momentum = 1.0
         model.train()
-        model(*inputs.values())
+        run_model(model, inputs)
         for m in bns:
             m.momentum = 0.1
             m.num_batches_tracked.zero_()
@@ -143,8 +174,9 @@ def make_case(name, debug=False):
     inputs = make_inputs(cfg, seed, SLOW_BATCH if name in SLOW_CASES else BATCH)
     calibrate(model, inputs, seed)
     with torch.no_grad():
-        out = model(*inputs.values(), debug=debug)
-    outputs = OrderedDict((k, out[k].contiguous()) for k in STAGES + (DEBUG_STAGES if debug else ()))
+        out = run_model(model, inputs, debug)
+    stages = VS_STAGES if model.sampled else STAGES
+    outputs = OrderedDict((k, out[k].contiguous()) for k in stages + (DEBUG_STAGES if debug else ()))
     return cfg, model, inputs, outputs
 
 

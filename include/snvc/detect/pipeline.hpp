@@ -36,7 +36,7 @@ struct FrameInput {
 FrameInput prepare_frame(const model::MainConfig& cfg, const cv::Mat& left_bgr, const cv::Mat& right_bgr,
                          const kitti::Calib& calib, const std::string& what);
 
-// Which of a frame's detections V-A refines (the cascade, `--refine va`), by the paper's "which objects benefit"
+// Which of a frame's detections V refines (the cascade, `--refine va|vs`), by the paper's "which objects benefit"
 // analysis: all; those beyond a depth (z > value metres); the top-K by score; or, in score order, batches while the
 // frame's refinement time stays under a budget (value milliseconds; the first batch always runs, later ones only
 // if the time so far plus the last batch's fits).
@@ -60,10 +60,11 @@ struct Options {
   std::string depth_out;                   // optional folder for <id>.png depth maps
   std::string bev_out;                     // optional folder for <id>_bev.png pictures
   std::string device;
-  // The cascade: "none" (M's boxes as they are) or "va" (refined by V-A in the same run, no files in between).
+  // The cascade: "none" (M's boxes as they are), "va" (refined by V-A from the images) or "vs" (by V-S from M's
+  // geometric volume), in the same run on the same device, no files in between.
   std::string refine = "none";
-  std::string refine_weights;  // snvc-va weight file (required with refine = "va")
-  int refine_batch = 4;        // proposals per V-A run
+  std::string refine_weights;  // snvc-va / snvc-vs weight file (required with refine = "va" / "vs")
+  int refine_batch = 4;        // proposals per V run
   RefineBudget budget;
 };
 
@@ -75,8 +76,8 @@ struct Progress {
 struct Summary {
   size_t frames = 0, boxes = 0;
   double seconds = 0, network_seconds = 0;
-  size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine = "va"
-  double refine_seconds = 0;  // V-A's network time
+  size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine = "va" or "vs"
+  double refine_seconds = 0;  // V's network time
   uint64_t activation_bytes = 0;  // the activation arena (liveness-shared)
   std::string device, preset;
 };

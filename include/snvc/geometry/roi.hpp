@@ -38,6 +38,16 @@ double linspace_at(double lo, double hi, int n, int i);
 // Grid point (i, j, k) in camera coordinates: c + x_j e_w + y_i e_h + z_k e_l.
 Eigen::Vector3d grid_point(const Box3d& b, const model::Config& cfg, int i, int j, int k);
 
+// The metric extent of M's geometric volume GV [C, Z, Y, X] (camera coordinates, metres): voxel centres
+// X = x[0] + vx (ix + 0.5), Y = y[1] - vy (iy + 0.5), Z = z[1] - vz (iz + 0.5) (MAIN_SCALE_SPEC.md §14).
+struct VolumeRange {
+  std::array<double, 2> x{}, y{}, z{};
+};
+// V-S's sampling grid: every grid point's grid_sample coordinates (n_x, n_y, n_z) in GV (align_corners false),
+//   n_x = 2 (X - x0) / (x1 - x0) - 1, n_y = 2 (y1 - Y) / (y1 - y0) - 1, n_z = 2 (z1 - Z) / (z1 - z0) - 1,
+// point order (i N_w + j) N_l + k; out: 3 P floats.
+void gv_grid(const Box3d& b, const model::Config& cfg, const VolumeRange& gv, float* out);
+
 // Perspective projection [u', v', w'] = P [X, 1]; `depth` is w'.
 struct Projected {
   Eigen::Vector2d uv;

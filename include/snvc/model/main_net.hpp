@@ -27,6 +27,7 @@ class WeightReader;
 struct MainNetOptions {
   bool keep_stages = false;  // keep the intermediate stages readable after run() (parity tests, debugging)
   bool depth_map = false;    // also compute the soft-argmax depth map ("depth")
+  bool keep_gv = false;      // keep the geometric volume "gv" [N, C, Z, Y, X] after run() (V-S samples it)
 };
 
 // The frame-dependent inputs of M besides the images, computed on the host (spec §4, §6):
@@ -57,8 +58,11 @@ class MainNet {
   // left, right: [N, 3, H, W] normalised, padded images; geometry: one per frame.
   void run(std::span<const float> left, std::span<const float> right, const std::vector<MainGeometry>& geometry);
   // After run(): "bbox_cls", "bbox_reg"; with depth_map "depth" [N, H, W]; with keep_stages also
-  // "feat_stereo_left", "feat_stereo_right", "feat_sem", "psv0", "cost", "depth_prob", "gv_raw", "gv", "bev".
+  // "feat_stereo_left", "feat_stereo_right", "feat_sem", "psv0", "cost", "depth_prob", "gv_raw", "gv", "bev";
+  // with keep_gv "gv".
   std::vector<float> read(const std::string& stage) const;
+  // A kept stage on the device (stable for the net's lifetime; each run() overwrites it), e.g. "gv" for V-S.
+  const vk::Tensor& tensor(const std::string& stage) const;
   vk::Shape stage_shape(const std::string& stage) const;
   std::vector<std::string> stages() const;
 

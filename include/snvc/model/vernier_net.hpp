@@ -2,6 +2,8 @@
 //   HRNet on the 2N crops (left crops are rows 0..N-1, right N..2N-1; shared weights) -> grid-sample into the
 //   voxel [N, 2w, Nh, Nw, Nl] (left channels first) -> 3D trunk -> foreground head -> gate -> conv4 -> height pool
 //   -> BEV -> conv5 -> 2D hourglass -> transpose -> part maps ncf [N, 9, Nl, Nw] -> coordinate head [N, 9, 2].
+// V-S (config model "snvc-vs", MAIN_SCALE_SPEC.md §14): no HRNet; the voxel is M's GV sampled trilinearly at the
+// grid points (run_sampled), and conv4 takes cat(v, vimg_feat(voxel)) ungated (no foreground head).
 // The whole batch is one command buffer, recorded once at construction and replayed by run().
 #pragma once
 #include <memory>
@@ -21,6 +23,9 @@ class WeightReader;
 
 struct NetOptions {
   bool keep_stages = false;  // keep feat/voxel/trunk/occupancy readable after run() (parity tests, debugging)
+  // V-S only (config model "snvc-vs"): M's geometric volume [1, C, Z, Y, X] that every proposal samples, bound
+  // when the commands are recorded (it must outlive the net; MainNet's "gv" with keep_gv, or an uploaded one).
+  const vk::Tensor* gv = nullptr;
 };
 
 class VernierNet {
@@ -39,6 +44,8 @@ class VernierNet {
   // crops: [N, 3, S, S] each (normalised RGB); grids: [N, P, 2] grid_sample coordinates (x, y) in [-1, 1].
   void run(std::span<const float> left_crops, std::span<const float> right_crops, std::span<const float> left_grid,
            std::span<const float> right_grid);
+  // V-S: gv_grid [N, P, 3] grid_sample coordinates (x, y, z) of the grid points in M's GV (geometry::gv_grid).
+  void run_sampled(std::span<const float> gv_grid);
   // After run(): "ncf" [N, 9, Nl, Nw], "coordinates" [N, 9, 2], and with keep_stages also "feat_left",
   // "feat_right" [N, w, S/4, S/4], "voxel", "trunk" [N, dim, Nh, Nw, Nl], "occupancy" [N, 1, Nh, Nw, Nl].
   std::vector<float> read(const std::string& stage) const;
@@ -61,7 +68,7 @@ class VernierNet {
   Graph graph_;
   std::unique_ptr<Layers> layers_;
   std::unique_ptr<vk::Recorder> rec_;
-  vk::Tensor crops_, left_grid_, right_grid_, coord_maps_;
+  vk::Tensor crops_, left_grid_, right_grid_, gv_grid_, coord_maps_;
   std::map<std::string, Graph::Id> stages_;
   double macs_ = 0;
 };
