@@ -203,7 +203,59 @@ TEST(DetectCascade, BudgetsChooseWhichBoxesV_ARefines) {
             std::string::npos)
       << far.output;
   EXPECT_EQ(token_lines(d / "far" / "000000.txt"), a);
-  EXPECT_EQ(run(common + " --out x --refine vs", d / "l4.txt").code, 2);
+  EXPECT_EQ(run(common + " --out x --refine vx", d / "l4.txt").code, 2);
   EXPECT_EQ(run(common + " --out x --refine va --refine-budget top:0", d / "l4.txt").code, 2);
   EXPECT_EQ(run(common + " --out x --refine va --refine-budget soon", d / "l4.txt").code, 2);
+}
+
+// V-S in the cascade (random V-S weights of the vs_tiny parity fixture on M's random-weight volume): the budget's
+// boxes, and only their x, z, rotation_y and alpha, may change; the summary counts add up; V-A weights are refused.
+TEST(DetectCascade, V_SRefinesFromM_sVolume) {
+  const char* fx = std::getenv("SNVC_FIXTURE_DIR");
+  ASSERT_NE(fx, nullptr) << "SNVC_FIXTURE_DIR (the parity fixtures) is not set";
+  const std::string vs = std::string(fx) + "/vs_tiny.weights.safetensors";
+  ASSERT_TRUE(fs::exists(vs)) << vs;
+  const fs::path d = fresh_dir("cascade_vs");
+  std::ofstream(d / "split.txt") << "000000\n";
+  const std::string common = "--data '" + kSample + "' --random-weights 1 --split '" + (d / "split.txt").string() + "'";
+  ASSERT_EQ(run(common + " --out '" + (d / "none").string() + "'", d / "log.txt").code, 0);
+  const CliRun top = run(common + " --out '" + (d / "top").string() + "' --refine vs --refine-weights '" + vs +
+                             "' --refine-budget top:3 --refine-batch 2",
+                         d / "l2.txt");
+  ASSERT_EQ(top.code, 0) << top.output;
+  const auto a = token_lines(d / "none" / "000000.txt"), b = token_lines(d / "top" / "000000.txt");
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 3u);
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].size(), 16u);
+    for (size_t k = 0; k < 16; ++k) {
+      const bool may_change = i < 3 && (k == 3 || k == 11 || k == 13 || k == 14);
+      if (!may_change) {
+        EXPECT_EQ(a[i][k], b[i][k]) << "line " << i << " field " << k;
+      }
+    }
+  }
+  size_t R = 0, F = 0, P = 0, S = 0;
+  const size_t at = top.output.find("refined ", top.output.find("V-S (budget top 3)"));
+  ASSERT_NE(at, std::string::npos) << top.output;
+  ASSERT_EQ(std::sscanf(top.output.c_str() + at,
+                        "refined %zu (%zu kept by the filter, %zu outside M's volume, %zu outside", &R, &F, &P, &S),
+            4)
+      << top.output;
+  EXPECT_EQ(R + F + P, 3u);
+  EXPECT_EQ(S, a.size() - 3);
+  if (R > 0) {
+    EXPECT_TRUE(a[0] != b[0] || a[1] != b[1] || a[2] != b[2]);
+  }
+  // V-A weights for --refine vs (and V-S weights for --refine va) are refused, naming the file.
+  const std::string va = std::string(fx) + "/tiny_bn.weights.safetensors";
+  const CliRun wrong = run(common + " --out '" + (d / "w").string() + "' --refine vs --refine-weights '" + va + "'",
+                           d / "l3.txt");
+  EXPECT_NE(wrong.code, 0);
+  EXPECT_NE(wrong.output.find("holds V-A, not V-S"), std::string::npos) << wrong.output;
+  const CliRun wrong2 = run(common + " --out '" + (d / "w2").string() + "' --refine va --refine-weights '" + vs + "'",
+                            d / "l4.txt");
+  EXPECT_NE(wrong2.code, 0);
+  EXPECT_NE(wrong2.output.find("holds V-S, not V-A"), std::string::npos) << wrong2.output;
+  EXPECT_FALSE(fs::exists(d / "w" / "000000.txt"));
 }
