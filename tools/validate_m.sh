@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
-# The cascade's report: M alone, M + V-A (all boxes) and M + V-A under two budgets on a held-out split, with the
+# The cascade's report: M alone, M + V-A / M + V-S (all boxes) and under two budgets on a held-out split, with the
 # KITTI Car AP table and the per-frame time of each.
 #
-# usage: bash tools/validate_m.sh DATA M_WEIGHTS OUT [VA_WEIGHTS]
+# usage: bash tools/validate_m.sh DATA M_WEIGHTS OUT [VA_WEIGHTS [VS_WEIGHTS]]
 #   DATA        dataset root with training/{image_2,image_3,calib,label_2} and ImageSets/val.txt
 #   M_WEIGHTS   snvc-m weight file (tools/train_m.py's RUN/model.safetensors)
 #   OUT         output folder (created)
 #   VA_WEIGHTS  snvc-va weight file (default: the shipped weights/snvc-va-tiny-synthetic.safetensors)
-# VALIDATE_M_RUNS picks the runs (default "m m_va_all m_va_top5 m_va_beyond20"; m_va_all refines up to 30 boxes a
-# frame, the slowest). Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json,
+#   VS_WEIGHTS  snvc-vs weight file (default: the shipped weights/snvc-vs-tiny-synthetic.safetensors)
+# VALIDATE_M_RUNS picks the runs (default "m m_va_all m_va_top5 m_va_beyond20 m_vs_all m_vs_top5 m_vs_beyond20";
+# the *_all runs refine up to 30 boxes a frame, the slowest). Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json,
 # OUT/report.md. Needs build/snvc and Debian's python3 (tools/va_report.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [[ $# -lt 3 || $# -gt 4 ]]; then sed -n 5,11p "$0"; exit 2; fi
-DATA=$1 MW=$2 OUT=$3 VA=${4:-weights/snvc-va-tiny-synthetic.safetensors}
+if [[ $# -lt 3 || $# -gt 5 ]]; then sed -n 5,13p "$0"; exit 2; fi
+DATA=$1 MW=$2 OUT=$3 VA=${4:-weights/snvc-va-tiny-synthetic.safetensors} VS=${5:-weights/snvc-vs-tiny-synthetic.safetensors}
 SPLIT=$DATA/ImageSets/val.txt
 mkdir -p "$OUT/eval"
 log() { echo "[validate_m $(date +%H:%M:%S)] $*" >&2; }
@@ -24,15 +25,19 @@ run() {  # name, extra detect options...
   ./build/snvc eval --gt "$DATA/training/label_2" --det "$OUT/$name" --split "$SPLIT" --classes Car \
     --json "$OUT/eval/$name.json" > "$OUT/eval/$name.txt"
 }
-RUNS=${VALIDATE_M_RUNS:-m m_va_all m_va_top5 m_va_beyond20}
-declare -A OPTS=([m]="" [m_va_all]="--refine va" [m_va_top5]="--refine va --refine-budget top:5"
-                 [m_va_beyond20]="--refine va --refine-budget beyond:20")
-declare -A NAMES=([m]="M alone" [m_va_all]="M + V-A (all)" [m_va_top5]="M + V-A (top 5)"
-                  [m_va_beyond20]="M + V-A (beyond 20 m)")
+RUNS=${VALIDATE_M_RUNS:-m m_va_all m_va_top5 m_va_beyond20 m_vs_all m_vs_top5 m_vs_beyond20}
+declare -A OPTS=([m]="")
+declare -A NAMES=([m]="M alone")
+for v in va vs; do
+  V=V-${v#v}; V=${V^^}
+  OPTS[m_${v}_all]="--refine $v"; NAMES[m_${v}_all]="M + $V (all)"
+  OPTS[m_${v}_top5]="--refine $v --refine-budget top:5"; NAMES[m_${v}_top5]="M + $V (top 5)"
+  OPTS[m_${v}_beyond20]="--refine $v --refine-budget beyond:20"; NAMES[m_${v}_beyond20]="M + $V (beyond 20 m)"
+done
 for r in $RUNS; do
   [[ -n "${NAMES[$r]:-}" ]] || { echo "validate_m: unknown run '$r'" >&2; exit 2; }
   read -r -a extra <<< "${OPTS[$r]}"
-  if [[ ${#extra[@]} -gt 0 ]]; then extra+=(--refine-weights "$VA"); fi
+  case $r in m_va_*) extra+=(--refine-weights "$VA") ;; m_vs_*) extra+=(--refine-weights "$VS") ;; esac
   run "$r" "${extra[@]}"
 done
 APS=()
@@ -40,7 +45,7 @@ for r in $RUNS; do APS+=(--ap "${NAMES[$r]}=$OUT/eval/$r.json"); done
 {
   echo "# M and the cascade on $(wc -l < "$SPLIT") frames of $DATA"
   echo
-  echo "M: \`$MW\`; V-A: \`$VA\`. Car, IoU 0.7."
+  echo "M: \`$MW\`; V-A: \`$VA\`; V-S: \`$VS\`. Car, IoU 0.7."
   echo
   /usr/bin/python3 tools/va_report.py --split "$SPLIT" "${APS[@]}"
   echo

@@ -1,13 +1,14 @@
 #!/usr/bin/python3
 """Write the manifest of a shipped weight file: what it is, how it was trained, and how it validates.
 
-usage: /usr/bin/python3 tools/write_manifest.py [--kind va|m] --weights weights/X.safetensors --data DATA
+usage: /usr/bin/python3 tools/write_manifest.py [--kind va|m|vs] --weights weights/X.safetensors --data DATA
        --report OUT_OF_VALIDATE --phase "COMMAND" [--phase "COMMAND" ...] --out weights/X.json
 
 Reads the config and the training metadata (iterations, batch, seed, wall time, tool and torch versions) from the
 weight file, the data set's generator command from DATA/synth_info.txt, and the validation figures from the
 folder tools/validate_va.sh wrote (ap.json, depth_bins.json, depth_bins_x2.json, report.md's agreement line), or
-with --kind m (the main-scale network M) the folder tools/validate_m.sh wrote (eval/<run>.json, <run>.log).
+with --kind m (the main-scale network M) or vs (V-S, on M's volume) the folder tools/validate_m.sh wrote
+(eval/<run>.json, <run>.log).
 """
 import argparse
 import hashlib
@@ -21,12 +22,13 @@ from snvc_ref import safetensors_io as st  # noqa: E402
 from snvc_ref.main_model import read_main_config  # noqa: E402
 from va_report import ap_rows  # noqa: E402
 
-M_RUNS = ("m", "m_va_all", "m_va_top5", "m_va_beyond20")   # tools/validate_m.sh's runs
+M_RUNS = ("m", "m_va_all", "m_va_top5", "m_va_beyond20", "m_vs_all", "m_vs_top5", "m_vs_beyond20")  # validate_m.sh
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--kind", choices=("va", "m"), default="va", help="V-A (default) or the main-scale network M")
+    ap.add_argument("--kind", choices=("va", "m", "vs"), default="va",
+                    help="V-A (default), the main-scale network M, or V-S")
     ap.add_argument("--weights", required=True)
     ap.add_argument("--data", required=True, help="the training data set root (with synth_info.txt)")
     ap.add_argument("--report", required=True, help="the output folder of tools/validate_va.sh")
@@ -49,13 +51,15 @@ def main(argv=None):
         with open(os.path.join(a.report, name)) as f:
             return json.load(f)
 
-    if a.kind == "m":
+    if a.kind in ("m", "vs"):
         runs = [r for r in M_RUNS if os.path.exists(os.path.join(a.report, "eval", r + ".json"))]
         summaries = {}
         for r in runs:
             with open(os.path.join(a.report, r + ".log")) as f:
                 summaries[r] = f.read().strip().splitlines()[-1]
-        validation = dict(command=f"bash tools/validate_m.sh DATA {a.weights} OUT",
+        cmd = (f"bash tools/validate_m.sh DATA {a.weights} OUT" if a.kind == "m" else
+               f"bash tools/validate_m.sh DATA M_WEIGHTS OUT weights/snvc-va-tiny-synthetic.safetensors {a.weights}")
+        validation = dict(command=cmd,
                           ap=ap_rows([(r, os.path.join(a.report, "eval", r + ".json")) for r in runs]),
                           summaries=summaries)
     else:

@@ -78,6 +78,17 @@ TEST(ModelConfig, JsonRoundTripAndErrors) {
   auto j = c.to_json();
   j.replace(j.find("\"dim\""), 5, "\"dimm\"");
   EXPECT_NE(error_of([&] { Config::from_json(j, "w"); }).find("lacks \"dim\""), std::string::npos);
+  // V-S shares the keys; "model" says which network, and survives the round trip.
+  EXPECT_FALSE(c.sampled());
+  Config vs = c;
+  vs.model = "snvc-vs";
+  const Config e = Config::from_json(vs.to_json(), "vs");
+  EXPECT_TRUE(e.sampled());
+  EXPECT_EQ(e.to_json(), vs.to_json());
+  auto m = c.to_json();
+  m.replace(m.find("snvc-va"), 7, "snvc-m");
+  EXPECT_NE(error_of([&] { Config::from_json(m, "w"); }).find("is for \"snvc-m\", expected \"snvc-va\" or \"snvc-vs\""),
+            std::string::npos);
 }
 
 TEST(SafeTensorsFile, WriteReadRoundTrip) {

@@ -84,7 +84,7 @@ class TestValidation(unittest.TestCase):
         self.bad("'dim' must be a positive integer", dim=True)
         self.bad("'hrnet_width' must be a positive integer", hrnet_width=-16)
         self.bad("'norm' must be 'bn' or 'gn'", norm="in")
-        self.bad("'model' must be 'snvc-va'", model="dsgn")
+        self.bad("'model' must be one of snvc-va, snvc-vs", model="dsgn")
         self.bad("num_parts 10 must be <= 9", num_parts=10)
         self.bad("'hrnet_modules'", hrnet_modules=[1, 0, 3])
 

@@ -1,18 +1,22 @@
 """V-S's input voxel (tools/snvc_ref/vs_sampling.py): sampling a GV whose channels are its own voxel-centre
 coordinates must give back the grid points' coordinates (trilinear interpolation reproduces a linear field exactly
 inside the grid), zero outside M's range; the V-S network (model snvc-vs) has V-A's layers less HRNet and the
-foreground head, and V-S training samples carry the sampled voxel."""
+foreground head; tools/train_va.py --m-weights trains it on a cached GV and exports an snvc-vs weight file."""
+import json
 import os
+import subprocess
+import sys
 import tempfile
-import types
 import unittest
 
 import numpy as np
 import torch
 
 import snvc_ref_geometry as geo
+from snvc_ref import safetensors_io as st
 from snvc_ref.config import VS_MODEL_NAME, preset
 from snvc_ref.main_config import main_preset
+from snvc_ref.main_model import MainNet, export_main_weights
 from snvc_ref.model import VernierScale
 from snvc_ref.vs_sampling import gv_grid, proposal_gv_grid, sample_gv
 
@@ -70,6 +74,58 @@ class VSNetwork(unittest.TestCase):
         self.assertNotIn("occupancy", out)
         with self.assertRaises(TypeError):
             vs_net(x, x, x, x)
+
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SAMPLE = os.path.join(REPO, "tests", "data", "sample")
+TRAIN = os.path.join(REPO, "tools", "train_va.py")
+
+
+def random_m(path, seed):
+    torch.manual_seed(seed)
+    m = MainNet(main_preset("tiny"))
+    m.init_weights()
+    export_main_weights(m, path)
+
+
+class VSTraining(unittest.TestCase):
+    def run_tool(self, *args):
+        return subprocess.run([sys.executable, TRAIN, "--data", SAMPLE, "--iters", "2", "--batch", "2",
+                               "--warmup", "1", "--val-samples", "2", "--workers", "0", "--threads", "2",
+                               "--log-every", "1", "--bn-batches", "1", *args], capture_output=True, text=True)
+
+    def test_trains_on_the_cached_volume_and_exports_vs_weights(self):
+        with tempfile.TemporaryDirectory() as d:
+            m1, m2 = os.path.join(d, "m1.safetensors"), os.path.join(d, "m2.safetensors")
+            random_m(m1, 1)
+            random_m(m2, 2)
+            cache = os.path.join(d, "gv")
+            r = self.run_tool("--out", os.path.join(d, "a"), "--m-weights", m1, "--gv-cache", cache)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("V-S preset tiny", r.stdout)
+            self.assertIn("it 2/2", r.stdout)
+            self.assertNotIn("occupancy", r.stdout)           # V-S has no foreground loss
+            ids = set()
+            for split in ("train", "val"):
+                with open(os.path.join(SAMPLE, "ImageSets", split + ".txt")) as f:
+                    ids |= set(f.read().split())
+            cached = {n[:-4] for n in os.listdir(cache) if n.endswith(".npy")}
+            self.assertTrue(cached <= ids and len(cached) > 0, cached)
+            gv = np.load(os.path.join(cache, sorted(cached)[0] + ".npy"))
+            self.assertEqual(gv.dtype, np.float16)
+            self.assertEqual(gv.shape, (32, 64, 8, 64))        # M tiny: 32 channels, Z x Y x X = 64 x 8 x 64
+            cfg, model = st.load_weights(os.path.join(d, "a", "model.safetensors"))
+            self.assertEqual(cfg.model, VS_MODEL_NAME)
+            self.assertFalse(hasattr(model, "feat_net"))
+            _, meta = st.load(os.path.join(d, "a", "model.safetensors"))
+            self.assertEqual(json.loads(meta["snvc_training"])["m_weights"], "m1.safetensors")
+            # A cache made by one M is never mixed with another M's volumes.
+            r = self.run_tool("--out", os.path.join(d, "b"), "--m-weights", m2, "--gv-cache", cache)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("other M weights", r.stderr)
+            r = self.run_tool("--out", os.path.join(d, "c"), "--gv-cache", cache)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn("--gv-cache needs --m-weights", r.stderr)
 
 
 if __name__ == "__main__":
