@@ -5,6 +5,7 @@
 #include "snvc/error.hpp"
 #include "snvc/model/main_net.hpp"
 #include "snvc/model/vernier_net.hpp"
+#include "refine/va_input.hpp"
 
 namespace snvc::refine {
 
@@ -82,19 +83,11 @@ std::vector<BoxRefiner::Result> BoxRefiner::refine(const cv::Mat& left_rgb, cons
       continue;
     }
     geometry::ViewGeometry view[2];
-    for (int v = 0; v < 2 && out[i].why.empty(); ++v) {
-      view[v] = geometry::view_geometry(b, cfg_, calib.P[2 + v]);
-      const auto st = geometry::check_view(view[v], rgb[v]->cols, rgb[v]->rows);
-      if (st != geometry::ViewStatus::kOk)
-        out[i].why = std::string(geometry::view_status_name(st)) + (v == 0 ? " (left view)" : " (right view)");
-    }
-    if (!out[i].why.empty()) continue;
     const size_t s = slots.size();
-    for (int v = 0; v < 2; ++v) {
-      const cv::Mat crop = geometry::crop_image(*rgb[v], view[v].affine, S);
-      geometry::normalise_crop(crop, cfg_, crops[v].data() + s * crop_n);
-      geometry::grid_coordinates(b, cfg_, calib.P[2 + v], view[v].affine, grids[v].data() + s * grid_n);
-    }
+    float* const c[2] = {crops[0].data() + s * crop_n, crops[1].data() + s * crop_n};
+    float* const gr[2] = {grids[0].data() + s * grid_n, grids[1].data() + s * grid_n};
+    out[i].why = detail::va_input(b, cfg_, rgb, calib, view, c, gr);
+    if (!out[i].why.empty()) continue;
     slots.push_back(i);
     if (static_cast<int>(slots.size()) == batch_) flush();
   }

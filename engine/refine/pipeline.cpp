@@ -11,6 +11,7 @@
 
 #include "kitti/text.hpp"
 #include "refine/dump.hpp"
+#include "refine/va_input.hpp"
 #include "snvc/error.hpp"
 #include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
@@ -300,27 +301,18 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
         Slot sl;
         sl.frame = fi, sl.line = li;
         sl.box = {ln.obj.h, ln.obj.w, ln.obj.l, ln.obj.x, ln.obj.y, ln.obj.z, ln.obj.ry};
-        std::string why;
-        for (int v = 0; v < 2 && why.empty(); ++v) {
-          sl.view[v] = geometry::view_geometry(sl.box, cfg, f.calib.P[2 + v]);
-          const auto st = geometry::check_view(sl.view[v], rgb[v].cols, rgb[v].rows);
-          if (st != geometry::ViewStatus::kOk)
-            why = std::string(geometry::view_status_name(st)) + (v == 0 ? " (left view)" : " (right view)");
-        }
+        const size_t s = slots.size();
+        const cv::Mat* const views[2] = {&rgb[0], &rgb[1]};
+        float* const c[2] = {crops[0].data() + s * crop_n, crops[1].data() + s * crop_n};
+        float* const gr[2] = {grids[0].data() + s * grid_n, grids[1].data() + s * grid_n};
+        const std::string why =
+            detail::va_input(sl.box, cfg, views, f.calib, sl.view, c, gr, opt.dump.empty() ? nullptr : sl.crop);
         if (!why.empty()) {
           say(f.proposal_path + ":" + std::to_string(ln.lineno) + ": " + ln.obj.type + " proposal " + why +
               ": copied through unchanged");
           ++sum.passed_through;
           --prog.proposals_total;
           continue;
-        }
-        const size_t s = slots.size();
-        for (int v = 0; v < 2; ++v) {
-          cv::Mat crop = geometry::crop_image(rgb[v], sl.view[v].affine, S);
-          geometry::normalise_crop(crop, cfg, crops[v].data() + s * crop_n);
-          geometry::grid_coordinates(sl.box, cfg, f.calib.P[2 + v], sl.view[v].affine,
-                                     grids[v].data() + s * grid_n);
-          if (!opt.dump.empty()) sl.crop[v] = crop;
         }
         ++f.pending;
         slots.push_back(std::move(sl));
