@@ -76,6 +76,9 @@ def parse(argv):
     ap.add_argument("--stop-at", type=int, default=0,
                     help="stop (with a checkpoint) after this iteration, keeping the schedule of --iters; 0 = no")
     ap.add_argument("--resume", action="store_true", help="continue RUN_DIR/checkpoint.pt")
+    ap.add_argument("--coordinate-prior", action="store_true",
+                    help="initialise the coordinate head at the copy-the-proposal answer (its last conv's bias = "
+                         "the parts of a box equal to its proposal, weights 0) instead of Kaiming's random one")
     ap.add_argument("--m-weights", help="train V-S on the GV of this trained M (an snvc-m .safetensors), M frozen")
     ap.add_argument("--gv-cache", help="with --m-weights: directory of the cached per-frame GVs (made on first use; "
                                        "default RUN_DIR/gv-cache)")

@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import types
 import unittest
 
 import cv2
@@ -124,6 +125,24 @@ class TestSamples(unittest.TestCase):
         ds = SampleDataset(S.SampleBuilder(db, preset("tiny"), S.DEFAULT_NOISE, 5), cycle=3)
         np.testing.assert_array_equal(ds[7]["proposal"], ds[1]["proposal"])     # 7 % 3 == 1
         self.assertFalse(np.array_equal(ds[1]["proposal"], ds[2]["proposal"]))
+
+
+class TestCoordinatePrior(unittest.TestCase):
+    def test_the_head_starts_at_the_proposal_s_own_parts(self):
+        import torch
+        from snvc_ref.model import VernierScale
+        from snvc_train.trainer import init_coordinate_prior, kaiming_init
+        cfg = preset("tiny").replace(model="snvc-vs").validate()      # V-S: the same head, no HRNet to run
+        db = types.SimpleNamespace(items=[("0", dict(h=1.5, w=1.6, l=3.9)), ("1", dict(h=1.5, w=1.8, l=4.3))])
+        torch.manual_seed(0)
+        model = VernierScale(cfg)
+        kaiming_init(model)
+        init_coordinate_prior(model, cfg, db)
+        box = dict(h=1.5, w=1.7, l=4.1, x=0.0, y=1.6, z=15.0, ry=0.0)
+        _, q, _ = S.part_targets(box, box, cfg.to_dict(), 9, 1)
+        with torch.no_grad():
+            out = model.eval().forward_voxel(torch.randn(2, cfg.voxel_channels(), *cfg.grid))["coordinates"]
+        np.testing.assert_allclose(out.numpy(), np.stack([q, q]), atol=0.02)
 
 
 class TestTrainingRun(unittest.TestCase):

@@ -19,7 +19,7 @@ from snvc_ref.model import VernierScale
 
 from .losses import total_loss
 from .gv_cache import GVCache, file_sha256
-from .sample import SampleBuilder
+from .sample import SampleBuilder, part_targets
 
 VERSION = "snvc-train 1"
 BOX_KEYS = ("h", "w", "l", "x", "y", "z", "ry")
@@ -80,6 +80,22 @@ def kaiming_init(model):
         elif isinstance(m, (torch.nn.BatchNorm2d, torch.nn.BatchNorm3d, torch.nn.GroupNorm)):
             torch.nn.init.ones_(m.weight)
             torch.nn.init.zeros_(m.bias)
+
+
+def init_coordinate_prior(model, cfg, db):
+    """Start the coordinate head at the copy-the-proposal answer: its last conv's bias = logit of the normalised
+    part coordinates of a box that equals its proposal (the train split's mean car size), its weights 0 (they
+    get gradients from the first step; the layers below from the second).
+    From Kaiming initialisation the sigmoid outputs start scattered over (0, 1), an L1 of ~0.25 against targets
+    that the prior already meets within the proposal noise (~0.07); from the prior every step refines."""
+    dims = np.mean([[lab[k] for k in ("h", "w", "l")] for _, lab in db.items], axis=0)
+    box = dict(h=float(dims[0]), w=float(dims[1]), l=float(dims[2]), x=0.0, y=1.6, z=15.0, ry=0.0)
+    _, q, _ = part_targets(box, box, cfg.to_dict(), cfg.num_parts, 1)
+    q = np.clip(q.reshape(-1).astype(np.float64), 1e-3, 1 - 1e-3)       # channel 2p + c = part p, coordinate c
+    last = model.coord_head[-2]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.copy_(torch.from_numpy(np.log(q / (1 - q))).to(last.bias.dtype))
 
 
 def lr_at(it, base, iters, warmup):
@@ -238,6 +254,8 @@ class Trainer:
         cfg = self.cfg
         model = VernierScale(cfg)
         kaiming_init(model)
+        if a.coordinate_prior:
+            init_coordinate_prior(model, cfg, self.train_db)
         opt = torch.optim.Adam(model.parameters(), lr=a.lr, weight_decay=a.weight_decay)
         if a.init and not a.resume:
             load_init(model, opt, a.init)
@@ -362,7 +380,7 @@ class Trainer:
                     data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_db),
                     init=a.init and os.path.abspath(a.init), freeze_bn=a.freeze_bn, bn_batches=a.bn_batches,
                     batch_renorm=a.batch_renorm, fixed_samples=a.fixed_samples,
-                    m_weights=a.m_weights and file_sha256(a.m_weights))
+                    m_weights=a.m_weights and file_sha256(a.m_weights), coordinate_prior=a.coordinate_prior)
 
     def export_metadata(self, it, elapsed_s):
         a = self.a
@@ -370,7 +388,7 @@ class Trainer:
                                                  wall_time_s=round(elapsed_s, 1), noise=a.noise, sigma=a.sigma,
                                                  loss_weights=a.loss_weights, train_instances=len(self.train_db),
                                                  init=a.init and os.path.basename(a.init), freeze_bn=a.freeze_bn,
-                                                 batch_renorm=a.batch_renorm,
+                                                 batch_renorm=a.batch_renorm, coordinate_prior=a.coordinate_prior,
                                                  torch=torch.__version__,
                                                  m_weights=a.m_weights and os.path.basename(a.m_weights),
                                                  m_weights_sha256=a.m_weights and file_sha256(a.m_weights),
