@@ -2,7 +2,9 @@
 # The README's first command: installs the Debian packages, builds, then refines the bundled synthetic sample
 # (tests/data/sample: 8 stereo frames and their ESA-noised proposals) with the shipped weights, evaluates the
 # proposals and the refined boxes with the KITTI metrics, and draws a bird's-eye view per frame and the left image
-# of frame 000000 with the boxes projected. Everything it writes goes to build/demo/.
+# of frame 000000 with the boxes projected; then the cascade on the same frames: the main-scale network M alone and
+# M + V-S (the 5 best boxes of each frame refined from M's own volume in the same run), both evaluated, with a
+# bird's-eye view per frame. Everything it writes goes to build/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bash tools/setup/build.sh
@@ -10,15 +12,23 @@ SAMPLE=tests/data/sample
 OUT=build/demo
 rm -rf "$OUT"
 mkdir -p "$OUT"
+evaluate() {  # title, detections folder
+  echo
+  echo "== $1"
+  ./build/snvc eval --gt "$SAMPLE/training/label_2" --det "$2" --classes Car
+}
 echo "== snvc refine (weights/snvc-va-tiny-synthetic.safetensors, lavapipe unless a GPU is present)"
 ./build/snvc refine --data "$SAMPLE/training" --proposals "$SAMPLE/proposals" --out "$OUT/refined"
-echo
-echo "== before: the proposals"
-./build/snvc eval --gt "$SAMPLE/training/label_2" --det "$SAMPLE/proposals" --classes Car
-echo
-echo "== after: the refined boxes"
-./build/snvc eval --gt "$SAMPLE/training/label_2" --det "$OUT/refined" --classes Car
+evaluate "before: the proposals" "$SAMPLE/proposals"
+evaluate "after: the refined boxes" "$OUT/refined"
 echo
 ./build/snvc draw --data "$SAMPLE/training" --proposals "$SAMPLE/proposals" --refined "$OUT/refined" \
   --out "$OUT/pictures" --left 000000
 echo "pictures: $OUT/pictures/<id>_bev.png (green ground truth, yellow proposal, red refined) and $OUT/pictures/000000_left.png"
+echo
+echo "== the cascade: M alone, then M + V-S (top 5 per frame), shipped weights"
+./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m"
+./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m_vs" --refine vs --refine-budget top:5 --bev-out "$OUT/cascade"
+evaluate "M alone" "$OUT/m"
+evaluate "M + V-S" "$OUT/m_vs"
+echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-S)"
