@@ -1,0 +1,47 @@
+"""tools/cascade_errors.py on hand-made label folders: only refined lines count, each against its nearest car,
+grouped by depth and by M's error; mismatched folders are an error naming the frame."""
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(REPO, "tools"))
+
+import cascade_errors  # noqa: E402
+
+
+def line(x, z, ry, score=None):
+    s = f"Car 0.00 0 0.00 0 0 10 10 1.50 1.60 3.90 {x:.2f} 1.60 {z:.2f} {ry:.2f}"
+    return s + (f" {score:.4f}" if score is not None else "")
+
+
+class CascadeErrors(unittest.TestCase):
+    def test_refined_boxes_against_their_nearest_car(self):
+        with tempfile.TemporaryDirectory() as d:
+            for sub in ("gt", "m", "v"):
+                os.makedirs(os.path.join(d, sub))
+            with open(os.path.join(d, "gt", "000000.txt"), "w") as f:
+                f.write(line(0.0, 10.0, 0.1) + "\n" + line(5.0, 30.0, 1.5) + "\n")
+            m = [line(0.5, 10.0, 0.1, 0.9), line(5.0, 30.2, 1.5, 0.8), line(20.0, 60.0, 0.0, 0.1)]
+            v = [line(0.1, 10.0, 0.1, 0.9), line(5.0, 30.2, 1.5, 0.8), line(21.0, 60.0, 0.0, 0.1)]
+            with open(os.path.join(d, "m", "000000.txt"), "w") as f:
+                f.write("\n".join(m) + "\n")
+            with open(os.path.join(d, "v", "000000.txt"), "w") as f:
+                f.write("\n".join(v) + "\n")
+            r = cascade_errors.pairs(os.path.join(d, "gt"), os.path.join(d, "m"), os.path.join(d, "v"), ["000000"], 3)
+            # Line 2 is unchanged, line 3 is far from every car: only line 1 counts.
+            self.assertEqual(r.shape, (1, 5))
+            np.testing.assert_allclose(r[0, :3], [10.0, 0.5, 0.1], atol=1e-9)
+            self.assertEqual(cascade_errors.main(["--gt", os.path.join(d, "gt"), "--before", os.path.join(d, "m"),
+                                                  "--after", os.path.join(d, "v")]), 0)
+            with open(os.path.join(d, "v", "000000.txt"), "w") as f:
+                f.write(v[0] + "\n")
+            self.assertEqual(cascade_errors.main(["--gt", os.path.join(d, "gt"), "--before", os.path.join(d, "m"),
+                                                  "--after", os.path.join(d, "v")]), 1)
+
+
+if __name__ == "__main__":
+    unittest.main()
