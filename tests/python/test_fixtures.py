@@ -28,13 +28,14 @@ class TestFixtures(unittest.TestCase):
         cls.cases = {name: fx.make_case(name) for name in fx.CASES}
 
     def test_manifest_covers_cases(self):
-        self.assertEqual(list(self.manifest["cases"]), ["tiny_bn", "tiny_gn", "paperwidth_bn"])
+        self.assertEqual(list(self.manifest["cases"]), ["tiny_bn", "tiny_gn", "paperwidth_bn", "vs_tiny"])
         self.assertEqual(self.manifest["batch"], 2)
         for name, e in self.manifest["cases"].items():
             self.assertEqual(e["seed"], fx.CASES[name])
             self.assertEqual(e["config"], fx.case_config(name).to_dict())
         self.assertEqual(self.manifest["cases"]["tiny_bn"]["config"]["preset"], "tiny")
         self.assertEqual(self.manifest["cases"]["tiny_gn"]["config"]["norm"], "gn")
+        self.assertEqual(self.manifest["cases"]["vs_tiny"]["config"]["model"], "snvc-vs")
 
     def test_generator_reproduces_manifest(self):
         for name, (cfg, model, inputs, outputs) in self.cases.items():
@@ -53,28 +54,39 @@ class TestFixtures(unittest.TestCase):
             n, s, p = 2, cfg.crop, cfg.num_points()
             nh, nw, nl = cfg.grid
             w = cfg.hrnet_width
+            got = {k: tuple(v.shape) for k, v in list(inputs.items()) + list(outputs.items())}
+            if model.sampled:
+                want = {"gv": (1, 2 * w, 64, 8, 64), "gv_grid": (n, p, 3), "boxes": (n, 7),
+                        "voxel": (n, 2 * w, nh, nw, nl), "trunk": (n, cfg.dim, nh, nw, nl),
+                        "ncf": (n, cfg.num_parts, nl, nw), "coordinates": (n, cfg.num_parts, 2)}
+                self.assertEqual(got, want, name)
+                self.assertEqual(list(got), ["gv", "gv_grid", "boxes"] + list(fx.VS_STAGES))
+                continue
             want = {"left_crop": (n, 3, s, s), "right_crop": (n, 3, s, s), "left_grid": (n, p, 2),
                     "right_grid": (n, p, 2), "feat_left": (n, w, s // 4, s // 4),
                     "feat_right": (n, w, s // 4, s // 4), "voxel": (n, 2 * w, nh, nw, nl),
                     "trunk": (n, cfg.dim, nh, nw, nl), "occupancy": (n, 1, nh, nw, nl),
                     "ncf": (n, cfg.num_parts, nl, nw), "coordinates": (n, cfg.num_parts, 2)}
-            got = {k: tuple(v.shape) for k, v in list(inputs.items()) + list(outputs.items())}
             self.assertEqual(got, want, name)
             self.assertEqual(list(got), list(mpf.fx.INPUTS + mpf.fx.STAGES))
 
     def test_well_scaled(self):
         for name, (cfg, model, inputs, outputs) in self.cases.items():
-            for g in (inputs["left_grid"], inputs["right_grid"]):
+            grids = (inputs["gv_grid"],) if model.sampled else (inputs["left_grid"], inputs["right_grid"])
+            for g in grids:
                 inside = (g.abs() <= 1).all(-1).float().mean().item()
-                self.assertTrue(0.8 < inside < 1.0, f"{name}: {inside} of the grid points inside")
-            occ = outputs["occupancy"]
-            self.assertTrue(0.02 < occ.min().item() and occ.max().item() < 0.98, name)
+                # V-S's second proposal reaches out of M's volume on purpose.
+                lo = 0.5 if model.sampled else 0.8
+                self.assertTrue(lo < inside < 1.0, f"{name}: {inside} of the grid points inside")
+            if not model.sampled:
+                occ = outputs["occupancy"]
+                self.assertTrue(0.02 < occ.min().item() and occ.max().item() < 0.98, name)
             q = outputs["coordinates"]
             self.assertTrue(0.005 < q.min().item() and q.max().item() < 0.995, name)
             self.assertGreater(q.std().item(), 0.02, name)  # varied, not collapsed (paperwidth_bn: 0.034)
             # Not degenerate and not exploding. The lower bound is 0.1: the BN variance floor of
             # fixtures.calibrate (which keeps float32 rounding from being amplified) damps ncf to a std of ~0.28.
-            for k in ("feat_left", "voxel", "trunk", "ncf"):
+            for k in (("voxel", "trunk", "ncf") if model.sampled else ("feat_left", "voxel", "trunk", "ncf")):
                 v = outputs[k]
                 self.assertTrue(torch.isfinite(v).all() and 0.1 < v.std().item() < 30, f"{name} {k}")
             self.assertGreater((outputs["voxel"] == 0).float().mean().item(), 0.0)   # some points sample zeros
