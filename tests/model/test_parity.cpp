@@ -31,14 +31,24 @@ double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
   return a.size() == b.size() ? m : INFINITY;
 }
 
-void check_case(const std::string& name) {
+struct Fixture {
+  model::SafeTensors weights, stages;
+  model::Config cfg;
+};
+
+// <case>.weights/.stages.safetensors of the fixture folder; snvc::Error (a test failure) when missing.
+Fixture load_fixture(const std::string& name) {
   const std::string dir = fixture_dir();
   const std::string wpath = dir + "/" + name + ".weights.safetensors", spath = dir + "/" + name + ".stages.safetensors";
-  ASSERT_TRUE(std::filesystem::exists(wpath) && std::filesystem::exists(spath))
-      << "missing fixture " << wpath << " (generate with: /usr/bin/python3 tools/make_parity_fixtures.py)";
+  if (!std::filesystem::exists(wpath) || !std::filesystem::exists(spath))
+    throw Error("missing fixture " + wpath + " (generate with: /usr/bin/python3 tools/make_parity_fixtures.py)");
   auto weights = model::SafeTensors::read(wpath);
-  auto stages = model::SafeTensors::read(spath);
   auto cfg = model::Config::from_json(weights.metadata().at("snvc_config"), wpath);
+  return {std::move(weights), model::SafeTensors::read(spath), cfg};
+}
+
+void check_case(const std::string& name) {
+  const auto [weights, stages, cfg] = load_fixture(name);
   const int batch = static_cast<int>(stages.info("left_crop").shape[0]);
   auto& ctx = test::context();
   model::NetOptions opt;
@@ -81,13 +91,7 @@ void check_case(const std::string& name) {
 // V-S: the engine computes the GV grid of the fixture's boxes itself (geometry::gv_grid against the reference's
 // proposal_gv_grid), samples the fixture's GV on the device and runs the trunk and heads.
 void check_vs_case(const std::string& name) {
-  const std::string dir = fixture_dir();
-  const std::string wpath = dir + "/" + name + ".weights.safetensors", spath = dir + "/" + name + ".stages.safetensors";
-  ASSERT_TRUE(std::filesystem::exists(wpath) && std::filesystem::exists(spath))
-      << "missing fixture " << wpath << " (generate with: /usr/bin/python3 tools/make_parity_fixtures.py)";
-  auto weights = model::SafeTensors::read(wpath);
-  auto stages = model::SafeTensors::read(spath);
-  auto cfg = model::Config::from_json(weights.metadata().at("snvc_config"), wpath);
+  const auto [weights, stages, cfg] = load_fixture(name);
   ASSERT_TRUE(cfg.sampled());
   const auto boxes = stages.floats("boxes");
   const int batch = static_cast<int>(stages.info("boxes").shape[0]);
