@@ -145,11 +145,16 @@ class TestCoordinatePrior(unittest.TestCase):
         np.testing.assert_allclose(out.numpy(), np.stack([q, q]), atol=0.02)
 
 
+def run_train_tool(*args, iters=3, bn_batches=2):
+    """tools/train_va.py on the bundled sample, a few iterations of batch 2 (also used by test_vs_sampling)."""
+    return subprocess.run([sys.executable, TRAIN, "--data", SAMPLE, "--iters", str(iters), "--batch", "2",
+                           "--warmup", "1", "--val-samples", "2", "--workers", "0", "--threads", "2",
+                           "--log-every", "1", "--bn-batches", str(bn_batches), *args], capture_output=True, text=True)
+
+
 class TestTrainingRun(unittest.TestCase):
     def run_tool(self, *args):
-        return subprocess.run([sys.executable, TRAIN, "--data", SAMPLE, "--iters", "3", "--batch", "2",
-                               "--warmup", "1", "--val-samples", "2", "--workers", "0", "--threads", "2",
-                               "--log-every", "1", "--bn-batches", "2", *args], capture_output=True, text=True)
+        return run_train_tool(*args)
 
     def test_deterministic_and_resumable(self):
         with tempfile.TemporaryDirectory() as d:

@@ -4,8 +4,6 @@ inside the grid), zero outside M's range; the V-S network (model snvc-vs) has V-
 foreground head; tools/train_va.py --m-weights trains it on a cached GV and exports an snvc-vs weight file."""
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import unittest
 
@@ -19,6 +17,7 @@ from snvc_ref.main_config import main_preset
 from snvc_ref.main_model import MainNet, export_main_weights
 from snvc_ref.model import VernierScale
 from snvc_ref.vs_sampling import gv_grid, proposal_gv_grid, sample_gv
+from test_train import run_train_tool
 
 
 def coordinate_gv(m_cfg):
@@ -78,7 +77,6 @@ class VSNetwork(unittest.TestCase):
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SAMPLE = os.path.join(REPO, "tests", "data", "sample")
-TRAIN = os.path.join(REPO, "tools", "train_va.py")
 
 
 def random_m(path, seed):
@@ -90,9 +88,7 @@ def random_m(path, seed):
 
 class VSTraining(unittest.TestCase):
     def run_tool(self, *args):
-        return subprocess.run([sys.executable, TRAIN, "--data", SAMPLE, "--iters", "2", "--batch", "2",
-                               "--warmup", "1", "--val-samples", "2", "--workers", "0", "--threads", "2",
-                               "--log-every", "1", "--bn-batches", "1", *args], capture_output=True, text=True)
+        return run_train_tool(*args, iters=2, bn_batches=1)
 
     def test_trains_on_the_cached_volume_and_exports_vs_weights(self):
         with tempfile.TemporaryDirectory() as d:
