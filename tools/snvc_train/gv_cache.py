@@ -14,7 +14,8 @@ import cv2
 import numpy as np
 import torch
 
-from snvc_ref.main_model import load_main_weights
+from snvc_ref import safetensors_io as st
+from snvc_ref.main_model import load_main_weights, read_main_config
 from snvc_ref.main_preprocess import network_camera, preprocess_bgr
 
 from .kitti import Frame, read_calib
@@ -60,8 +61,9 @@ class GVCache:
         else:
             with open(meta_path, "w") as f:
                 json.dump(dict(path=os.path.abspath(m_weights), sha256=sha), f)
-        self.m_cfg, self._model = None, None
-        self.m_cfg = load_main_weights(m_weights)[0]
+        _, meta = st.load(m_weights)
+        self.m_cfg = read_main_config(meta, m_weights)   # the network itself is loaded on first compute()
+        self._model = None
         self.sha256 = sha
 
     def path(self, fid):
