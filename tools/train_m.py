@@ -8,7 +8,8 @@ from the scan) and ImageSets/{train,val}.txt. Every iteration takes --batch fram
 inputs, depth and anchor targets as tools/snvc_train/m_sample.py documents, losses as m_losses.py. RUN_DIR gets
 checkpoint.pt (every --checkpoint-minutes and at the end), model.safetensors (an snvc weight file of model
 "snvc-m", what `snvc detect --weights` reads) and train_log.jsonl. Deterministic given --seed; continues with
---resume after a stop or --max-minutes. Exit status 0 on success, 1 on a data or training error, 2 on bad usage.
+--resume after a stop or --max-minutes; --init starts a new run (a new schedule, e.g. on a larger data set) from a
+finished one's weights. Exit status 0 on success, 1 on a data or training error, 2 on bad usage.
 """
 import argparse
 import os
@@ -44,6 +45,8 @@ def parse(argv):
     ap.add_argument("--stop-at", type=int, default=0,
                     help="stop (with a checkpoint) after this iteration, keeping the schedule of --iters; 0 = no")
     ap.add_argument("--resume", action="store_true", help="continue RUN_DIR/checkpoint.pt")
+    ap.add_argument("--init", help="start from these weights with a new schedule: another run's checkpoint.pt "
+                                   "(its Adam moments too) or an snvc-m .safetensors; the preset must match")
     a = ap.parse_args(argv)
     for name in ("iters", "batch", "warmup", "log_every"):
         if getattr(a, name) <= 0:
@@ -65,6 +68,8 @@ def main(argv=None):
         overlap = sorted(set(train_ids) & set(val_ids))
         if overlap:
             raise DataError(f"splits {a.train_split} and {a.val_split} share frame {overlap[0]} ({len(overlap)} in all)")
+        if a.init and not os.path.exists(a.init):
+            raise DataError(f"--init: {a.init} does not exist")
         if a.resume and not os.path.exists(os.path.join(a.out, "checkpoint.pt")):
             raise DataError(f"--resume: {os.path.join(a.out, 'checkpoint.pt')} does not exist")
         if not a.resume and os.path.exists(os.path.join(a.out, "checkpoint.pt")):

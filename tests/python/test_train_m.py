@@ -114,7 +114,7 @@ class ShortRun(unittest.TestCase):
     def args(self, out, **kw):
         a = dict(data=SAMPLE, out=out, train_split="train", seed=3, batch=1, iters=2, lr=1e-3, warmup=1, workers=0,
                  threads=2, val_frames=0, val_every=0, log_every=1, checkpoint_minutes=100.0, max_minutes=0.0,
-                 stop_at=0, resume=False)
+                 stop_at=0, resume=False, init=None, preset="micro")
         a.update(kw)
         return types.SimpleNamespace(**a)
 
@@ -132,6 +132,27 @@ class ShortRun(unittest.TestCase):
                 self.assertTrue(torch.equal(sa[k], sb[k]), k)
             self.assertTrue(os.path.exists(os.path.join(d, "a", "model.safetensors")))
         self.assertTrue(any("positives" in m for m in logs))
+
+    def test_init_starts_from_another_run_and_refuses_another_config(self):
+        cfg = micro_config()
+        ids = ["000000", "000001"]
+        with tempfile.TemporaryDirectory() as d:
+            MainTrainer(self.args(os.path.join(d, "a"), iters=1), cfg, ids, [], log=lambda m: None).run()
+            for src in ("model.safetensors", "checkpoint.pt"):
+                init = os.path.join(d, "a", src)
+                # lr 0: Adam moves nothing, so the new run's convolution weights are the init's exactly
+                out = os.path.join(d, "from_" + src)
+                MainTrainer(self.args(out, iters=1, lr=0.0, init=init), cfg, ids, [], log=lambda m: None).run()
+                sa = torch.load(os.path.join(d, "a", "checkpoint.pt"))["model"]
+                sb = torch.load(os.path.join(out, "checkpoint.pt"))["model"]
+                conv = [k for k in sa if k.endswith(".weight") and sa[k].dim() >= 4]
+                self.assertTrue(conv)
+                for k in conv:
+                    self.assertTrue(torch.equal(sa[k], sb[k]), (src, k))
+                other = micro_config().replace(depth_interval=0.5).validate()
+                with self.assertRaisesRegex(ValueError, "config differs"):
+                    MainTrainer(self.args(os.path.join(d, "bad_" + src), init=init), other, ids, [],
+                                log=lambda m: None).run()
 
 
 if __name__ == "__main__":

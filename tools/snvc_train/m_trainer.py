@@ -13,7 +13,7 @@ import time
 import numpy as np
 import torch
 
-from snvc_ref.main_model import MainNet, export_main_weights
+from snvc_ref.main_model import MainNet, export_main_weights, load_main_weights
 
 from .m_losses import total_loss
 from .m_sample import FrameSampleBuilder
@@ -60,7 +60,23 @@ class MainTrainer:
     def settings(self):
         a = self.a
         return dict(config=self.cfg.to_json(), seed=a.seed, batch=a.batch, iters=a.iters, lr=a.lr, warmup=a.warmup,
-                    data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_ids))
+                    data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_ids),
+                    init=a.init and os.path.abspath(a.init))
+
+    def load_init(self, model, opt, path):
+        """Weights of another run: its checkpoint.pt (with Adam's moments, so the first steps do not jolt every
+        weight by the learning rate) or an snvc-m weight file; a different config is refused by name."""
+        if path.endswith(".safetensors"):
+            cfg, src = load_main_weights(path)
+            if cfg.to_json() != self.cfg.to_json():
+                raise ValueError(f"--init {path}: its config differs from preset {self.a.preset}'s")
+            model.load_state_dict(src.state_dict(), strict=True)
+            return
+        ck = torch.load(path)
+        if ck.get("settings", {}).get("config") != self.cfg.to_json():
+            raise ValueError(f"--init {path}: its config differs from preset {self.a.preset}'s")
+        model.load_state_dict(ck["model"], strict=True)
+        opt.load_state_dict(ck["optimizer"])
 
     def run(self):
         a, cfg = self.a, self.cfg
@@ -81,6 +97,9 @@ class MainTrainer:
             opt.load_state_dict(ck["optimizer"])
             start_it, elapsed_before = ck["iteration"], ck["elapsed_s"]
             self.log(f"train-m: resumed {ckpt_path} at iteration {start_it} ({elapsed_before / 60:.1f} min trained)")
+        elif a.init:
+            self.load_init(model, opt, a.init)
+            self.log(f"train-m: starting from {a.init}")
         model.train()
         train_b = FrameSampleBuilder(os.path.join(a.data, "training"), self.train_ids, cfg)
         val_b = FrameSampleBuilder(os.path.join(a.data, "training"), self.val_ids[:a.val_frames], cfg)
@@ -100,7 +119,8 @@ class MainTrainer:
                                    elapsed_s=elapsed(), settings=self.settings(), version=VERSION), ckpt_path)
             meta = {"snvc_training": json.dumps(dict(tool=VERSION, iterations=it, batch=a.batch, seed=a.seed,
                                                      wall_time_s=round(elapsed(), 1), train_frames=len(self.train_ids),
-                                                     torch=torch.__version__, data=os.path.abspath(a.data)))}
+                                                     torch=torch.__version__, data=os.path.abspath(a.data),
+                                                     init=a.init and os.path.basename(a.init)))}
             export_main_weights(model, os.path.join(a.out, "model.safetensors"), meta)
             self.log(f"train-m: {'final ' if final else ''}checkpoint at iteration {it} -> {ckpt_path}")
 
