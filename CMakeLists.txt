@@ -49,7 +49,9 @@ target_compile_options(snvc PRIVATE ${SNVC_WARNINGS})
 target_compile_definitions(snvc PRIVATE
   SNVC_DEFAULT_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-va-tiny-synthetic.safetensors"
   SNVC_DEFAULT_M_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-m-tiny-synthetic.safetensors"
-  SNVC_DEFAULT_VS_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-vs-tiny-synthetic.safetensors")
+  SNVC_DEFAULT_VS_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-vs-tiny-synthetic.safetensors"
+  # snvc bench model's inputs: real crops and grids from the bundled sample's Car labels
+  SNVC_DEFAULT_SAMPLE_DATA="${CMAKE_SOURCE_DIR}/tests/data/sample/training")
 
 # Further C++ tools with their own CMakeLists (tools/<name>/CMakeLists.txt).
 file(GLOB SNVC_TOOL_DIRS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*/CMakeLists.txt)

@@ -8,14 +8,16 @@
 #   OUT         output folder (created)
 #   VA_WEIGHTS  snvc-va weight file (default: the shipped weights/snvc-va-tiny-synthetic.safetensors)
 #   VS_WEIGHTS  snvc-vs weight file (default: the shipped weights/snvc-vs-tiny-synthetic.safetensors)
+# VALIDATE_M_SPLIT: the frame list (default DATA/ImageSets/val.txt; e.g. a head of it for a quicker report).
 # VALIDATE_M_RUNS picks the runs (default "m m_va_all m_va_top5 m_va_beyond20 m_vs_all m_vs_top5 m_vs_beyond20";
 # the *_all runs refine up to 30 boxes a frame, the slowest). Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json,
 # OUT/report.md. Needs build/snvc and Debian's python3 (tools/va_report.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [[ $# -lt 3 || $# -gt 5 ]]; then sed -n 5,13p "$0"; exit 2; fi
+if [[ $# -lt 3 || $# -gt 5 ]]; then sed -n 5,14p "$0"; exit 2; fi
 DATA=$1 MW=$2 OUT=$3 VA=${4:-weights/snvc-va-tiny-synthetic.safetensors} VS=${5:-weights/snvc-vs-tiny-synthetic.safetensors}
-SPLIT=$DATA/ImageSets/val.txt
+SPLIT=${VALIDATE_M_SPLIT:-$DATA/ImageSets/val.txt}
+[[ -f $SPLIT ]] || { echo "validate_m: no split file $SPLIT" >&2; exit 2; }
 mkdir -p "$OUT/eval"
 log() { echo "[validate_m $(date +%H:%M:%S)] $*" >&2; }
 run() {  # name, extra detect options...

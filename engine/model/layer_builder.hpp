@@ -2,6 +2,7 @@
 // adds "conv -> norm -> (+ residual) -> activation" to a Graph, fused into one conv when the norm is a BatchNorm
 // (folded at load) or absent, else conv, GroupNorm (+ReLU) and an add. Internal to engine/model.
 #pragma once
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,7 +41,17 @@ inline ConvParams deconv(int dims, int ci, int co) {
 struct LayerStore {
   std::vector<std::unique_ptr<ops::Conv>> convs;
   std::vector<std::unique_ptr<ops::GroupNorm>> norms;
+  std::map<std::string, LayerCost> costs;  // per conv label
 };
+
+inline std::string conv_shape_text(const ConvParams& p, const vk::Shape& in) {
+  const auto e = ops::spatial_extent(in, p.dims);
+  std::string s = std::string(p.transposed ? "deconv" : "conv") + std::to_string(p.dims) + "d ";
+  for (int i = 3 - p.dims; i < 3; ++i) s += std::to_string(p.kernel[i]) + (i < 2 ? "x" : "");
+  s += " s" + std::to_string(p.stride[2]) + " " + std::to_string(p.cin) + "->" + std::to_string(p.cout) + " on ";
+  for (int i = 3 - p.dims; i < 3; ++i) s += std::to_string(e[i]) + (i < 2 ? "x" : "");
+  return s + " (x" + std::to_string(in[0]) + ")";
+}
 
 struct LayerBuilder {
   vk::Context& ctx;
@@ -69,7 +80,11 @@ struct LayerBuilder {
     ops::ConvWeights w = norm == Norm::kBatch ? wr.conv_bn(wkey, nprefix, run_p) : wr.conv_plain(wkey, run_p, bias_key);
     store.convs.push_back(std::make_unique<ops::Conv>(ctx, run_p, w, label));
     const ops::Conv* c = store.convs.back().get();
-    macs += ops::conv_macs(run_p, ishape);
+    const double m = ops::conv_macs(run_p, ishape);
+    macs += m;
+    LayerCost& cost = store.costs[label];
+    cost.macs += m;
+    cost.shape = conv_shape_text(run_p, ishape);
     const vk::Shape oshape = c->output_shape(ishape);
     const Id out = g.value(oshape, label);
     const bool fused_res = norm != Norm::kGroup && residual >= 0;

@@ -26,6 +26,8 @@ using Id = Graph::Id;
 
 struct MainNet::Layers : detail::LayerStore {};
 
+const std::map<std::string, LayerCost>& MainNet::layer_costs() const { return layers_->costs; }
+
 MainGeometry main_geometry(const MainConfig& cfg, const Eigen::Matrix<double, 3, 4>& P2, double fub) {
   if (!(fub > 0) || !std::isfinite(fub))
     throw Error("main model geometry: f_u * baseline must be positive, got " + std::to_string(fub));

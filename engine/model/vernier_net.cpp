@@ -23,6 +23,8 @@ using Id = Graph::Id;
 
 struct VernierNet::Layers : detail::LayerStore {};
 
+const std::map<std::string, LayerCost>& VernierNet::layer_costs() const { return layers_->costs; }
+
 namespace {
 
 using detail::cp;

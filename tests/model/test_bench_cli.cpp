@@ -56,6 +56,16 @@ TEST(BenchCli, TinyPresetWritesConsistentJson) {
     for (const auto& l : (*b)["layers"]) layer_ms += l["ms"].get<double>();
     EXPECT_GT(layer_ms, 0.0);
   }
+  // Inputs from the bundled sample's real boxes; every convolution's cost is on a timed row of its label.
+  EXPECT_GE(j["inputs"]["boxes"].get<int>(), 1);
+  double conv_gflop = 0;
+  for (const auto& l : b2["layers"])
+    if (l.contains("gflop")) {
+      conv_gflop += l["gflop"].get<double>();
+      EXPECT_NE(l["shape"].get<std::string>().find("conv"), std::string::npos) << l;
+    }
+  EXPECT_NEAR(conv_gflop, b2["gflop"].get<double>(), 1e-6 * b2["gflop"].get<double>());
+  EXPECT_NE(r.output.find("GFLOP/s"), std::string::npos);
   // The work per proposal is the same at every batch size; the activation arena grows with the batch.
   EXPECT_NEAR(b2["gflop"].get<double>(), 2 * b1["gflop"].get<double>(), 1e-6 * b2["gflop"].get<double>());
   EXPECT_GT(b2["arena_mib"].get<double>(), 1.5 * b1["arena_mib"].get<double>());
@@ -68,6 +78,10 @@ TEST(BenchCli, BadArgumentsAreUsageErrors) {
   EXPECT_EQ(run("bench model --preset nope", dir / "l.txt").code, 2);
   EXPECT_EQ(run("bench model --preset tiny --batch 0", dir / "l.txt").code, 2);
   EXPECT_EQ(run("bench model", dir / "l.txt").code, 2);
+  EXPECT_EQ(run("bench model --model main --preset tiny --inputs /tmp", dir / "l.txt").code, 2);
+  const CliRun no_labels = run("bench model --preset tiny --inputs '" + dir.string() + "'", dir / "l.txt");
+  EXPECT_EQ(no_labels.code, 1);
+  EXPECT_NE(no_labels.output.find("label_2"), std::string::npos) << no_labels.output;
   const CliRun r = run("bench model --weights '" + (dir / "missing.safetensors").string() + "'", dir / "l.txt");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("missing.safetensors"), std::string::npos) << r.output;

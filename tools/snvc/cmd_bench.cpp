@@ -8,6 +8,7 @@
 #include <memory>
 #include <cstdio>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "snvc/model/safetensors.hpp"
 #include "snvc/model/vernier_net.hpp"
 #include "snvc/ops/conv.hpp"
+#include "snvc/refine/sample_inputs.hpp"
 #include "snvc/util/file_io.hpp"
 #include "snvc/vk/context.hpp"
 
@@ -182,6 +184,36 @@ snvc::vk::ContextOptions context_options(bool timestamps, const std::string& dev
   return o;
 }
 
+// Per-layer table of a network's mean device times (label -> ms), slowest first: JSON rows, printed when asked.
+// Convolutions carry their shape and GFLOP/s (net.layer_costs()); their input re-layout is the "<label>.pack" row.
+nlohmann::json layer_table(const std::map<std::string, double>& layer_ms,
+                           const std::map<std::string, snvc::model::LayerCost>& costs, int reps, bool print) {
+  std::vector<std::pair<double, std::string>> rows;
+  double total = 0;
+  for (const auto& [k, v] : layer_ms) rows.push_back({v, k}), total += v;
+  std::sort(rows.rbegin(), rows.rend());
+  if (print) {
+    std::printf("  per layer (device timestamps, mean over %d runs; sum %.1f ms):\n", reps, total);
+    std::printf("    %-44s %-44s %9s %8s %6s\n", "layer", "shape (x batch)", "ms", "GFLOP/s", "share");
+  }
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [v, k] : rows) {
+    nlohmann::json row{{"name", k}, {"ms", v}};
+    const auto it = costs.find(k);
+    char gf[32] = "-";
+    if (it != costs.end()) {
+      const double gflop = 2 * it->second.macs * 1e-9;
+      row["shape"] = it->second.shape, row["gflop"] = gflop, row["gflops"] = gflop / (v * 1e-3);
+      std::snprintf(gf, sizeof gf, "%.1f", gflop / (v * 1e-3));
+    }
+    if (print)
+      std::printf("    %-44s %-44s %9.2f %8s %5.1f%%\n", k.c_str(), it == costs.end() ? "" : it->second.shape.c_str(), v,
+                  gf, 100 * v / total);
+    out.push_back(row);
+  }
+  return out;
+}
+
 // The main-scale network M, one frame per run: random normalised images, KITTI's usual camera (P2 of the
 // object benchmark's first calibration, f_u 721.5 px, baseline 0.54 m) scaled to the config's input, so the world
 // grid samples the volumes as on real frames.
@@ -233,18 +265,8 @@ int bench_main(const std::string& weights, const std::string& preset, int reps, 
   std::printf("%14.1f %12.1f %12.1f %10.1f %10.1f %12.1f %12.1f %10zu\n", med, *std::min_element(ms.begin(), ms.end()),
               *std::max_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), net->arena_bytes() / 1048576.0,
               first_ms, net->dispatches());
-  std::vector<std::pair<double, std::string>> rows;
-  for (const auto& [k, v] : layer_ms) rows.push_back({v, k});
-  std::sort(rows.rbegin(), rows.rend());
-  if (per_layer) {
-    double total = 0;
-    for (const auto& r : rows) total += r.first;
-    std::printf("  per layer (device timestamps, mean over %d runs; sum %.1f ms):\n", reps, total);
-    for (const auto& [v, k] : rows) std::printf("    %-48s %9.2f ms %5.1f%%\n", k.c_str(), v, 100 * v / total);
-  }
+  const nlohmann::json layers = layer_table(layer_ms, net->layer_costs(), reps, per_layer);
   if (!json_path.empty()) {
-    nlohmann::json layers = nlohmann::json::array();
-    for (const auto& [v, k] : rows) layers.push_back({{"name", k}, {"ms", v}});
     nlohmann::json report{{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"model", "snvc-m"},
                           {"config", nlohmann::json::parse(cfg.to_json())},
                           {"weights", st ? weights : std::string("synthesised")}, {"reps", reps},
@@ -263,7 +285,7 @@ int bench_model(const std::vector<std::string>& args) {
   std::string batches = "1";
   int reps = 3;
   bool per_layer = false;
-  std::string json_path, device, model = "va";
+  std::string json_path, device, model = "va", sample_data = SNVC_DEFAULT_SAMPLE_DATA;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw UsageError("bench model: " + args[i] + " needs a value");
@@ -284,6 +306,7 @@ int bench_model(const std::vector<std::string>& args) {
     }
     if (args[i] == "--weights") weights = value();
     else if (args[i] == "--preset") preset = value();
+    else if (args[i] == "--inputs") sample_data = value();
     else if (args[i] == "--batch") batches = value();
     else if (args[i] == "--reps") reps = std::max(1, parse_int("--reps", value()));
     else if (args[i] == "--per-layer") per_layer = true;
@@ -292,6 +315,7 @@ int bench_model(const std::vector<std::string>& args) {
   if (weights.empty() == preset.empty()) throw UsageError("bench model: give exactly one of --weights FILE or --preset NAME");
   if (model == "main") {
     if (batches != "1") throw UsageError("bench model: --model main runs one frame per run (no --batch)");
+    if (sample_data != SNVC_DEFAULT_SAMPLE_DATA) throw UsageError("bench model: --inputs is for V-A (--model va)");
     return bench_main(weights, preset, reps, per_layer, json_path, device);
   }
   std::unique_ptr<snvc::model::SafeTensors> st;
@@ -306,9 +330,20 @@ int bench_model(const std::vector<std::string>& args) {
               cfg.norm.c_str(), st ? "" : ", synthesised weights");
   std::printf("%6s %14s %12s %12s %12s %10s %12s %10s\n", "batch", "ms/proposal", "median ms", "min ms", "max ms",
               "GFLOP/s", "arena MiB", "dispatches");
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> u(-1, 1);
-  for (int batch : parse_batches(batches)) {
+  const auto batch_list = parse_batches(batches);
+  std::vector<std::string> frames;
+  if (!std::filesystem::is_directory(sample_data + "/label_2"))
+    throw snvc::Error("bench model: --inputs " + sample_data + " has no label_2 folder (a KITTI split folder is needed)");
+  for (const auto& e : std::filesystem::directory_iterator(sample_data + "/label_2"))
+    if (e.path().extension() == ".txt") frames.push_back(e.path().stem().string());
+  std::sort(frames.begin(), frames.end());
+  // Real crops and grids (the Car labels of the sample frames, as snvc refine builds them), cycled to the batch.
+  const auto inputs = snvc::refine::sample_inputs(cfg, sample_data, frames,
+                                                  *std::max_element(batch_list.begin(), batch_list.end()));
+  std::printf("inputs: %d Car boxes of %d frames of %s (crops and grids as snvc refine builds them; repeated up to "
+              "the batch)\n", inputs.distinct, inputs.frames, sample_data.c_str());
+  report["inputs"] = {{"folder", sample_data}, {"boxes", inputs.distinct}, {"frames", inputs.frames}};
+  for (int batch : batch_list) {
     const auto tb = std::chrono::steady_clock::now();
     std::unique_ptr<snvc::model::VernierNet> net =
         st ? std::make_unique<snvc::model::VernierNet>(ctx, cfg, *st, batch)
@@ -325,9 +360,8 @@ int bench_model(const std::vector<std::string>& args) {
     }
     const size_t crop = static_cast<size_t>(batch) * 3 * cfg.crop * cfg.crop;
     const size_t grid = static_cast<size_t>(batch * net->points() * 2);
-    std::vector<float> lc(crop), rc(crop), lg(grid), rg(grid);
-    for (auto* v : {&lc, &rc, &lg, &rg})
-      for (auto& x : *v) x = u(rng);
+    const std::span<const float> lc(inputs.crops[0].data(), crop), rc(inputs.crops[1].data(), crop),
+        lg(inputs.grids[0].data(), grid), rg(inputs.grids[1].data(), grid);
     const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
     const auto tw = std::chrono::steady_clock::now();
     net->run(lc, rc, lg, rg);  // warm-up (the driver compiles the shaders at their first dispatch)
@@ -346,11 +380,7 @@ int bench_model(const std::vector<std::string>& args) {
     std::printf("%6d %14.1f %12.1f %12.1f %12.1f %10.1f %12.1f %10zu\n", batch, med / batch, med,
                 *std::min_element(ms.begin(), ms.end()), *std::max_element(ms.begin(), ms.end()),
                 2 * net->macs() * 1e-9 / (med * 1e-3), net->arena_bytes() / 1048576.0, net->dispatches());
-    nlohmann::json layers = nlohmann::json::array();
-    std::vector<std::pair<double, std::string>> rows;
-    for (const auto& [k, v] : layer_ms) rows.push_back({v, k});
-    std::sort(rows.rbegin(), rows.rend());
-    for (const auto& [v, k] : rows) layers.push_back({{"name", k}, {"ms", v}});
+    const nlohmann::json layers = layer_table(layer_ms, net->layer_costs(), reps, false);
     report["batches"].push_back({{"batch", batch}, {"ms_per_proposal", med / batch}, {"median_ms", med},
                                  {"min_ms", *std::min_element(ms.begin(), ms.end())},
                                  {"max_ms", *std::max_element(ms.begin(), ms.end())}, {"runs_ms", ms},
@@ -359,23 +389,11 @@ int bench_model(const std::vector<std::string>& args) {
                                  {"live_peak_mib", net->activation_peak().bytes / 1048576.0},
                                  {"dispatches", net->dispatches()}, {"build_s", build_s}, {"first_run_ms", first_ms},
                                  {"layers", layers}});
-    if (per_layer) {
-      double total = 0;
-      for (const auto& r : rows) total += r.first;
-      std::printf("  per layer (device timestamps, mean over %d runs; sum %.1f ms):\n", reps, total);
-      for (const auto& [v, k] : rows) std::printf("    %-48s %9.2f ms %5.1f%%\n", k.c_str(), v, 100 * v / total);
-    }
+    if (per_layer) layer_table(layer_ms, net->layer_costs(), reps, true);
     std::fflush(stdout);
   }
   if (!json_path.empty()) {
-    const std::string tmp = json_path + ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::trunc);
-      if (!out) throw snvc::Error("bench model: cannot write " + json_path);
-      out << report.dump(2) << "\n";
-      if (!out) throw snvc::Error("bench model: write to " + json_path + " failed");
-    }
-    std::filesystem::rename(tmp, json_path);
+    snvc::util::write_atomically(json_path, report.dump(2) + "\n");
     std::fprintf(stderr, "wrote %s\n", json_path.c_str());
   }
   return 0;
@@ -397,17 +415,20 @@ int run_bench(const std::vector<std::string>& args) {
     std::printf(
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
-        "                        [--device D] [--json FILE]\n"
+        "                        [--inputs DIR] [--device D] [--json FILE]\n"
         "       snvc bench model --model main (--weights FILE | --preset tiny|S|D) [--reps N] [--per-layer]\n"
         "                        [--device D] [--json FILE]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
         "and minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs;\n"
         "a transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT;\n"
         "--per-dispatch adds each dispatch's device time (timestamp queries) of the last run.\n\n"
-        "model: the whole V-A network for each batch size (default 1) on random inputs, after a warm-up run: time\n"
-        "per proposal, median/min/max of N runs (default 3) of the recorded command buffer including uploads,\n"
-        "GFLOP/s of its convolutions, the activation arena and the dispatch count. --preset synthesises weights\n"
-        "(same cost as real ones). --per-layer adds device timestamps per layer (sorted by time). --device picks the\n"
+        "model: the whole V-A network for each batch size (default 1), after a warm-up run: time per proposal,\n"
+        "median/min/max of N runs (default 3) of the recorded command buffer including uploads, GFLOP/s of its\n"
+        "convolutions, the activation arena and the dispatch count. Inputs: the crops and grid coordinates of real\n"
+        "boxes, the Car labels of the KITTI split folder --inputs DIR (default: the bundled sample,\n"
+        "tests/data/sample/training) built as snvc refine builds them, repeated up to the batch. --preset\n"
+        "synthesises weights (same cost as real ones). --per-layer adds device timestamps per layer (sorted by\n"
+        "time; convolutions with their shape and GFLOP/s, their input re-layout as the .pack row). --device picks the\n"
         "Vulkan device (index or name substring, as SNVC_DEVICE). --json FILE also writes every figure, the runs and\n"
         "the per-layer times as JSON.\n\n"
         "model --model main: the main-scale network M (snvc detect's model), one frame per run: random images,\n"

@@ -13,6 +13,12 @@
 
 namespace snvc::model {
 
+// What one convolution layer of a built network costs, keyed by its dispatch label (bench's per-layer table).
+struct LayerCost {
+  double macs = 0;    // multiply-accumulates of one batch (ops::conv_macs)
+  std::string shape;  // e.g. "conv3d 7x7x7 s1 32->16 on 16x32x48 (x16)": kind, kernel, stride, channels, input extent (x batch)
+};
+
 class Graph {
  public:
   using Id = int;

@@ -72,6 +72,8 @@ class MainNet {
   size_t dispatches() const { return rec_->dispatches(); }
   const std::vector<vk::DispatchTiming>& timings() const { return rec_->timings(); }
   double macs() const { return macs_; }
+  // Per convolution: its MACs and shape, keyed by the label its dispatches carry in timings().
+  const std::map<std::string, LayerCost>& layer_costs() const;
 
   struct Layers;
 

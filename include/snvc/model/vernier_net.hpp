@@ -6,6 +6,7 @@
 // grid points (run_sampled), and conv4 takes cat(v, vimg_feat(voxel)) ungated (no foreground head).
 // The whole batch is one command buffer, recorded once at construction and replayed by run().
 #pragma once
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -57,6 +58,8 @@ class VernierNet {
   size_t dispatches() const { return rec_->dispatches(); }
   const std::vector<vk::DispatchTiming>& timings() const { return rec_->timings(); }
   double macs() const { return macs_; }  // convolution MACs of one batch
+  // Per convolution: its MACs and shape, keyed by the label its dispatches carry in timings().
+  const std::map<std::string, LayerCost>& layer_costs() const;
 
   struct Layers;  // the layer objects (weights on the device) the recorded commands use
 
