@@ -66,6 +66,9 @@ TEST(BenchCli, TinyPresetWritesConsistentJson) {
     }
   EXPECT_NEAR(conv_gflop, b2["gflop"].get<double>(), 1e-6 * b2["gflop"].get<double>());
   EXPECT_NE(r.output.find("GFLOP/s"), std::string::npos);
+  // Device memory held: the activations pool holds at least the arena, and weights are there.
+  EXPECT_GE(b2["device_memory"]["activations_mib"].get<double>(), b2["arena_mib"].get<double>() - 1e-9);
+  EXPECT_GT(b2["device_memory"]["weights_mib"].get<double>(), 1.0);
   // The work per proposal is the same at every batch size; the activation arena grows with the batch.
   EXPECT_NEAR(b2["gflop"].get<double>(), 2 * b1["gflop"].get<double>(), 1e-6 * b2["gflop"].get<double>());
   EXPECT_GT(b2["arena_mib"].get<double>(), 1.5 * b1["arena_mib"].get<double>());

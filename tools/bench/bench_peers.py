@@ -6,7 +6,9 @@ torch.inference_mode and torch.set_num_threads(cores), and, when `onnxruntime` i
 provider on the same model exported to ONNX (opset 16, grid_sample included). Ours: `snvc bench model`.
 Every engine runs `--rounds` times, alternating (ours, torch, onnx, ours, ...); each round is a fresh
 measurement of `--reps` warm runs (median). The ratio ours/peer is reported per round, with its spread.
-Weights are random (same architecture and cost as trained ones); inputs are random crops and grids in [-1, 1].
+Weights are random (same architecture and cost as trained ones); inputs are the crops and grid coordinates of real
+boxes (the bundled sample's Car labels) that `snvc bench model` builds and saves (--save-inputs) in its first round,
+so all engines sample the same realistic patterns.
 
 Usage (Debian's interpreter, or a venv made with --system-site-packages that adds onnxruntime / a newer torch):
   /usr/bin/python3 tools/bench/bench_peers.py --preset tiny --batch 1 [--rounds 3] [--reps 3] [--snvc build/snvc]
@@ -18,6 +20,7 @@ import re
 import statistics
 import subprocess
 import sys
+import shutil
 import tempfile
 import time
 
@@ -29,11 +32,11 @@ from snvc_ref.config import preset  # noqa: E402
 from snvc_ref.model import VernierScale  # noqa: E402
 
 
-def inputs(cfg, batch, seed=7):
-    g = torch.Generator().manual_seed(seed)
-    s, p = cfg.crop, cfg.grid[0] * cfg.grid[1] * cfg.grid[2]
-    return (torch.randn(batch, 3, s, s, generator=g), torch.randn(batch, 3, s, s, generator=g),
-            torch.rand(batch, p, 2, generator=g) * 2 - 1, torch.rand(batch, p, 2, generator=g) * 2 - 1)
+def load_inputs(folder):
+    """The inputs `snvc bench model --save-inputs` wrote: left/right crops [N,3,S,S], left/right grids [N,P,2]."""
+    import numpy as np
+    return tuple(torch.from_numpy(np.load(os.path.join(folder, n + ".npy")))
+                 for n in ("left_crops", "right_crops", "left_grid", "right_grid"))
 
 
 def time_torch(model, x, reps):
@@ -87,9 +90,9 @@ class OnnxPeer:
         return statistics.median(ts) * 1e3
 
 
-def time_snvc(exe, preset_name, batch, reps):
-    out = subprocess.run([exe, "bench", "model", "--preset", preset_name, "--batch", str(batch), "--reps", str(reps)],
-                         check=True, capture_output=True, text=True).stdout
+def time_snvc(exe, preset_name, batch, reps, extra=()):
+    out = subprocess.run([exe, "bench", "model", "--preset", preset_name, "--batch", str(batch), "--reps", str(reps),
+                          *extra], check=True, capture_output=True, text=True).stdout
     for line in out.splitlines():
         f = line.split()
         if len(f) >= 3 and f[0] == str(batch) and re.match(r"^[0-9.]+$", f[2]):
@@ -112,7 +115,10 @@ def main():
     torch.set_num_threads(a.threads)
     cfg = preset(a.preset)
     model = VernierScale(cfg).eval()
-    x = inputs(cfg, a.batch)
+    tmp = tempfile.mkdtemp(prefix="bench_peers_")
+    first_snvc = time_snvc(a.snvc, a.preset, a.batch, a.reps, ["--save-inputs", tmp]) / a.batch  # round 1's
+    x = load_inputs(tmp)
+    shutil.rmtree(tmp)
     onnx = None
     if not a.no_onnx:
         try:
@@ -124,7 +130,7 @@ def main():
           flush=True)
     rows = {"snvc": [], "torch": [], "onnxruntime": []}
     for r in range(a.rounds):
-        rows["snvc"].append(time_snvc(a.snvc, a.preset, a.batch, a.reps) / a.batch)
+        rows["snvc"].append(first_snvc if r == 0 else time_snvc(a.snvc, a.preset, a.batch, a.reps) / a.batch)
         rows["torch"].append(time_torch(model, x, a.reps) / a.batch)
         if onnx:
             rows["onnxruntime"].append(onnx.time(a.reps) / a.batch)

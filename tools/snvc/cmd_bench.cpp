@@ -184,6 +184,31 @@ snvc::vk::ContextOptions context_options(bool timestamps, const std::string& dev
   return o;
 }
 
+// A float32 C-order .npy file (format 1.0) of the given shape, written atomically.
+void write_npy(const std::string& path, std::span<const float> data, const std::vector<size_t>& shape) {
+  std::string dims;
+  for (size_t d : shape) dims += std::to_string(d) + ",";
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + dims + "), }";
+  header.append(63 - (10 + header.size()) % 64, ' ');  // magic + version + length (10 bytes) + header: 64-aligned
+  header += '\n';
+  std::string out("\x93NUMPY\x01\x00", 8);
+  out += static_cast<char>(header.size() & 0xff);
+  out += static_cast<char>(header.size() >> 8);
+  out += header;
+  out.append(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(float));
+  snvc::util::write_atomically(path, out);
+}
+
+// Device memory the network holds now, per pool (MiB): what its weights, activations and staging buffers take.
+nlohmann::json device_memory(snvc::vk::Context& ctx) {
+  using snvc::vk::PoolKind;
+  auto mib = [&](PoolKind k) { return ctx.pools().stats(k).used_bytes / 1048576.0; };
+  const double w = mib(PoolKind::kWeights), a = mib(PoolKind::kActivations), s = mib(PoolKind::kStaging);
+  std::fprintf(stderr, "  device memory held: %.1f MiB (weights %.1f, activations %.1f, staging %.1f)\n", w + a + s, w,
+               a, s);
+  return {{"total_mib", w + a + s}, {"weights_mib", w}, {"activations_mib", a}, {"staging_mib", s}};
+}
+
 // Per-layer table of a network's mean device times (label -> ms), slowest first: JSON rows, printed when asked.
 // Convolutions carry their shape and GFLOP/s (net.layer_costs()); their input re-layout is the "<label>.pack" row.
 nlohmann::json layer_table(const std::map<std::string, double>& layer_ms,
@@ -265,6 +290,7 @@ int bench_main(const std::string& weights, const std::string& preset, int reps, 
   std::printf("%14.1f %12.1f %12.1f %10.1f %10.1f %12.1f %12.1f %10zu\n", med, *std::min_element(ms.begin(), ms.end()),
               *std::max_element(ms.begin(), ms.end()), gflop, gflop / (med * 1e-3), net->arena_bytes() / 1048576.0,
               first_ms, net->dispatches());
+  const nlohmann::json mem = device_memory(ctx);
   const nlohmann::json layers = layer_table(layer_ms, net->layer_costs(), reps, per_layer);
   if (!json_path.empty()) {
     nlohmann::json report{{"device", ctx.info().name}, {"driver", ctx.info().driver}, {"model", "snvc-m"},
@@ -273,7 +299,7 @@ int bench_main(const std::string& weights, const std::string& preset, int reps, 
                           {"ms_per_frame", med}, {"runs_ms", ms}, {"gflop", gflop}, {"gflops", gflop / (med * 1e-3)},
                           {"arena_mib", net->arena_bytes() / 1048576.0}, {"live_peak_mib", pk.bytes / 1048576.0},
                           {"dispatches", net->dispatches()}, {"build_s", build_s}, {"first_run_ms", first_ms},
-                          {"layers", layers}};
+                          {"device_memory", mem}, {"layers", layers}};
     snvc::util::write_atomically(json_path, report.dump(2) + "\n");
     std::fprintf(stderr, "wrote %s\n", json_path.c_str());
   }
@@ -285,7 +311,7 @@ int bench_model(const std::vector<std::string>& args) {
   std::string batches = "1";
   int reps = 3;
   bool per_layer = false;
-  std::string json_path, device, model = "va", sample_data = SNVC_DEFAULT_SAMPLE_DATA;
+  std::string json_path, device, model = "va", sample_data = SNVC_DEFAULT_SAMPLE_DATA, save_inputs;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw UsageError("bench model: " + args[i] + " needs a value");
@@ -307,6 +333,7 @@ int bench_model(const std::vector<std::string>& args) {
     if (args[i] == "--weights") weights = value();
     else if (args[i] == "--preset") preset = value();
     else if (args[i] == "--inputs") sample_data = value();
+    else if (args[i] == "--save-inputs") save_inputs = value();
     else if (args[i] == "--batch") batches = value();
     else if (args[i] == "--reps") reps = std::max(1, parse_int("--reps", value()));
     else if (args[i] == "--per-layer") per_layer = true;
@@ -343,6 +370,19 @@ int bench_model(const std::vector<std::string>& args) {
   std::printf("inputs: %d Car boxes of %d frames of %s (crops and grids as snvc refine builds them; repeated up to "
               "the batch)\n", inputs.distinct, inputs.frames, sample_data.c_str());
   report["inputs"] = {{"folder", sample_data}, {"boxes", inputs.distinct}, {"frames", inputs.frames}};
+  if (!save_inputs.empty()) {
+    // The peers' benchmark (tools/bench/bench_peers.py) feeds exactly these to PyTorch and ONNX Runtime.
+    std::filesystem::create_directories(save_inputs);
+    const size_t n = inputs.crops[0].size() / (3 * static_cast<size_t>(cfg.crop) * cfg.crop);
+    const size_t P = static_cast<size_t>(cfg.grid[0]) * cfg.grid[1] * cfg.grid[2];
+    const char* names[2] = {"left", "right"};
+    for (int v = 0; v < 2; ++v) {
+      write_npy(save_inputs + "/" + names[v] + "_crops.npy", inputs.crops[v],
+                {n, 3, static_cast<size_t>(cfg.crop), static_cast<size_t>(cfg.crop)});
+      write_npy(save_inputs + "/" + names[v] + "_grid.npy", inputs.grids[v], {n, P, 2});
+    }
+    std::fprintf(stderr, "wrote the inputs of %zu proposals to %s\n", n, save_inputs.c_str());
+  }
   for (int batch : batch_list) {
     const auto tb = std::chrono::steady_clock::now();
     std::unique_ptr<snvc::model::VernierNet> net =
@@ -388,7 +428,7 @@ int bench_model(const std::vector<std::string>& args) {
                                  {"arena_mib", net->arena_bytes() / 1048576.0},
                                  {"live_peak_mib", net->activation_peak().bytes / 1048576.0},
                                  {"dispatches", net->dispatches()}, {"build_s", build_s}, {"first_run_ms", first_ms},
-                                 {"layers", layers}});
+                                 {"device_memory", device_memory(ctx)}, {"layers", layers}});
     if (per_layer) layer_table(layer_ms, net->layer_costs(), reps, true);
     std::fflush(stdout);
   }
@@ -415,7 +455,7 @@ int run_bench(const std::vector<std::string>& args) {
     std::printf(
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
-        "                        [--inputs DIR] [--device D] [--json FILE]\n"
+        "                        [--inputs DIR] [--save-inputs DIR] [--device D] [--json FILE]\n"
         "       snvc bench model --model main (--weights FILE | --preset tiny|S|D) [--reps N] [--per-layer]\n"
         "                        [--device D] [--json FILE]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
@@ -424,9 +464,11 @@ int run_bench(const std::vector<std::string>& args) {
         "--per-dispatch adds each dispatch's device time (timestamp queries) of the last run.\n\n"
         "model: the whole V-A network for each batch size (default 1), after a warm-up run: time per proposal,\n"
         "median/min/max of N runs (default 3) of the recorded command buffer including uploads, GFLOP/s of its\n"
-        "convolutions, the activation arena and the dispatch count. Inputs: the crops and grid coordinates of real\n"
-        "boxes, the Car labels of the KITTI split folder --inputs DIR (default: the bundled sample,\n"
-        "tests/data/sample/training) built as snvc refine builds them, repeated up to the batch. --preset\n"
+        "convolutions, the activation arena, the device memory held (weights, activations, staging) and the\n"
+        "dispatch count. Inputs: the crops and grid coordinates of real boxes, the Car labels of the KITTI split\n"
+        "folder --inputs DIR (default: the bundled sample, tests/data/sample/training) built as snvc refine builds\n"
+        "them, repeated up to the batch; --save-inputs DIR also writes them as .npy (left/right_crops [N,3,S,S],\n"
+        "left/right_grid [N,P,2], N = the largest batch) for the peers' benchmark. --preset\n"
         "synthesises weights (same cost as real ones). --per-layer adds device timestamps per layer (sorted by\n"
         "time; convolutions with their shape and GFLOP/s, their input re-layout as the .pack row). --device picks the\n"
         "Vulkan device (index or name substring, as SNVC_DEVICE). --json FILE also writes every figure, the runs and\n"
