@@ -10,7 +10,8 @@
 #   VS_WEIGHTS  snvc-vs weight file (default: the shipped weights/snvc-vs-tiny-synthetic.safetensors)
 # VALIDATE_M_SPLIT: the frame list (default DATA/ImageSets/val.txt; e.g. a head of it for a quicker report).
 # VALIDATE_M_RUNS picks the runs (default "m m_va_all m_va_top5 m_va_beyond20 m_vs_all m_vs_top5 m_vs_beyond20";
-# the *_all runs refine up to 30 boxes a frame, the slowest). Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json,
+# the *_all runs refine up to 30 boxes a frame, the slowest; m_va_time3s / m_vs_time3s: batches of 2 while the
+# frame's V time stays under 3 s). Writes OUT/<run>/ (labels), OUT/<run>.log (snvc detect's summary), OUT/eval/<run>.json,
 # OUT/report.md. Needs build/snvc and Debian's python3 (tools/va_report.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,6 +36,7 @@ for v in va vs; do
   OPTS[m_${v}_all]="--refine $v"; NAMES[m_${v}_all]="M + $V (all)"
   OPTS[m_${v}_top5]="--refine $v --refine-budget top:5"; NAMES[m_${v}_top5]="M + $V (top 5)"
   OPTS[m_${v}_beyond20]="--refine $v --refine-budget beyond:20"; NAMES[m_${v}_beyond20]="M + $V (beyond 20 m)"
+  OPTS[m_${v}_time3s]="--refine $v --refine-budget time:3000 --refine-batch 2"; NAMES[m_${v}_time3s]="M + $V (3 s a frame)"
 done
 for r in $RUNS; do
   [[ -n "${NAMES[$r]:-}" ]] || { echo "validate_m: unknown run '$r'" >&2; exit 2; }

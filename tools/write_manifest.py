@@ -22,7 +22,8 @@ from snvc_ref import safetensors_io as st  # noqa: E402
 from snvc_ref.main_model import read_main_config  # noqa: E402
 from va_report import ap_rows  # noqa: E402
 
-M_RUNS = ("m", "m_va_all", "m_va_top5", "m_va_beyond20", "m_vs_all", "m_vs_top5", "m_vs_beyond20")  # validate_m.sh
+M_RUNS = ("m", "m_va_all", "m_va_top5", "m_va_beyond20", "m_va_time3s", "m_vs_all", "m_vs_top5", "m_vs_beyond20",
+          "m_vs_time3s")  # validate_m.sh
 
 
 def main(argv=None):

@@ -45,4 +45,4 @@ def total_loss(out, batch, weights):
     if "occ" in batch:
         parts["occupancy"] = focal_loss(out["occupancy"], batch["occ"])
     total = sum(weights[k] * v for k, v in parts.items())
-    return total, {k: float(v) for k, v in parts.items()}
+    return total, {k: float(v.detach()) for k, v in parts.items()}
