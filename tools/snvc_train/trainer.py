@@ -341,7 +341,7 @@ class Trainer:
             loss.backward()
             opt.step()
             it += 1
-            for k, v in dict(parts, total=float(loss)).items():
+            for k, v in dict(parts, total=float(loss.detach())).items():
                 run_sums[k] = run_sums.get(k, 0.0) + v
             run_n += 1
             if it % a.log_every == 0 or it == a.iters:
