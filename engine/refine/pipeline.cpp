@@ -98,14 +98,6 @@ bool png_size(const std::string& path, int& w, int& h) {
   return true;
 }
 
-cv::Mat read_rgb(const std::string& path) {
-  cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (bgr.empty()) throw InputError(path, 0, "cannot read the image");
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return rgb;
-}
-
 void read_proposals(Frame& f, const Options& opt) {
   const auto lines = kitti::detail::read_lines(f.proposal_path);
   for (size_t i = 0; i < lines.size(); ++i) {
@@ -294,7 +286,7 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
           continue;
         }
         if (rgb[0].empty()) {
-          rgb[0] = read_rgb(f.left_path), rgb[1] = read_rgb(f.right_path);
+          rgb[0] = detail::read_rgb(f.left_path), rgb[1] = detail::read_rgb(f.right_path);
           if (rgb[0].size() != rgb[1].size())
             throw InputError(f.right_path, 0, "left and right images differ in size");
         }

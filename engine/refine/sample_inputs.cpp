@@ -1,25 +1,10 @@
 #include "snvc/refine/sample_inputs.hpp"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "refine/va_input.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/label.hpp"
 
 namespace snvc::refine {
-
-namespace {
-
-cv::Mat read_rgb(const std::string& path) {
-  cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (bgr.empty()) throw Error(path + ": cannot read the image");
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return rgb;
-}
-
-}  // namespace
 
 SampleInputs sample_inputs(const model::Config& cfg, const std::string& training_dir,
                            const std::vector<std::string>& ids, int n) {
@@ -37,8 +22,8 @@ SampleInputs sample_inputs(const model::Config& cfg, const std::string& training
     for (const auto& o : objects) {
       if (o.type != "Car" || out.distinct == n) continue;
       if (rgb_store[0].empty()) {
-        rgb_store[0] = read_rgb(training_dir + "/image_2/" + id + ".png");
-        rgb_store[1] = read_rgb(training_dir + "/image_3/" + id + ".png");
+        rgb_store[0] = detail::read_rgb(training_dir + "/image_2/" + id + ".png");
+        rgb_store[1] = detail::read_rgb(training_dir + "/image_3/" + id + ".png");
         calib = kitti::read_calib_file(training_dir + "/calib/" + id + ".txt");
       }
       const cv::Mat* rgb[2] = {&rgb_store[0], &rgb_store[1]};
