@@ -51,6 +51,10 @@ def parse(argv):
     ap.add_argument("--sigma", type=int, default=1, help="part heatmap Gaussian sigma in grid cells (default 1)")
     for k, v in DEFAULT_WEIGHTS.items():
         ap.add_argument(f"--w-{k}", type=float, default=v, help=f"weight of the {k} loss (default {v})")
+    ap.add_argument("--w-mask", type=float, default=0.0,
+                    help="weight of the silhouette loss (default 0 = off): a 1x1 probe on HRNet's features of each "
+                         "crop predicts which feature pixels' nearest LiDAR point lies in the ground-truth car "
+                         "(training only; needs velodyne)")
     ap.add_argument("--workers", type=int, default=1, help="data-loading worker processes (default 1)")
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="torch threads (default: all cores)")
     ap.add_argument("--val-samples", type=int, default=64, help="fixed validation proposals (default 64)")
@@ -95,6 +99,10 @@ def parse(argv):
     if any(v < 0 for v in a.noise.values()):
         ap.error("noise sigmas must be >= 0")
     a.loss_weights = {k: getattr(a, f"w_{k}") for k in DEFAULT_WEIGHTS}
+    if a.w_mask < 0:
+        ap.error("--w-mask must be >= 0")
+    if a.w_mask and a.m_weights:
+        ap.error("--w-mask is for V-A (V-S has no image features)")
     if a.gv_cache and not a.m_weights:
         ap.error("--gv-cache needs --m-weights")
     if a.m_weights:

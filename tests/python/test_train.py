@@ -101,6 +101,31 @@ class TestTargets(unittest.TestCase):
         self.assertTrue(np.all(flat[~S.inside_box(gp, self.gt)] == 0))
         self.assertTrue(np.all(np.isin(flat[S.inside_box(gp, self.gt)], (-1, 1))))
 
+    def test_silhouette_labels_follow_the_nearest_point_of_each_feature_pixel(self):
+        cfg = self.cfg
+        P = np.array([[700.0, 0, 600, 0], [0, 700, 180, 0], [0, 0, 1, 0]])
+        M = geo.view_geometry(self.gt, cfg, P)["affine"]
+        centre = geo.roi_centre(self.gt)
+
+        def pixel(p):
+            uv, _ = geo.project(P, p[None])
+            xc = uv @ M[:, :2].T + M[:, 2]
+            return int(xc[0, 1] // S.FEATURE_STRIDE), int(xc[0, 0] // S.FEATURE_STRIDE)
+
+        inside = centre + [0.2, 0.1, 0.3]
+        occluder = inside * 0.8                      # on the same ray, nearer, outside the box
+        alone = centre + [-0.5, -0.3, 0.0]
+        m = S.mask_target(self.gt, P, M, cfg, np.array([inside, occluder, alone]))
+        n = cfg["crop"] // S.FEATURE_STRIDE
+        self.assertEqual(m.shape, (n, n))
+        self.assertEqual(pixel(inside), pixel(occluder))
+        self.assertEqual(m[pixel(inside)], 0)
+        self.assertEqual(m[pixel(alone)], 1)
+        self.assertEqual(int((m >= 0).sum()), 2)     # every other pixel: no point, ignored
+        m = S.mask_target(self.gt, P, M, cfg, np.array([inside]))
+        self.assertEqual(m[pixel(inside)], 1)
+        self.assertTrue(np.all(S.mask_target(self.gt, P, M, cfg, np.zeros((0, 3))) == -1))
+
 
 class TestSamples(unittest.TestCase):
     def test_a_sample_depends_only_on_seed_and_number(self):
@@ -184,6 +209,29 @@ class TestTrainingRun(unittest.TestCase):
             self.assertEqual(json.loads(ma["snvc_training"])["iterations"], 3)
             cfg, _ = st.load_weights(os.path.join(a, "model.safetensors"))  # strict names and shapes
             self.assertEqual(cfg.preset, "tiny")
+
+    def test_silhouette_probe_trains_resumes_and_is_not_exported(self):
+        with tempfile.TemporaryDirectory() as d:
+            a, b = os.path.join(d, "a"), os.path.join(d, "b")
+            r = self.run_tool("--out", a, "--w-mask", "1")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertRegex(r.stdout, r"it 1/3 .*mask \d+\.\d+")
+            r = self.run_tool("--out", b, "--w-mask", "1", "--max-minutes", "0.00001")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            r = self.run_tool("--out", b, "--w-mask", "1", "--resume")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            ta, ma = st.load(os.path.join(a, "model.safetensors"))
+            tb, _ = st.load(os.path.join(b, "model.safetensors"))
+            for k in ta:
+                np.testing.assert_array_equal(ta[k], tb[k], err_msg=k)
+            self.assertEqual(json.loads(ma["snvc_training"])["mask_weight"], 1.0)
+            st.load_weights(os.path.join(a, "model.safetensors"))   # the probe is not in the weight file
+            r = self.run_tool("--out", b, "--resume")
+            self.assertEqual(r.returncode, 1)
+            self.assertIn("different settings (mask_weight)", r.stderr)
+        r = self.run_tool("--out", os.path.join(REPO, "build", "never"), "--w-mask", "-1")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--w-mask must be >= 0", r.stderr)
 
     def test_frozen_batchnorm_keeps_its_statistics_while_training(self):
         import torch

@@ -39,6 +39,15 @@ def coordinate_loss(pred, target):
     return (pred - target).abs().mean()
 
 
+def mask_loss(logits, label):
+    """Silhouette probe (with --w-mask): logits [N, 1, h, w], label [N, h, w] in {-1, 0, 1}; binary cross-entropy,
+    0.5 * (mean over label 1 + mean over label 0), so the few car pixels of a far car weigh as much as the rest."""
+    x = logits[:, 0]
+    pos, neg = (label == 1).float(), (label == 0).float()
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(x, pos, reduction="none")
+    return 0.5 * ((bce * pos).sum() / pos.sum().clamp(min=1.0) + (bce * neg).sum() / neg.sum().clamp(min=1.0))
+
+
 def total_loss(out, batch, weights):
     parts = dict(ncf=ncf_loss(out["ncf"], batch["ncf"]),
                  coordinates=coordinate_loss(out["coordinates"], batch["coords"]))

@@ -12,6 +12,10 @@ Targets (spec §5.3, with the official label bugs fixed):
   occ      [N_h, N_w, N_l] int8: -1 ignore, 1 = a voxel holding a LiDAR point inside the ground-truth box, 0 = a grid
            point outside the ground-truth box. Voxels are indexed from the grid's own centre (y_b - h/2) by the
            nearest grid point; the official code indexed from the crop cuboid's centre (8 cells too low, clipped).
+  left_mask, right_mask  (with --w-mask, not in the paper) int8 [S/4, S/4] per view on the feature map's pixels:
+           the LiDAR point nearest to the camera in a pixel decides it, 1 = inside the ground-truth box, 0 = anything
+           else, -1 = no point. Supervises which feature pixels show the car (its silhouette: the lateral position
+           that the BEV IoU depends on most) densely, through a 1x1 probe that is not part of the network.
 """
 import math
 
@@ -49,8 +53,9 @@ def visible(box, cfg, calib):
     return True
 
 
-def network_inputs(box, cfg, left_rgb, right_rgb, calib):
-    """(left crop [3,S,S], right crop, left grid [P,2], right grid) as float32, the inference construction."""
+def network_inputs(box, cfg, left_rgb, right_rgb, calib, affines=None):
+    """(left crop [3,S,S], right crop, left grid [P,2], right grid) as float32, the inference construction.
+    affines: a list that receives the two views' crop transforms."""
     out = []
     grids = []
     for img, P in ((left_rgb, calib["P2"]), (right_rgb, calib["P3"])):
@@ -58,7 +63,33 @@ def network_inputs(box, cfg, left_rgb, right_rgb, calib):
         crop = geo.crop_image(img, vg["affine"], cfg["crop"])
         out.append(geo.normalise(crop, cfg["img_mean"], cfg["img_std"]))
         grids.append(geo.grid_coordinates(box, cfg, P, vg["affine"]).astype(np.float32))
+        if affines is not None:
+            affines.append(vg["affine"])
     return out[0], out[1], grids[0], grids[1]
+
+
+FEATURE_STRIDE = 4   # HRNet's output: crop pixel x_c lies in feature pixel floor(x_c / 4) (spec §2.5 step 4)
+
+
+def mask_target(gt, P, M, cfg, lidar_rect):
+    """int8 [S/4, S/4]: per feature pixel, the nearest LiDAR point seen through it is inside gt (1), elsewhere (0),
+    or there is none (-1)."""
+    n = cfg["crop"] // FEATURE_STRIDE
+    out = np.full((n, n), -1, np.int8)
+    pts = lidar_rect[lidar_rect[:, 2] > 0.5]
+    if not len(pts):
+        return out
+    uv, depth = geo.project(P, pts)
+    xc = uv @ M[:, :2].T + M[:, 2]
+    col = np.floor(xc[:, 0] / FEATURE_STRIDE).astype(np.int64)
+    row = np.floor(xc[:, 1] / FEATURE_STRIDE).astype(np.int64)
+    ok = (col >= 0) & (col < n) & (row >= 0) & (row < n)
+    if not ok.any():
+        return out
+    col, row, depth, inside = col[ok], row[ok], depth[ok], inside_box(pts[ok], gt)
+    order = np.argsort(-depth)        # far to near: the nearest point of a pixel is written last
+    out[row[order], col[order]] = inside[order].astype(np.int8)
+    return out
 
 
 def _to_local(pts, box):
@@ -141,14 +172,15 @@ class SampleBuilder:
     """Build sample number s: instance and noise drawn from a generator seeded by (seed, s), so a sample depends only
     on (seed, s): deterministic with any number of workers and across --resume."""
 
-    def __init__(self, db, cfg, noise, seed, sigma=1, with_occupancy=True, gv_cache=None):
+    def __init__(self, db, cfg, noise, seed, sigma=1, with_occupancy=True, gv_cache=None, with_masks=False):
         """gv_cache (a GVCache): build V-S samples, the input voxel sampled from M's GV, instead of V-A's crops
-        and grids."""
+        and grids. with_masks (V-A with LiDAR): also the per-view silhouette targets left_mask, right_mask."""
         self.db, self.cfg, self.noise, self.seed, self.sigma = db, cfg.to_dict(), noise, seed, sigma
         self.config = cfg
         self.num_parts = cfg.num_parts
         self.with_occupancy = with_occupancy
         self.gv_cache = gv_cache
+        self.with_masks = with_masks and with_occupancy and gv_cache is None
         self._cache = {}
 
     def _frame(self, fid):
@@ -181,8 +213,12 @@ class SampleBuilder:
             grid = proposal_gv_grid(self.gv_cache.m_cfg, box, self.cfg)[None]
             out["voxel"] = sample_gv(gv, grid, self.config)[0].numpy()
         else:
-            lc, rc, lg, rg = network_inputs(box, self.cfg, left, right, calib)
+            affines = []
+            lc, rc, lg, rg = network_inputs(box, self.cfg, left, right, calib, affines)
             out.update(left_crop=lc, right_crop=rc, left_grid=lg, right_grid=rg)
+            if self.with_masks:
+                out["left_mask"] = mask_target(gt, calib["P2"], affines[0], self.cfg, lidar)
+                out["right_mask"] = mask_target(gt, calib["P3"], affines[1], self.cfg, lidar)
         if self.with_occupancy:
             out["occ"] = occupancy_target(gt, box, self.cfg, lidar)
         return out

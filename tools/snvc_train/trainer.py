@@ -17,7 +17,7 @@ from snvc_ref import safetensors_io as st
 from snvc_ref.config import Config
 from snvc_ref.model import VernierScale
 
-from .losses import total_loss
+from .losses import mask_loss, total_loss
 from .gv_cache import GVCache, file_sha256
 from .sample import SampleBuilder, part_targets
 
@@ -59,7 +59,7 @@ def collate(items):
     out = {}
     for k in items[0]:
         a = np.stack([it[k] for it in items])
-        out[k] = torch.from_numpy(a.astype(np.int64) if k == "occ" else a)
+        out[k] = torch.from_numpy(a.astype(np.int64) if k in ("occ", "left_mask", "right_mask") else a)
     return out
 
 
@@ -257,6 +257,12 @@ class Trainer:
         if a.coordinate_prior:
             init_coordinate_prior(model, cfg, self.train_db)
         opt = torch.optim.Adam(model.parameters(), lr=a.lr, weight_decay=a.weight_decay)
+        # --w-mask: the silhouette probe, a 1x1 conv on HRNet's features (training only, not exported), with its
+        # own Adam so that --init can bring another run's optimiser state for the network alone.
+        probe = probe_opt = None
+        if a.w_mask > 0:
+            probe = torch.nn.Conv2d(cfg.voxel_channels() // 2, 1, 1)
+            probe_opt = torch.optim.Adam(probe.parameters(), lr=a.lr)
         if a.init and not a.resume:
             load_init(model, opt, a.init)
             self.log(f"train: initialised from {a.init}")
@@ -270,6 +276,9 @@ class Trainer:
                                  "start a new --out or pass the same options")
             model.load_state_dict(ck["model"])
             opt.load_state_dict(ck["optimizer"])
+            if probe is not None:
+                probe.load_state_dict(ck["mask_probe"])
+                probe_opt.load_state_dict(ck["mask_probe_optimizer"])
             start_it, elapsed_before = ck["iteration"], ck["elapsed_s"]
             self.bn_done = bool(ck.get("bn_recalibrated", False))
             self.log(f"train: resumed {ckpt_path} at iteration {start_it} ({elapsed_before / 60:.1f} min trained)")
@@ -283,7 +292,7 @@ class Trainer:
             todo = sorted({f for f, _ in self.train_db.items} | {f for f, _ in self.val_db.items})
             if gv.fill(todo, self.log):
                 self.log(f"train: GV cache {a.gv_cache} complete")
-        builder = SampleBuilder(self.train_db, cfg, a.noise, a.seed, a.sigma, gv is None, gv)
+        builder = SampleBuilder(self.train_db, cfg, a.noise, a.seed, a.sigma, gv is None, gv, probe is not None)
         if (a.freeze_bn or a.batch_renorm) and not a.resume and a.bn_batches > 0:
             # The statistics the frozen layers will use from now on: precise BN over samples past the schedule's.
             start = (a.iters + a.bn_batches) * a.batch
@@ -314,9 +323,11 @@ class Trainer:
             return elapsed_before + time.time() - t0
 
         def save(final=False):
+            extra = {} if probe is None else dict(mask_probe=probe.state_dict(),
+                                                  mask_probe_optimizer=probe_opt.state_dict())
             atomic_torch_save(dict(model=model.state_dict(), optimizer=opt.state_dict(), iteration=it,
                                    elapsed_s=elapsed(), settings=self.settings(), version=VERSION,
-                                   bn_recalibrated=self.bn_done), ckpt_path)
+                                   bn_recalibrated=self.bn_done, **extra), ckpt_path)
             st.export_weights(model, os.path.join(a.out, "model.safetensors"), self.export_metadata(it, elapsed()))
             self.log(f"train: {'final ' if final else ''}checkpoint at iteration {it} -> {ckpt_path}, "
                      f"{os.path.join(a.out, 'model.safetensors')}")
@@ -331,15 +342,25 @@ class Trainer:
 
         stopped_early = False
         for batch in loader:
-            for g in opt.param_groups:
-                g["lr"] = lr_at(it, a.lr, a.iters, a.warmup)
+            for o in (opt, probe_opt):
+                for g in (o.param_groups if o is not None else ()):
+                    g["lr"] = lr_at(it, a.lr, a.iters, a.warmup)
             out = run_model(model, batch)
             loss, parts = total_loss(out, batch, a.loss_weights)
+            if probe is not None:
+                m = 0.5 * (mask_loss(probe(out["feat_left"]), batch["left_mask"]) +
+                           mask_loss(probe(out["feat_right"]), batch["right_mask"]))
+                parts["mask"] = float(m.detach())
+                loss = loss + a.w_mask * m
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"loss is {float(loss)} at iteration {it} ({parts})")
             opt.zero_grad(set_to_none=True)
+            if probe is not None:
+                probe_opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
+            if probe is not None:
+                probe_opt.step()
             it += 1
             for k, v in dict(parts, total=float(loss.detach())).items():
                 run_sums[k] = run_sums.get(k, 0.0) + v
@@ -380,7 +401,8 @@ class Trainer:
                     data=os.path.abspath(a.data), train_split=a.train_split, n_train=len(self.train_db),
                     init=a.init and os.path.abspath(a.init), freeze_bn=a.freeze_bn, bn_batches=a.bn_batches,
                     batch_renorm=a.batch_renorm, fixed_samples=a.fixed_samples,
-                    m_weights=a.m_weights and file_sha256(a.m_weights), coordinate_prior=a.coordinate_prior)
+                    m_weights=a.m_weights and file_sha256(a.m_weights), coordinate_prior=a.coordinate_prior,
+                    mask_weight=a.w_mask)
 
     def export_metadata(self, it, elapsed_s):
         a = self.a
@@ -389,6 +411,7 @@ class Trainer:
                                                  loss_weights=a.loss_weights, train_instances=len(self.train_db),
                                                  init=a.init and os.path.basename(a.init), freeze_bn=a.freeze_bn,
                                                  batch_renorm=a.batch_renorm, coordinate_prior=a.coordinate_prior,
+                                                 mask_weight=a.w_mask,
                                                  torch=torch.__version__,
                                                  m_weights=a.m_weights and os.path.basename(a.m_weights),
                                                  m_weights_sha256=a.m_weights and file_sha256(a.m_weights),
