@@ -108,8 +108,7 @@ class TestTargets(unittest.TestCase):
         centre = geo.roi_centre(self.gt)
 
         def pixel(p):
-            uv, _ = geo.project(P, p[None])
-            xc = uv @ M[:, :2].T + M[:, 2]
+            xc, _ = geo.crop_pixels(P, M, p[None])
             return int(xc[0, 1] // S.FEATURE_STRIDE), int(xc[0, 0] // S.FEATURE_STRIDE)
 
         inside = centre + [0.2, 0.1, 0.3]

@@ -112,10 +112,15 @@ def view_geometry(box, cfg, P):
                 affine_official=affine_official(centre, size, S, S))
 
 
+def crop_pixels(P, M, pts):
+    """Camera points [n, 3] -> (crop pixel coordinates [n, 2] = M (u, v, 1), depth [n]) (§2.5 steps 1-2)."""
+    uv, depth = project(P, pts)
+    return uv @ M[:, :2].T + M[:, 2], depth
+
+
 def grid_coordinates(box, cfg, P, M):
     """grid_sample coordinates [P, 2] of every grid point: M (u, v, 1) / S * 2 - 1 (§2.5)."""
-    uv, _ = project(P, grid_points(box, cfg))
-    xc = uv @ M[:, :2].T + M[:, 2]
+    xc, _ = crop_pixels(P, M, grid_points(box, cfg))
     S = cfg["crop"]
     return xc / S * 2 - 1
 

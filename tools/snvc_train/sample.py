@@ -79,8 +79,7 @@ def mask_target(gt, P, M, cfg, lidar_rect):
     pts = lidar_rect[lidar_rect[:, 2] > 0.5]
     if not len(pts):
         return out
-    uv, depth = geo.project(P, pts)
-    xc = uv @ M[:, :2].T + M[:, 2]
+    xc, depth = geo.crop_pixels(P, M, pts)
     col = np.floor(xc[:, 0] / FEATURE_STRIDE).astype(np.int64)
     row = np.floor(xc[:, 1] / FEATURE_STRIDE).astype(np.int64)
     ok = (col >= 0) & (col < n) & (row >= 0) & (row < n)

@@ -342,9 +342,8 @@ class Trainer:
 
         stopped_early = False
         for batch in loader:
-            for o in (opt, probe_opt):
-                for g in (o.param_groups if o is not None else ()):
-                    g["lr"] = lr_at(it, a.lr, a.iters, a.warmup)
+            for g in opt.param_groups + (probe_opt.param_groups if probe_opt else []):
+                g["lr"] = lr_at(it, a.lr, a.iters, a.warmup)
             out = run_model(model, batch)
             loss, parts = total_loss(out, batch, a.loss_weights)
             if probe is not None:
