@@ -122,3 +122,5 @@ foreach(py ${SNVC_PY_TESTS})
   set_tests_properties(python.${stem} PROPERTIES LABELS python ENVIRONMENT
                        "PYTHONPATH=${CMAKE_SOURCE_DIR}/tools;SNVC_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endforeach()
+# test_fixtures reads the fixture step's files (build/fixtures) instead of generating them a second time.
+set_tests_properties(python.test_fixtures PROPERTIES FIXTURES_REQUIRED parity_fixtures)

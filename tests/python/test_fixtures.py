@@ -1,10 +1,15 @@
-"""Parity fixtures: the generator reproduces the committed manifest, is deterministic, and its files are sane."""
+"""Parity fixtures: the generator reproduces the committed manifest, is deterministic, and its files are sane.
+
+The files are those of the ctest fixture step model.parity_fixtures (build/fixtures, checked there against the
+manifest; this test requires that step), so that the ~4 min of float64 generation run once per suite; run alone
+(no SNVC_BUILD_DIR), the test generates them into a temporary folder first."""
 import glob
 import json
 import os
 import sys
 import tempfile
 import unittest
+from collections import OrderedDict
 
 import numpy as np
 import torch
@@ -20,12 +25,37 @@ REPO = os.path.dirname(TOOLS)
 FIXTURES = os.path.join(REPO, "tests", "model", "fixtures")
 
 
+def load_case(d, name):
+    """(cfg, model (eval), inputs, outputs) from <d>/<name>.{weights,stages}.safetensors."""
+    cfg, model = st.load_weights(os.path.join(d, f"{name}.weights.safetensors"))
+    tensors, _ = st.load(os.path.join(d, f"{name}.stages.safetensors"))
+    t = OrderedDict((k, torch.from_numpy(v)) for k, v in tensors.items())
+    stages = fx.VS_STAGES if model.sampled else fx.STAGES
+    inputs = OrderedDict((k, v) for k, v in t.items() if k not in stages)
+    outputs = OrderedDict((k, v) for k, v in t.items() if k in stages)
+    return cfg, model.eval(), inputs, outputs
+
+
 class TestFixtures(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         with open(os.path.join(FIXTURES, "manifest.json")) as f:
             cls.manifest = json.load(f)
-        cls.cases = {name: fx.make_case(name) for name in fx.CASES}
+        build = os.environ.get("SNVC_BUILD_DIR")
+        cls.tmp = None
+        if build:
+            cls.dir = os.path.join(build, "fixtures")
+        else:
+            cls.tmp = tempfile.TemporaryDirectory()
+            cls.dir = cls.tmp.name
+            for name in fx.CASES:
+                fx.write_case(name, cls.dir)
+        cls.cases = {name: load_case(cls.dir, name) for name in fx.CASES}
+
+    @classmethod
+    def tearDownClass(cls):
+        if cls.tmp:
+            cls.tmp.cleanup()
 
     def test_manifest_covers_cases(self):
         self.assertEqual(list(self.manifest["cases"]), ["tiny_bn", "tiny_gn", "paperwidth_bn", "vs_tiny"])
@@ -38,16 +68,7 @@ class TestFixtures(unittest.TestCase):
         self.assertEqual(self.manifest["cases"]["vs_tiny"]["config"]["model"], "snvc-vs")
 
     def test_generator_reproduces_manifest(self):
-        for name, (cfg, model, inputs, outputs) in self.cases.items():
-            want = self.manifest["cases"][name]
-            got_w = st.weight_tensors(model.state_dict())
-            got_s = dict(list(inputs.items()) + list(outputs.items()))
-            for kind, got in (("weights", got_w), ("stages", got_s)):
-                self.assertEqual(list(got), list(want[kind]), f"{name} {kind}: names/order")
-                for k, a in got.items():
-                    msg = fx.compare_fingerprint(f"{name}:{k}", fx.fingerprint(a.numpy() if torch.is_tensor(a)
-                                                                                else a), want[kind][k])
-                    self.assertIsNone(msg, msg)
+        self.assertEqual(mpf.check_files(self.dir, list(fx.CASES), self.manifest), [])
 
     def test_stage_names_shapes(self):
         for name, (cfg, model, inputs, outputs) in self.cases.items():
@@ -92,25 +113,27 @@ class TestFixtures(unittest.TestCase):
             self.assertGreater((outputs["voxel"] == 0).float().mean().item(), 0.0)   # some points sample zeros
 
     def test_files_deterministic_and_self_consistent(self):
-        with tempfile.TemporaryDirectory() as d1, tempfile.TemporaryDirectory() as d2:
-            fx.write_made_case("tiny_gn", d1, self.cases["tiny_gn"])
-            fx.write_case("tiny_gn", d2)                     # a second, independent generation
-            for f in ("tiny_gn.weights.safetensors", "tiny_gn.stages.safetensors"):
-                with open(os.path.join(d1, f), "rb") as a, open(os.path.join(d2, f), "rb") as b:
+        # vs_tiny: the cheapest case to regenerate (~30 s in float64), BatchNorm calibrated like tiny_bn's
+        with tempfile.TemporaryDirectory() as d:
+            fx.write_case("vs_tiny", d)                      # a second, independent generation
+            for f in ("vs_tiny.weights.safetensors", "vs_tiny.stages.safetensors"):
+                with open(os.path.join(d, f), "rb") as a, open(os.path.join(self.dir, f), "rb") as b:
                     self.assertTrue(a.read() == b.read(), f"{f} differs between two runs")
-            self.assertEqual(mpf.check_files(d1, ["tiny_gn"], self.manifest), [])
-            # the weight file alone reproduces the stored stages
-            cfg, model = st.load_weights(os.path.join(d1, "tiny_gn.weights.safetensors"))
-            stages, meta = st.load(os.path.join(d1, "tiny_gn.stages.safetensors"))
-            self.assertEqual(st.read_config(meta), cfg)
-            with torch.no_grad():
-                out = model(*[torch.from_numpy(stages[k]) for k in fx.INPUTS])
-            for k in fx.STAGES:
-                np.testing.assert_allclose(out[k].numpy(), stages[k], rtol=1e-5, atol=1e-6, err_msg=k)
+        # the weight file alone reproduces the stored stages; this float32 forward against the float64 reference:
+        # the same bound as the engine's parity tests
+        cfg, model, inputs, outputs = self.cases["tiny_gn"]
+        with torch.no_grad():
+            out = model(*[inputs[k] for k in fx.INPUTS])
+        for k in fx.STAGES:
+            ref = outputs[k].numpy().astype(np.float64)
+            err = np.linalg.norm(out[k].numpy() - ref) / np.linalg.norm(ref)
+            self.assertLess(err, 1e-4, k)
 
     def test_check_detects_changes(self):
         with tempfile.TemporaryDirectory() as d:
-            fx.write_made_case("tiny_bn", d, self.cases["tiny_bn"])
+            for f in ("tiny_bn.weights.safetensors", "tiny_bn.stages.safetensors"):
+                with open(os.path.join(self.dir, f), "rb") as a, open(os.path.join(d, f), "wb") as b:
+                    b.write(a.read())
             path = os.path.join(d, "tiny_bn.stages.safetensors")
             t, meta = st.load(path)
             t["ncf"] = t["ncf"] * 1.001

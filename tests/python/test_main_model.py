@@ -357,7 +357,8 @@ class TestTinyForward(unittest.TestCase):
 
 class TestFixtureCase(unittest.TestCase):
     def test_m_tiny_reload_reproduces(self):
-        """The m_tiny weight file + stored inputs reproduce the stored stages and boxes (what the engine checks)."""
+        """The m_tiny weight file + stored inputs reproduce the stored stages (within float32 rounding) and the boxes
+        post-processed from the stored heads (exactly: what the engine checks)."""
         from snvc_ref import main_fixtures as mf
         from snvc_ref import safetensors_io as st
         with tempfile.TemporaryDirectory() as d:
@@ -373,9 +374,13 @@ class TestFixtureCase(unittest.TestCase):
         with torch.no_grad():
             out = model(torch.from_numpy(t["left"]), torch.from_numpy(t["right"]),
                         torch.from_numpy(t["P2"]).double(), torch.from_numpy(t["fub"]).double())
+        # the stored stages are float64 results rounded to float32 (main_fixtures.make_case); this is a float32
+        # forward, so the bound is the engine's parity bound, 1e-4 relative norm error (measured: 1.2e-6 at
+        # feat_stereo_left growing to 1.0e-5 at bbox_reg, AVX2 CPU)
         for k in STAGES:
-            np.testing.assert_allclose(out[k].numpy(), t[k], rtol=0, atol=1e-6 * max(1.0, np.abs(t[k]).max()),
-                                       err_msg=k)
+            ref = t[k].astype(np.float64)
+            err = np.linalg.norm(out[k].numpy() - ref) / max(np.linalg.norm(ref), 1e-30)
+            self.assertLess(err, 1e-4, k)
         dets = pp.postprocess(cfg, t["bbox_cls"][0], t["bbox_reg"][0], t["P2"][0],
                               tuple(int(v) for v in t["orig_hw"][0]), float(t["crop_y0"][0]))
         b, b2 = pp.boxes_array(dets)

@@ -165,19 +165,28 @@ def calibrate(model, inputs, seed):
 
 
 def make_case(name, debug=False):
-    """-> (cfg, model (eval), inputs OrderedDict, outputs OrderedDict); fully determined by the case name.
-    With debug, outputs also holds the intermediates of model.DEBUG_STAGES (after the STAGES)."""
+    """-> (cfg, model (eval, float32), inputs OrderedDict, outputs OrderedDict); fully determined by the case name.
+    With debug, outputs also holds the intermediates of model.DEBUG_STAGES (after the STAGES).
+
+    The random weights and inputs are drawn in float32 (serial generators: the same bits on every CPU); everything
+    computed from them runs in float64 and is rounded to float32 once at the end: the BN statistics of calibrate()
+    (float32 reductions in oneDNN/BLAS follow the CPU's vector width and thread count and moved them by up to 2e-4
+    between an AVX2 and an AVX-512 machine) and the stages, computed from exactly the float32 weights that are
+    written. What is left between CPUs is float64 rounding, so the float32 files agree to the last bit almost
+    everywhere (see compare_fingerprint)."""
     cfg = case_config(name)
     seed = SEEDS[name]
     torch.manual_seed(seed)
     model = VernierScale(cfg)
     inputs = make_inputs(cfg, seed, SLOW_BATCH if name in SLOW_CASES else BATCH)
-    calibrate(model, inputs, seed)
+    inputs64 = OrderedDict((k, v.double()) for k, v in inputs.items())
+    calibrate(model.double(), inputs64, seed)
+    model.float().double()                        # the float32 weights that the weight file will hold
     with torch.no_grad():
-        out = run_model(model, inputs, debug)
+        out = run_model(model, inputs64, debug)
     stages = VS_STAGES if model.sampled else STAGES
-    outputs = OrderedDict((k, out[k].contiguous()) for k in stages + (DEBUG_STAGES if debug else ()))
-    return cfg, model, inputs, outputs
+    outputs = OrderedDict((k, out[k].float().contiguous()) for k in stages + (DEBUG_STAGES if debug else ()))
+    return cfg, model.float(), inputs, outputs
 
 
 def write_case(name, out_dir, debug=False):
@@ -218,7 +227,14 @@ def file_fingerprints(tensors):
     return OrderedDict((k, fingerprint(v)) for k, v in tensors.items())
 
 
-def compare_fingerprint(name, got, want, rtol=1e-5):
+# The fingerprints' tolerance. The fixtures are float64 results rounded to float32 (make_case): between CPUs,
+# kernel paths and thread counts only the rare value within float64 rounding of a float32 rounding boundary moves by
+# one float32 ulp (2^-24 relative), so l2 and dot move by far less than 1e-6 relative; a real change of the
+# reference (a bug, another seed) moves them by much more.
+FINGERPRINT_RTOL = 1e-6
+
+
+def compare_fingerprint(name, got, want, rtol=FINGERPRINT_RTOL):
     """Returns None if got matches want (bit-exact or within rtol on the norm fingerprints), else a message."""
     if got["shape"] != want["shape"]:
         return f"{name}: shape {got['shape']} != {want['shape']}"

@@ -9,7 +9,8 @@ Both batch 1. Weights: MainNet init (fixed torch seed), then random norm affines
 U[-0.2, 0.2)) so that the norms are non-trivial. Inputs: frame 000000 of tests/data/sample (left image_2, right
 image_3, calib P2/P3), resized by image_scale with a bilinear map src = dst / image_scale (numpy float64, border
 clamped; consistent with scaling P2 rows 0-1 by image_scale), cropped (crop_rows), normalised, zero-padded.
-P2 and fub are rounded to float32 first; the model used exactly these float32 values (promoted to float64).
+P2 and fub are rounded to float32 first; the model used exactly these float32 values (promoted to float64). The
+network itself runs in float64 and every stage is rounded to float32 once (make_case).
 
 Stages file tensors (float32, batch N = 1):
   left, right [N,3,H,W]; P2 [N,3,4] (network camera); fub [N] (= P2_net[0,0] * |P2[0,3]-P3[0,3]| / P2[0,0]);
@@ -108,8 +109,14 @@ def make_case(name):
     inp = make_inputs(cfg)
     P2 = inp["P2"].double()
     grid, v3, v2 = model.grids(P2)
+    # The network runs in float64 on the float32 weights and inputs and its stages are rounded to float32 once, so
+    # that the files do not depend on the CPU's vector width or thread count (see fixtures.make_case); the boxes
+    # are post-processed from the rounded heads, as the engine's are from its float32 heads.
     with torch.no_grad():
-        out = model(inp["left"], inp["right"], P2, inp["fub"].double(), grids=(grid, v3, v2))
+        out = model.double()(inp["left"].double(), inp["right"].double(), P2, inp["fub"].double(),
+                             grids=(grid.double(), v3.double(), v2.double()))
+    out = {k: v.float() for k, v in out.items()}
+    model.float()
     dets = postprocess(cfg, out["bbox_cls"][0].numpy(), out["bbox_reg"][0].numpy(), P2[0].numpy(),
                        (int(inp["orig_hw"][0, 0]), int(inp["orig_hw"][0, 1])), float(inp["crop_y0"][0]))
     boxes, boxes2d = boxes_array(dets)

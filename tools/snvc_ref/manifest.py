@@ -67,9 +67,17 @@ def fixture_cli(argv, doc, *, seeds, write_case, case_config, default_out, manif
     g.add_argument("--ensure", action="store_true",
                    help="generate only the cases whose files are missing or do not match the manifest")
     ap.add_argument("--manifest", default=manifest_path)
+    ap.add_argument("--threads", type=int, default=0,
+                    help="torch.set_num_threads(N) before generating (default: PyTorch's own choice); the files do "
+                         "not depend on it (tools/setup/test.sh --portability checks 1 and 2)")
     if extra_args:
         extra_args(ap)
     a = ap.parse_args(argv)
+    if a.threads < 0:
+        ap.error("--threads must be >= 0")
+    if a.threads:
+        import torch
+        torch.set_num_threads(a.threads)
     kw = write_kwargs(a) if write_kwargs else {}
     cases = [c for c in a.cases.split(",") if c]
     for c in cases:
