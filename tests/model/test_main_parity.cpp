@@ -127,7 +127,10 @@ void check_case(const std::string& name) {
     for (int k = 0; k < 8; ++k) EXPECT_NEAR(mine[k], r[k + 1], 1e-4 * std::max(1.0, std::abs(static_cast<double>(r[k + 1]))));
     const float* r2 = ref2d.data() + b * 5;
     EXPECT_NEAR(o.alpha, r2[0], 1e-4);
-    for (int k = 0; k < 4; ++k) EXPECT_NEAR(o.box2d[static_cast<size_t>(k)], r2[k + 1], 1e-2);  // pixels
+    // The 2D box is the projection of the 3D box, so it carries the 3D box's bound: 1e-4 relative (a 1e-4 relative
+    // change of x or z moves the 2D box by up to 0.085 px at u = 850; 0.01 px was tighter than that).
+    for (int k = 0; k < 4; ++k)
+      EXPECT_NEAR(o.box2d[static_cast<size_t>(k)], r2[k + 1], 1e-4 * std::max(1.0, std::abs(static_cast<double>(r2[k + 1]))));
   }
   test::expect_no_validation_messages(ctx);
 }

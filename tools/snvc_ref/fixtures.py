@@ -6,6 +6,7 @@ the grid-dependent conv5 and coord_head), vs_tiny (V-S at the tiny preset on a r
 proposals, one of them reaching out of M's volume: inputs gv, gv_grid, boxes; stages voxel, trunk, ncf,
 coordinates).
 """
+import contextlib
 import hashlib
 import math
 from collections import OrderedDict
@@ -110,11 +111,19 @@ def make_grids(cfg, rng, n):
     return np.stack(lefts), np.stack(rights)
 
 
+def randn32(g, *shape):
+    """Standard normal float32 values that are the same bits on every CPU: PyTorch fills float32 tensors of 16 or
+    more values with a Box-Muller kernel vectorised per ATEN_CPU_CAPABILITY (AVX2 and the scalar path differ in the
+    last bit), float64 ones with a serial one. A last-bit change of the crops moved the calibrated BN statistics by
+    up to 5e-6 relative."""
+    return torch.randn(*shape, generator=g, dtype=torch.float64).float()
+
+
 def make_vs_inputs(cfg, seed):
     """gv [1, 2w, Z, Y, X] of M-tiny's grid, gv_grid [N, P, 3] of VS_BOXES, boxes [N, 7]."""
     m_cfg = main_preset("tiny")
     g = torch.Generator().manual_seed(seed + 1)
-    gv = torch.randn(1, cfg.voxel_channels(), *m_cfg.grid_size(), generator=g)
+    gv = randn32(g, 1, cfg.voxel_channels(), *m_cfg.grid_size())
     keys = ("h", "w", "l", "x", "y", "z", "ry")
     grids = [proposal_gv_grid(m_cfg, dict(zip(keys, b)), cfg.to_dict()) for b in VS_BOXES]
     return OrderedDict(gv=gv, gv_grid=torch.from_numpy(np.stack(grids)), boxes=torch.from_numpy(VS_BOXES.astype(np.float32)))
@@ -132,8 +141,8 @@ def make_inputs(cfg, seed, n=BATCH):
     if cfg.model == VS_MODEL_NAME:
         return make_vs_inputs(cfg, seed)
     g = torch.Generator().manual_seed(seed + 1)
-    left = torch.randn(n, 3, cfg.crop, cfg.crop, generator=g)
-    right = torch.randn(n, 3, cfg.crop, cfg.crop, generator=g)
+    left = randn32(g, n, 3, cfg.crop, cfg.crop)
+    right = randn32(g, n, 3, cfg.crop, cfg.crop)
     lg, rg = make_grids(cfg, np.random.RandomState(seed + 2), n)
     return OrderedDict(left_crop=left, right_crop=right, left_grid=torch.from_numpy(lg),
                        right_grid=torch.from_numpy(rg))
@@ -164,26 +173,41 @@ def calibrate(model, inputs, seed):
     return model.eval()
 
 
+@contextlib.contextmanager
+def float64_default():
+    """torch's default dtype float64 inside the block: random weights drawn in float64 and rounded to float32 once
+    are the same bits on every CPU. Drawn in float32 they are not: PyTorch compiles its sampling kernels once per
+    ATEN_CPU_CAPABILITY, the AVX2 build contracts from + (to - from) * u into an FMA, and 49 % of tiny_bn's weights
+    came out one ulp apart between ATEN_CPU_CAPABILITY=default and avx2."""
+    old = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    try:
+        yield
+    finally:
+        torch.set_default_dtype(old)
+
+
 def make_case(name, debug=False):
     """-> (cfg, model (eval, float32), inputs OrderedDict, outputs OrderedDict); fully determined by the case name.
     With debug, outputs also holds the intermediates of model.DEBUG_STAGES (after the STAGES).
 
-    The random weights and inputs are drawn in float32 (serial generators: the same bits on every CPU); everything
-    computed from them runs in float64 and is rounded to float32 once at the end: the BN statistics of calibrate()
-    (float32 reductions in oneDNN/BLAS follow the CPU's vector width and thread count and moved them by up to 2e-4
-    between an AVX2 and an AVX-512 machine) and the stages, computed from exactly the float32 weights that are
-    written. What is left between CPUs is float64 rounding, so the float32 files agree to the last bit almost
-    everywhere (see compare_fingerprint)."""
+    Every random number is drawn in float64 (float64_default, randn32) and every result computed in float64, each
+    rounded to float32 once: the weights, the inputs, the BN statistics of calibrate() (float32 reductions in
+    oneDNN/BLAS follow the CPU's vector width and thread count and moved them by up to 2e-4 between an AVX2 and an
+    AVX-512 machine) and the stages, computed from exactly the float32 weights and inputs that are written. What is
+    left between CPUs is float64 rounding, so the float32 files agree to the last bit almost everywhere (see
+    compare_fingerprint)."""
     cfg = case_config(name)
     seed = SEEDS[name]
-    torch.manual_seed(seed)
-    model = VernierScale(cfg)
-    inputs = make_inputs(cfg, seed, SLOW_BATCH if name in SLOW_CASES else BATCH)
-    inputs64 = OrderedDict((k, v.double()) for k, v in inputs.items())
-    calibrate(model.double(), inputs64, seed)
-    model.float().double()                        # the float32 weights that the weight file will hold
-    with torch.no_grad():
-        out = run_model(model, inputs64, debug)
+    with float64_default():
+        torch.manual_seed(seed)
+        model = VernierScale(cfg).float()
+        inputs = make_inputs(cfg, seed, SLOW_BATCH if name in SLOW_CASES else BATCH)
+        inputs64 = OrderedDict((k, v.double()) for k, v in inputs.items())
+        calibrate(model.double(), inputs64, seed)
+        model.float().double()                    # the float32 weights that the weight file will hold
+        with torch.no_grad():
+            out = run_model(model, inputs64, debug)
     stages = VS_STAGES if model.sampled else STAGES
     outputs = OrderedDict((k, out[k].float().contiguous()) for k in stages + (DEBUG_STAGES if debug else ()))
     return cfg, model.float(), inputs, outputs

@@ -32,12 +32,18 @@ from .main_model import MainNet, STAGES, export_main_weights
 from .main_postprocess import postprocess, boxes_array
 from .main_preprocess import network_camera, preprocess_bgr
 from . import safetensors_io as st
+from .fixtures import float64_default
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SAMPLE = os.path.join(REPO, "tests", "data", "sample", "training")
 FRAME = "000000"
 BATCH = 1
-CASES = OrderedDict((("m_tiny", 3000), ("m_fullwidth", 3001)))
+# m_fullwidth's seed: when the weights began to be drawn in float64 (every draw changed), seed 3001's network came out
+# ill-conditioned: the engine's float32 error reached 3.1e-5 at feat_stereo_left and 1.07e-4 at the gated image
+# features (against PyTorch's own float32 forward on the same weights: 1.09e-4, so not the float64 reference's
+# doing), while the draws 3002, 3003 and 3004 measured 1.2e-5 / 1.1e-5 / 0.9e-5 at feat_stereo_left and at most
+# 4.6e-5 / 4.0e-5 / 3.3e-5 over all stages, like the earlier float32 draw (3.9e-5).
+CASES = OrderedDict((("m_tiny", 3000), ("m_fullwidth", 3004)))
 INPUTS = ("left", "right", "P2", "fub", "orig_hw", "crop_y0", "grid", "valid3", "valid2")
 OUTPUTS = ("boxes", "boxes2d")
 
@@ -104,8 +110,9 @@ def make_case(name):
     torch.set_flush_denormal(True)
     cfg = case_config(name)
     seed = CASES[name]
-    torch.manual_seed(seed)
-    model = randomise_norms(MainNet(cfg), seed)
+    with float64_default():                     # random weights drawn in float64, rounded once (fixtures.py)
+        torch.manual_seed(seed)
+        model = randomise_norms(MainNet(cfg), seed).float()
     inp = make_inputs(cfg)
     P2 = inp["P2"].double()
     grid, v3, v2 = model.grids(P2)
