@@ -19,6 +19,7 @@
 #include "snvc/model/safetensors.hpp"
 #include "snvc/refine/box_refiner.hpp"
 #include "snvc/util/file_io.hpp"
+#include "snvc/util/image_io.hpp"
 #include "snvc/viz/box_pictures.hpp"
 
 namespace snvc::detect {
@@ -122,11 +123,7 @@ std::string RefineBudget::str() const {
 
 namespace {
 
-cv::Mat read_bgr(const std::string& path) {
-  cv::Mat m = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (m.empty()) throw InputError(path, 0, "cannot read the image");
-  return m;
-}
+cv::Mat read_bgr(const std::string& path) { return util::read_bgr(path); }
 
 // The depth map at the original image size, KITTI depth convention: uint16 = round(metres * 256), 0 = none.
 cv::Mat depth_png(const std::vector<float>& depth, const model::MainConfig& cfg, const FrameInput& f) {

@@ -10,7 +10,9 @@ namespace snvc::detect {
 
 namespace {
 
-double wrap_pi(double a) {
+double wrap_pi(double a) {  // to (-pi, pi]; see refine::wrap_pi for the exact reduction of large angles
+  if (!std::isfinite(a)) return a;
+  if (std::abs(a) > 8 * M_PI) a = std::remainder(a, 2 * M_PI);
   while (a > M_PI) a -= 2 * M_PI;
   while (a <= -M_PI) a += 2 * M_PI;
   return a;

@@ -122,12 +122,17 @@ ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34
     g.bbox[0] = std::min(g.bbox[0], p.x()), g.bbox[1] = std::min(g.bbox[1], p.y());
     g.bbox[2] = std::max(g.bbox[2], p.x()), g.bbox[3] = std::max(g.bbox[3], p.y());
   }
-  if (g.min_depth >= kMinDepth) g.affine = crop_affine(uv, cfg.crop, cfg.crop);
+  g.projectable = std::isfinite(g.min_depth) && std::isfinite(g.bbox[0]) && std::isfinite(g.bbox[1]) &&
+                  std::isfinite(g.bbox[2]) && std::isfinite(g.bbox[3]) && g.bbox[2] > g.bbox[0] &&
+                  g.bbox[3] > g.bbox[1] && std::isfinite(1.1 * (g.bbox[2] - g.bbox[0])) &&
+                  std::isfinite(1.1 * (g.bbox[3] - g.bbox[1]));
+  if (g.projectable && g.min_depth >= kMinDepth) g.affine = crop_affine(uv, cfg.crop, cfg.crop);
   return g;
 }
 
 ViewStatus check_view(const ViewGeometry& g, int image_width, int image_height) {
-  if (!(g.min_depth >= kMinDepth)) return ViewStatus::kBehindCamera;
+  if (g.min_depth < kMinDepth) return ViewStatus::kBehindCamera;
+  if (!g.projectable || !(g.min_depth >= kMinDepth)) return ViewStatus::kNotProjectable;
   const bool overlap =
       g.bbox[2] >= 0 && g.bbox[0] < image_width && g.bbox[3] >= 0 && g.bbox[1] < image_height;
   return overlap ? ViewStatus::kOk : ViewStatus::kOutsideImage;
@@ -141,6 +146,8 @@ const char* view_status_name(ViewStatus s) {
       return "behind the camera";
     case ViewStatus::kOutsideImage:
       return "outside the image";
+    case ViewStatus::kNotProjectable:
+      return "not projectable (its coordinates overflow the projection)";
   }
   return "?";
 }

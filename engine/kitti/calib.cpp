@@ -28,6 +28,7 @@ Calib read_calib_file(const std::string& path) {
   Calib c;
   bool seen[4] = {false, false, false, false};
   bool seen_r0 = false;
+  std::map<std::string, int> first_line;  // per matrix (aliases share one), the line that gave it
   for (size_t i = 0; i < lines.size(); ++i) {
     const int ln = static_cast<int>(i + 1);
     const auto t = detail::split_ws(lines[i]);
@@ -35,6 +36,12 @@ Calib read_calib_file(const std::string& path) {
     std::string key = t[0];
     if (key.empty() || key.back() != ':') throw InputError(path, ln, "expected 'KEY: numbers', found '" + key + "'");
     key.pop_back();
+    const std::string matrix = key == "R_rect"        ? "R0_rect"
+                               : key == "Tr_velo_cam" ? "Tr_velo_to_cam"
+                               : key == "Tr_imu_velo" ? "Tr_imu_to_velo"
+                                                      : key;
+    if (auto [it, fresh] = first_line.emplace(matrix, ln); !fresh)
+      throw InputError(path, ln, key + " given twice (also on line " + std::to_string(it->second) + ")");
     if (key.size() == 2 && key[0] == 'P' && key[1] >= '0' && key[1] <= '3') {
       fill(c.P[key[1] - '0'], t, key, path, ln);
       seen[key[1] - '0'] = true;

@@ -1,5 +1,6 @@
 #include "snvc/kitti/label.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -46,14 +47,21 @@ std::vector<Object> read_label_file(const std::string& path) {
 }
 
 std::string format_label_line(const Object& o) {
-  char buf[512];
-  int n = std::snprintf(buf, sizeof buf, "%s %.2f %d %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f",
-                        o.type.c_str(), o.truncated, o.occluded, o.alpha, o.box2d[0], o.box2d[1], o.box2d[2],
-                        o.box2d[3], o.h, o.w, o.l, o.x, o.y, o.z, o.ry);
-  std::string s(buf, static_cast<size_t>(n));
+  // Sized by a first snprintf: a value like 1e308 prints 309 digits, so no fixed buffer is long enough.
+  auto print = [&](char* dst, size_t cap) {
+    const int n = std::snprintf(dst, cap, "%s %.2f %d %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f %.2f",
+                                o.type.c_str(), o.truncated, o.occluded, o.alpha, o.box2d[0], o.box2d[1], o.box2d[2],
+                                o.box2d[3], o.h, o.w, o.l, o.x, o.y, o.z, o.ry);
+    if (n < 0) throw Error("format_label_line: snprintf failed");
+    return static_cast<size_t>(n);
+  };
+  std::string s(print(nullptr, 0), '\0');
+  print(s.data(), s.size() + 1);
   if (o.score) {
-    std::snprintf(buf, sizeof buf, " %.4f", *o.score);
-    s += buf;
+    const int n = std::snprintf(nullptr, 0, " %.4f", *o.score);
+    std::string t(static_cast<size_t>(std::max(n, 0)), '\0');
+    std::snprintf(t.data(), t.size() + 1, " %.4f", *o.score);
+    s += t;
   }
   return s;
 }

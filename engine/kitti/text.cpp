@@ -27,12 +27,42 @@ std::vector<std::string> split_ws(const std::string& line) {
   return out;
 }
 
+namespace {
+
+// Decimal syntax only: [+-] digits [. digits] [(e|E) [+-] digits], at least one digit before the exponent.
+// strtod alone also takes hexadecimal floats ("0x1p-1"), "inf", "nan" and "infinity".
+bool is_decimal(const std::string& t) {
+  size_t i = 0;
+  const size_t n = t.size();
+  auto digits = [&] {
+    const size_t b = i;
+    while (i < n && t[i] >= '0' && t[i] <= '9') ++i;
+    return i - b;
+  };
+  if (i < n && (t[i] == '+' || t[i] == '-')) ++i;
+  size_t mantissa = digits();
+  if (i < n && t[i] == '.') {
+    ++i;
+    mantissa += digits();
+  }
+  if (mantissa == 0) return false;
+  if (i < n && (t[i] == 'e' || t[i] == 'E')) {
+    ++i;
+    if (i < n && (t[i] == '+' || t[i] == '-')) ++i;
+    if (digits() == 0) return false;
+  }
+  return i == n;
+}
+
+}  // namespace
+
 double parse_number(const std::string& token, const std::string& file, int line, const std::string& what) {
+  if (!is_decimal(token)) throw InputError(file, line, what + ": '" + token + "' is not a decimal number");
   errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(token.c_str(), &end);
-  if (token.empty() || end != token.c_str() + token.size() || errno == ERANGE || !std::isfinite(v))
-    throw InputError(file, line, what + ": '" + token + "' is not a finite number");
+  const double v = std::strtod(token.c_str(), nullptr);
+  // ERANGE also flags underflow (1e-320 is a subnormal, 1e-400 rounds to 0): such values are taken as they are.
+  if (errno == ERANGE && std::isinf(v))
+    throw InputError(file, line, what + ": '" + token + "' is out of range (beyond +-1.8e308)");
   return v;
 }
 

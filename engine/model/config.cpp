@@ -74,7 +74,8 @@ Config Config::preset_named(const std::string& name) {
 
 Config Config::from_json(const std::string& text, const std::string& where) {
   const nlohmann::json j = detail::parse_config(text, where);
-  auto get = [&](const char* key, auto& dst) { detail::get_key(j, key, dst, where); };
+  detail::ConfigReader reader(j, where);
+  auto get = [&](const char* key, auto& dst) { reader.get(key, dst); };
   Config c;
   get("model", c.model);
   if (c.model != "snvc-va" && c.model != "snvc-vs")
@@ -95,6 +96,7 @@ Config Config::from_json(const std::string& text, const std::string& where) {
   get("num_parts", c.num_parts);
   get("img_mean", c.img_mean);
   get("img_std", c.img_std);
+  reader.finish();
   try {
     c.validate();
   } catch (const Error& e) {

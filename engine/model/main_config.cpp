@@ -121,7 +121,8 @@ MainConfig MainConfig::preset_named(const std::string& name) {
 
 MainConfig MainConfig::from_json(const std::string& text, const std::string& where) {
   const nlohmann::json j = detail::parse_config(text, where);
-  auto get = [&](const char* key, auto& dst) { detail::get_key(j, key, dst, where); };
+  detail::ConfigReader reader(j, where);
+  auto get = [&](const char* key, auto& dst) { reader.get(key, dst); };
   MainConfig c;
   std::string model;
   get("model", model);
@@ -164,6 +165,7 @@ MainConfig MainConfig::from_json(const std::string& text, const std::string& whe
   get("max_boxes", c.max_boxes);
   get("img_mean", c.img_mean);
   get("img_std", c.img_std);
+  reader.finish();
   try {
     c.validate();
   } catch (const Error& e) {

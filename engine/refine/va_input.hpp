@@ -11,17 +11,12 @@
 #include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/model/config.hpp"
+#include "snvc/util/image_io.hpp"
 
 namespace snvc::refine::detail {
 
 // An image file as 8-bit RGB (what the crops are cut from); an unreadable file is an InputError naming it.
-inline cv::Mat read_rgb(const std::string& path) {
-  cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (bgr.empty()) throw InputError(path, 0, "cannot read the image");
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return rgb;
-}
+inline cv::Mat read_rgb(const std::string& path) { return util::read_rgb(path); }
 
 // rgb[v]: 8-bit RGB image of view v (0 left / P2, 1 right / P3). Returns why the box cannot be refined ("behind
 // the camera (left view)", ...) and writes nothing, or "" after writing view[v], crops[v] (3 S^2 floats),

@@ -226,6 +226,31 @@ TEST(Postprocess, AlphaIsRyMinusViewingAngle) {
   EXPECT_LE(std::fabs(refine::alpha_of(-30, 5, -3.1)), M_PI);
 }
 
+// Regression: wrap_pi(1e30) spun forever (a -= 2 pi makes no progress once |a| >~ 1e16), so did snvc refine on a
+// proposal with rotation_y = 1e30.
+TEST(Postprocess, WrapPiTakesConstantTimeForAnyFiniteAngle) {
+  for (double a : {1e30, -1e30, 1e16, 1e11, -7.5e200, 1.7976931348623157e308}) {
+    const double w = refine::wrap_pi(a);
+    EXPECT_LE(std::fabs(w), M_PI) << a;
+    EXPECT_EQ(w, std::remainder(a, 2 * M_PI)) << a;  // the exact reduction
+  }
+  // inside 8 pi the reference's loop, bit for bit
+  EXPECT_EQ(refine::wrap_pi(3.5), 3.5 - 2 * M_PI);
+  EXPECT_EQ(refine::wrap_pi(-20.0), -20.0 + 2 * M_PI + 2 * M_PI + 2 * M_PI);
+  EXPECT_EQ(refine::wrap_pi(M_PI), M_PI);
+  EXPECT_EQ(refine::wrap_pi(-M_PI), -M_PI);
+  EXPECT_TRUE(std::isnan(refine::wrap_pi(std::nan(""))));
+  EXPECT_TRUE(std::isinf(refine::wrap_pi(INFINITY)));
+  // a proposal's rotation of 1e30 refines (the registration wraps b.ry - phi) in no time
+  model::Config cfg;
+  cfg.grid = {4, 8, 12};
+  const geometry::Box3d b{1.5, 1.8, 4.2, 3.0, 1.7, 25.0, 1e30};
+  std::vector<float> coords(18, 0.5f), ncf(9 * 8 * 12, 0.5f);
+  for (int p = 0; p < 9; ++p) coords[2 * p] = 0.4f + 0.02f * p, coords[2 * p + 1] = 0.3f + 0.05f * p;
+  const auto r = refine::refine_box(b, cfg, ncf.data(), coords.data());
+  EXPECT_LE(std::fabs(r.ry), M_PI);
+}
+
 // LiDAR points of 000107 inside a labelled box must project inside that box's crops in both views.
 TEST(GeometryRealFrames, LidarPointsInsideLabelsProjectInsideTheirCrops) {
   const std::string root = kitti_real() + "/training";

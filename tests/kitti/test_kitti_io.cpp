@@ -80,6 +80,37 @@ TEST(KittiLabel, FormatRoundTrips) {
   EXPECT_NEAR(*back.score, 0.93, 1e-4);
 }
 
+// Regression: format_label_line used snprintf's return value as the length of a 512-byte buffer: x = z = 1e308
+// prints 698 characters and the line was read 186 bytes past the buffer (ASan: stack-buffer-overflow).
+TEST(KittiLabel, FormatsValuesOfAnyLength) {
+  Object o{"Car", 0, 0, 0, {1, 2, 3, 4}, 1.5, 1.6, 3.9, 1e308, 1.7, 1e308, 0.5, 0.75};
+  const std::string line = format_label_line(o);
+  EXPECT_GT(line.size(), 600u);
+  const Object back = parse_label_line(line, "f", 1);
+  EXPECT_DOUBLE_EQ(back.x, 1e308);
+  EXPECT_DOUBLE_EQ(back.z, 1e308);
+  ASSERT_TRUE(back.score.has_value());
+  EXPECT_NEAR(*back.score, 0.75, 1e-9);
+  Object t = o;
+  t.type = std::string(2000, 'C');  // a long type string, too
+  EXPECT_EQ(format_label_line(t).substr(0, 2001), t.type + " ");
+}
+
+TEST(KittiText, NumbersAreDecimalOnlyAndErrorsSayWhy) {
+  const auto bad = [](const std::string& tok) {
+    return error_of([&] { parse_label_line("Car 0 0 0 1 2 3 4 1.5 1.6 3.9 " + tok + " 2 30 0.1", "f.txt", 3); });
+  };
+  for (const char* tok : {"0x1p-1", "inf", "-inf", "nan", "infinity", "1e", "e5", ".", "-", "1.5.2", "1,5", "0x10"})
+    EXPECT_NE(bad(tok).find("f.txt:3: x: '" + std::string(tok) + "' is not a decimal number"), std::string::npos)
+        << tok << ": " << bad(tok);
+  EXPECT_NE(bad("1e309").find("is out of range"), std::string::npos) << bad("1e309");
+  // 1e-320 is a finite (subnormal) number: taken as it is
+  EXPECT_EQ(parse_label_line("Car 0 0 0 1 2 3 4 1.5 1.6 3.9 1e-320 2 30 0.1", "f", 1).x, 1e-320);
+  for (const char* tok : {"+1.5", "-.5", "5.", "1E+3", "-2.5e-3", "0007"})
+    EXPECT_NO_THROW(parse_label_line("Car 0 0 0 1 2 3 4 1.5 1.6 3.9 " + std::string(tok) + " 2 30 0.1", "f", 1))
+        << tok;
+}
+
 TEST(KittiCalib, ReadsRealLayoutAndRoundTrips) {
   const std::string text =
       "P0: 7.215377e+02 0 6.095593e+02 0 0 7.215377e+02 1.728540e+02 0 0 0 1 0\n"
@@ -102,6 +133,24 @@ TEST(KittiCalib, ReadsRealLayoutAndRoundTrips) {
   EXPECT_NEAR((d.P[3] - c.P[3]).norm(), 0.0, 1e-9);
   EXPECT_NEAR((d.R0_rect - c.R0_rect).norm(), 0.0, 1e-12);
   fs::remove(p);
+}
+
+TEST(KittiCalib, AKeyGivenTwiceIsAnError) {
+  const std::string p2 = "P2: 700 0 600 45 0 700 170 0 0 0 1 0\n";
+  std::string text = "P0: 700 0 600 0 0 700 170 0 0 0 1 0\nP1: 700 0 600 -380 0 700 170 0 0 0 1 0\n" + p2 +
+                     "P3: 700 0 600 -340 0 700 170 0 0 0 1 0\nR0_rect: 1 0 0 0 1 0 0 0 1\n";
+  auto ok = temp_file("calib_ok.txt", text);
+  EXPECT_NO_THROW(read_calib_file(ok.string()));
+  auto twice = temp_file("calib_twice.txt", text + p2);
+  EXPECT_NE(error_of([&] { read_calib_file(twice.string()); }).find(":6: P2 given twice (also on line 3)"),
+            std::string::npos)
+      << error_of([&] { read_calib_file(twice.string()); });
+  auto alias = temp_file("calib_alias.txt", text + "R_rect: 1 0 0 0 1 0 0 0 1\n");
+  EXPECT_NE(error_of([&] { read_calib_file(alias.string()); }).find("R_rect given twice (also on line 5)"),
+            std::string::npos);
+  fs::remove(ok);
+  fs::remove(twice);
+  fs::remove(alias);
 }
 
 TEST(KittiCalib, MissingKeyAndShortLineAreErrors) {

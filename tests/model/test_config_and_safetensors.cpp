@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <sys/stat.h>
+
+#include <nlohmann/json.hpp>
 
 #include "snvc/error.hpp"
 #include "snvc/model/config.hpp"
@@ -89,6 +92,91 @@ TEST(ModelConfig, JsonRoundTripAndErrors) {
   m.replace(m.find("snvc-va"), 7, "snvc-m");
   EXPECT_NE(error_of([&] { Config::from_json(m, "w"); }).find("is for \"snvc-m\", expected \"snvc-va\" or \"snvc-vs\""),
             std::string::npos);
+}
+
+// The format's own rules (huggingface/safetensors, "Format"), each once accepted: unique names, integer shapes and
+// offsets, offsets that tile the data section, byte counts that cannot wrap, a header of '{' ... '}' + spaces.
+TEST(SafeTensorsFile, EnforcesTheFormatsRules) {
+  const std::vector<uint8_t> eight(8, 0), four(4, 0), none;
+  auto bad = [](const std::string& header, const std::vector<uint8_t>& data) {
+    return error_of([&] { SafeTensors::parse(file_bytes(header, data), "w.st"); });
+  };
+  const std::string t4 = R"("t":{"dtype":"F32","shape":[1],"data_offsets":[0,4]})";
+  EXPECT_EQ(bad("{" + t4 + "}  ", four), "");  // well-formed, space padding
+  EXPECT_NE(bad("{" + t4 + "," + t4 + "}", four).find("w.st: tensor 't' appears twice"), std::string::npos)
+      << bad("{" + t4 + "," + t4 + "}", four);
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":[1.5],"data_offsets":[0,4]}})", four).find("non-negative integer"),
+            std::string::npos);
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":[1],"data_offsets":[0.0,4]}})", four).find("data_offsets[0] must"),
+            std::string::npos);
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":["1"],"data_offsets":[0,4]}})", four).find("non-negative integer"),
+            std::string::npos);
+  // 2^62 F32 values = 2^64 bytes, which wrapped to a 0-byte range and passed
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":[4611686018427387904],"data_offsets":[0,0]}})", none)
+                .find("tensor 't': shape [4611686018427387904] is too large"),
+            std::string::npos)
+      << bad(R"({"t":{"dtype":"F32","shape":[4611686018427387904],"data_offsets":[0,0]}})", none);
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":[65536,65536,65536,65536],"data_offsets":[0,0]}})", none)
+                .find("too large"),
+            std::string::npos);
+  std::string nul = "{" + t4 + "}";
+  nul += std::string(3, '\0');
+  EXPECT_NE(bad(nul, four).find("NUL byte"), std::string::npos);
+  EXPECT_NE(bad("{" + t4 + "}\n", four).find("padding other than spaces"), std::string::npos);
+  EXPECT_NE(bad(" {" + t4 + "}", four).find("does not start with '{'"), std::string::npos);
+  EXPECT_NE(bad("{" + t4 + "}", eight).find("4 bytes after the last tensor"), std::string::npos);
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})", eight).find("4 unused bytes before"),
+            std::string::npos);
+  EXPECT_NE(bad(R"({"t":{"dtype":"F32","shape":[1],"data_offsets":[0,4],"x":1}})", four).find("keys other than"),
+            std::string::npos);
+  EXPECT_NE(bad("{\"__metadata__\":{\"a\":" + std::string(100, '[') + std::string(100, ']') + "}}", none)
+                .find("nested deeper"),
+            std::string::npos);
+  // a million-deep nesting is refused at depth 5, without building it
+  EXPECT_NE(bad(std::string(1000000, '[') , none).find("does not start"), std::string::npos);
+  EXPECT_NE(bad("{\"a\":" + std::string(1000000, '[') + "}", none).find("nested deeper"), std::string::npos);
+}
+
+TEST(SafeTensorsFile, ReadRefusesFoldersPipesAndMissingFiles) {
+  const std::string dir = ::testing::TempDir() + "st_dir_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  EXPECT_NE(error_of([&] { SafeTensors::read(dir); }).find(dir + ": is a folder, not a weight file"),
+            std::string::npos);
+  const std::string fifo = dir + "/fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(error_of([&] { SafeTensors::read(fifo); }).find("is not a regular file"), std::string::npos);
+  EXPECT_NE(error_of([&] { SafeTensors::read(dir + "/none.safetensors"); }).find("no such file"), std::string::npos);
+  std::ofstream(dir + "/short.safetensors") << "abc";
+  EXPECT_NE(error_of([&] { SafeTensors::read(dir + "/short.safetensors"); }).find("not a safetensors file (3 bytes)"),
+            std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+// Each of these was accepted (nlohmann's get<> truncates 128.5, takes the first 3 of 4 entries, ignores unknown keys).
+TEST(ModelConfig, JsonIsStrict) {
+  const std::string ok = Config::preset_named("tiny").to_json();
+  auto with = [&](const std::string& key, const std::string& value) {
+    auto j = nlohmann::json::parse(ok);
+    j[key] = nlohmann::json::parse(value);
+    return error_of([&] { Config::from_json(j.dump(), "w.st"); });
+  };
+  EXPECT_EQ(error_of([&] { Config::from_json(ok, "w.st"); }), "");
+  EXPECT_NE(with("colour", "1").find("w.st: model config has an unknown key \"colour\""), std::string::npos);
+  EXPECT_NE(with("grid_range", "[3.1, 3.81, 5.73, 1]").find("\"grid_range\" needs an array of 3 values, found 4"),
+            std::string::npos)
+      << with("grid_range", "[3.1, 3.81, 5.73, 1]");
+  EXPECT_NE(with("crop", "128.5").find("\"crop\" needs an integer"), std::string::npos);
+  EXPECT_NE(with("grid", "[16, 32.0, 48]").find("\"grid\" needs an integer"), std::string::npos);
+  EXPECT_NE(with("norm", "true").find("\"norm\" needs a string"), std::string::npos);
+  EXPECT_NE(with("preset", "\"" + std::string(50000, 'p') + "\"").find("is a string of 50000 characters"),
+            std::string::npos);
+  EXPECT_NE(with("img_mean", "[0.5, [0.5], 0.5]").find("needs a number"), std::string::npos);
+  std::string deep = ok;
+  deep.insert(deep.size() - 1, ",\"x\":" + std::string(1000000, '['));
+  EXPECT_NE(error_of([&] { Config::from_json(deep, "w.st"); }).find("nested deeper than 8"), std::string::npos);
+  EXPECT_NE(error_of([&] { Config::from_json(std::string(2 << 20, ' '), "w.st"); }).find("at most 1048576"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { Config::from_json("[1]", "w.st"); }).find("not a JSON object"), std::string::npos);
 }
 
 TEST(SafeTensorsFile, WriteReadRoundTrip) {

@@ -70,7 +70,7 @@ TEST(MainConfig, ErrorsNameTheProblem) {
   expect_error(j.dump(), "expected \"snvc-m\"");
   j = json_of(t);
   j["stem"] = "sixteen";
-  expect_error(j.dump(), "\"stem\" has the wrong type");
+  expect_error(j.dump(), "\"stem\" needs an integer, found \"sixteen\"");
   j = json_of(t);
   j["grid_x"] = {-16.0, 15.5};  // 63 voxels of 0.5 m: not divisible by 4
   expect_error(j.dump(), "divisible by 4");

@@ -91,6 +91,7 @@ TEST(Draw, UsageAndInputErrors) {
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find((data / "image_2" / "000000.png").string()), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "pics" / "000000_left.png"));
+  EXPECT_FALSE(fs::exists(out / "pics" / "000000_bev.png")) << "regression: the bird's-eye view was left behind";
   // A malformed label line is named by file and line.
   std::ofstream(data / "label_2" / "000000.txt") << "Car 0 0 0 1 2 3\n";
   const CliRun r2 = run("draw --data '" + data.string() + "' --out '" + (out / "pics").string() + "'", out / "l.txt");

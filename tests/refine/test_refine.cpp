@@ -432,6 +432,27 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
   EXPECT_NE(rs.out.find("2 proposals refined"), std::string::npos) << rs.out;
 }
 
+// Regressions: rotation_y = 1e30 hung snvc refine (wrap_pi's loop), and x = z = 1e308 aborted the whole run
+// ("crop affine: the projected points have no extent", no file, no line) instead of copying that line through.
+TEST(RefineRun, HugeCoordinatesAreCopiedThroughAndHugeAnglesWrapped) {
+  REQUIRE_WEIGHTS();
+  Sample s("huge");
+  s.add_frame("000001", 1);
+  const std::string far = "Car 0.00 0 0.00 600.00 150.00 700.00 250.00 1.50 1.60 3.90 1e308 1.60 1e308 0.00 0.5000";
+  const std::string spun = "Car 0.00 0 -1.58 560.10 170.20 700.40 260.80 1.52 1.63 3.88 -0.85 1.72 14.60 1e30 0.9731";
+  s.proposals("000001", far + "\n" + spun + "\n");
+  const Result r = s.run("", filter_passing_weights());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("000001.txt:1: Car proposal not projectable"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("1 proposals refined, 1 passed through"), std::string::npos) << r.out;
+  const auto lines = kitti::detail::read_lines((s.out() / "000001.txt").string());
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0], far);
+  const auto t = kitti::detail::split_ws(lines[1]);
+  ASSERT_EQ(t.size(), 16u) << lines[1];
+  EXPECT_LE(std::fabs(std::stod(t[14])), M_PI + 0.005) << lines[1];
+}
+
 // The bundled synthetic sample (tests/data/sample, KITTI layout with ImageSets): its labels of the first
 // validation frame as proposals.
 TEST(RefineRun, BundledSampleFrame) {

@@ -18,6 +18,7 @@
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/split.hpp"
 #include "snvc/kitti/velodyne.hpp"
+#include "snvc/util/image_io.hpp"
 #include "snvc/viz/box_pictures.hpp"
 
 namespace {
@@ -137,13 +138,16 @@ int run_draw(const std::vector<std::string>& args) {
     for (const auto& s : sets) boxes.push_back({s.name, s.colour, read_boxes(s.dir, id)});
     const fs::path root(data);
     const auto calib = snvc::kitti::read_calib_file((root / "calib" / (id + ".txt")).string());
-    snvc::viz::write_png((fs::path(out) / (id + "_bev.png")).string(),
-                         snvc::viz::draw_bev(boxes, lidar_points(root / "velodyne" / (id + ".bin"), calib), range_x, range_z, id));
+    // Every input of the frame is read before its first picture is written: a bad left image leaves no
+    // <id>_bev.png behind.
+    const bool with_left = left == "all" || left_ids.count(id);
+    cv::Mat img;
+    if (with_left) img = snvc::util::read_bgr((root / "image_2" / (id + ".png")).string());
+    const cv::Mat bev = snvc::viz::draw_bev(boxes, lidar_points(root / "velodyne" / (id + ".bin"), calib), range_x,
+                                            range_z, id);
+    snvc::viz::write_png((fs::path(out) / (id + "_bev.png")).string(), bev);
     ++pictures;
-    if (left == "all" || left_ids.count(id)) {
-      const fs::path ip = root / "image_2" / (id + ".png");
-      cv::Mat img = cv::imread(ip.string(), cv::IMREAD_COLOR);
-      if (img.empty()) throw snvc::InputError(ip.string(), 0, "missing or unreadable image");
+    if (with_left) {
       snvc::viz::draw_left(img, boxes, calib.P[2]);
       snvc::viz::write_png((fs::path(out) / (id + "_left.png")).string(), img);
       ++pictures;

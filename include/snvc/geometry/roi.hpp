@@ -72,13 +72,15 @@ struct ViewGeometry {
   CropAffine affine;
   double min_depth = 0;  // smallest w' among the cuboid's 9 points and the 8 corners of the grid's extent
   std::array<double, 4> bbox{};  // u_min, v_min, u_max, v_max of the projected cuboid (image pixels)
+  bool projectable = false;      // every projection finite, with an extent (else no affine: kNotProjectable)
 };
 ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34& P);
 
 // Why a proposal cannot be refined in a view (kOk when it can).
-enum class ViewStatus { kOk, kBehindCamera, kOutsideImage };
+enum class ViewStatus { kOk, kBehindCamera, kOutsideImage, kNotProjectable };
 // Behind: a cuboid point or grid corner has depth w' < kMinDepth. Outside: the projected cuboid's box does
-// not overlap the image [0, width) x [0, height).
+// not overlap the image [0, width) x [0, height). Not projectable: a projected point is not finite or the points
+// have no extent (coordinates like 1e308 overflow the projection); no crop affine exists then.
 constexpr double kMinDepth = 0.1;
 ViewStatus check_view(const ViewGeometry& g, int image_width, int image_height);
 const char* view_status_name(ViewStatus s);

@@ -1,0 +1,14 @@
+// Reading image files: every failure is an InputError naming the file (OpenCV's own exceptions, e.g. for a PNG whose
+// header claims 100000 x 100000 pixels, carry no file name).
+#pragma once
+#include <opencv2/core.hpp>
+#include <string>
+
+namespace snvc::util {
+
+// An image file as 8-bit BGR (cv::imread's colour order), EXIF orientation ignored.
+cv::Mat read_bgr(const std::string& path);
+// The same as 8-bit RGB.
+cv::Mat read_rgb(const std::string& path);
+
+}  // namespace snvc::util

@@ -1,0 +1,76 @@
+// util::read_bgr: every way an image file can fail is an InputError that names the file.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+#include "snvc/error.hpp"
+#include "snvc/util/image_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const snvc::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+uint32_t crc32(const std::string& s) {  // the PNG chunk CRC (ISO 3309), bitwise
+  uint32_t c = 0xffffffffu;
+  for (unsigned char b : s) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xffffffffu;
+}
+
+std::string be32(uint32_t v) {
+  return {static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8), static_cast<char>(v)};
+}
+
+std::string chunk(const std::string& type_and_data) {
+  return be32(static_cast<uint32_t>(type_and_data.size() - 4)) + type_and_data + be32(crc32(type_and_data));
+}
+
+// A PNG signature, a valid IHDR chunk claiming width x height 8-bit RGB pixels, an empty IDAT and IEND.
+std::string png_header(uint32_t width, uint32_t height) {
+  return std::string("\x89PNG\r\n\x1a\n", 8) +
+         chunk("IHDR" + be32(width) + be32(height) + std::string("\x08\x02\x00\x00\x00", 5)) + chunk("IDAT") +
+         chunk("IEND");
+}
+
+}  // namespace
+
+TEST(ImageIo, ErrorsNameTheFile) {
+  const fs::path dir = fs::temp_directory_path() / ("snvc_image_io_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string huge = (dir / "huge.png").string();
+  std::ofstream(huge, std::ios::binary) << png_header(100000, 100000);
+  // OpenCV itself throws here ("validateInputImageSize ... CV_IO_MAX_IMAGE_PIXELS"), with no file name.
+  EXPECT_NE(error_of([&] { snvc::util::read_bgr(huge); }).find(huge + ": cannot decode the image"), std::string::npos)
+      << error_of([&] { snvc::util::read_bgr(huge); });
+  const std::string junk = (dir / "junk.png").string();
+  std::ofstream(junk, std::ios::binary) << "not an image";
+  EXPECT_NE(error_of([&] { snvc::util::read_bgr(junk); }).find(junk + ": cannot read the image"), std::string::npos);
+  EXPECT_NE(error_of([&] { snvc::util::read_rgb((dir / "none.png").string()); }).find("none.png: no such image file"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { snvc::util::read_bgr(dir.string()); }).find("is not an image file"), std::string::npos);
+  const std::string ok = (dir / "ok.png").string();
+  cv::Mat img(4, 6, CV_8UC3, cv::Scalar(10, 20, 30));  // B, G, R
+  ASSERT_TRUE(cv::imwrite(ok, img));
+  const cv::Mat rgb = snvc::util::read_rgb(ok);
+  ASSERT_EQ(rgb.size(), cv::Size(6, 4));
+  EXPECT_EQ(rgb.at<cv::Vec3b>(2, 3), cv::Vec3b(30, 20, 10));
+  EXPECT_EQ(snvc::util::read_bgr(ok).at<cv::Vec3b>(0, 0), cv::Vec3b(10, 20, 30));
+  fs::remove_all(dir);
+}
