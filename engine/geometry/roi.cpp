@@ -72,10 +72,15 @@ Projected project(const Mat34& P, const Eigen::Vector3d& X) {
 }
 
 cv::Mat CropAffine::matrix() const {
-  cv::Mat m(2, 3, CV_64F);
-  m.at<double>(0, 0) = a, m.at<double>(0, 1) = 0, m.at<double>(0, 2) = tx;
-  m.at<double>(1, 0) = 0, m.at<double>(1, 1) = a, m.at<double>(1, 2) = ty;
-  return m;
+  cv::Mat out(2, 3, CV_64F);
+  for (int k = 0; k < 6; ++k) out.at<double>(k / 3, k % 3) = m[k];
+  return out;
+}
+
+Eigen::Vector2d CropAffine::inverse(const Eigen::Vector2d& xy) const {
+  const double det = m[0] * m[4] - m[1] * m[3];
+  const double x = xy.x() - m[2], y = xy.y() - m[5];
+  return {(m[4] * x - m[1] * y) / det, (m[0] * y - m[3] * x) / det};
 }
 
 CropAffine crop_affine(const std::vector<Eigen::Vector2d>& uv, int out_w, int out_h, double enlarge) {
@@ -93,11 +98,23 @@ CropAffine crop_affine(const std::vector<Eigen::Vector2d>& uv, int out_w, int ou
     sh = sw * r;
   }
   if (!(sw > 0) || !std::isfinite(sw)) throw Error("crop affine: the projected points have no extent");
-  CropAffine m;
-  m.a = out_w / sw;
-  m.tx = out_w / 2.0 - m.a * cu;
-  m.ty = out_h / 2.0 - m.a * cv;
-  return m;
+  // The official construction, float for float: the points are float32 (rounded from float64 sums), the third
+  // point of each triple is computed in float32, the 6x6 system is solved by OpenCV in double.
+  auto third = [](const cv::Point2f& a, const cv::Point2f& b) {
+    const float dx = a.x - b.x, dy = a.y - b.y;
+    return cv::Point2f(b.x - dy, b.y + dx);
+  };
+  cv::Point2f src[3], dst[3];
+  src[0] = cv::Point2f(static_cast<float>(cu), static_cast<float>(cv));
+  src[1] = cv::Point2f(static_cast<float>(cu + 0.0), static_cast<float>(cv + sw * -0.5));
+  src[2] = third(src[0], src[1]);
+  dst[0] = cv::Point2f(static_cast<float>(out_w * 0.5), static_cast<float>(out_h * 0.5));
+  dst[1] = cv::Point2f(dst[0].x + 0.0f, dst[0].y + static_cast<float>(out_w * -0.5));
+  dst[2] = third(dst[0], dst[1]);
+  const cv::Mat t = cv::getAffineTransform(src, dst);
+  CropAffine a;
+  for (int k = 0; k < 6; ++k) a.m[k] = t.at<double>(k / 3, k % 3);
+  return a;
 }
 
 ViewGeometry view_geometry(const Box3d& b, const model::Config& cfg, const Mat34& P) {
@@ -170,7 +187,8 @@ void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, 
       const Eigen::Vector3d base = Pc + PB.col(0) * xs[j] + PB.col(1) * ys[i];
       for (int k = 0; k < nl; ++k, ++p) {
         const Eigen::Vector3d h = base + PB.col(2) * zs[k];
-        const double xc = M.a * (h.x() / h.z()) + M.tx, yc = M.a * (h.y() / h.z()) + M.ty;
+        const double u = h.x() / h.z(), v = h.y() / h.z();
+        const double xc = M.m[0] * u + M.m[1] * v + M.m[2], yc = M.m[3] * u + M.m[4] * v + M.m[5];
         out[2 * p] = static_cast<float>(xc / S * 2 - 1);
         out[2 * p + 1] = static_cast<float>(yc / S * 2 - 1);
       }

@@ -95,9 +95,8 @@ TEST(Geometry, CropAffineAndGridCoordinatesMatchReference) {
         worst_uv = std::max(worst_uv, std::fabs(g.cuboid[p].uv.x() - ref["uv"][p][0].get<double>()));
         worst_uv = std::max(worst_uv, std::fabs(g.cuboid[p].uv.y() - ref["uv"][p][1].get<double>()));
       }
-      const double a[6] = {g.affine.a, 0, g.affine.tx, 0, g.affine.a, g.affine.ty};
       for (int k = 0; k < 6; ++k)
-        worst_affine = std::max(worst_affine, std::fabs(a[k] - ref["affine"][k / 3][k % 3].get<double>()));
+        worst_affine = std::max(worst_affine, std::fabs(g.affine.m[k] - ref["affine"][k / 3][k % 3].get<double>()));
       std::vector<float> grid(2 * static_cast<size_t>(cfg.grid[0]) * cfg.grid[1] * cfg.grid[2]);
       geometry::grid_coordinates(b, cfg, P[v], g.affine, grid.data());
       ASSERT_EQ(grid.size(), 2 * ref["grid"].size());
@@ -109,7 +108,9 @@ TEST(Geometry, CropAffineAndGridCoordinatesMatchReference) {
   std::printf("max |diff|: projected uv %.2e px, affine %.2e, grid coordinates %.2e\n", worst_uv,
               worst_affine, worst_grid);
   EXPECT_LE(worst_uv, 1e-5);
-  EXPECT_LE(worst_affine, 1e-5);
+  // The official construction (float32 points through cv::getAffineTransform), bit for bit: warpAffine's 1/32 px
+  // quantisation turns any difference into other crops.
+  EXPECT_EQ(worst_affine, 0.0);
   EXPECT_LE(worst_grid, 1e-5);
 }
 
@@ -123,8 +124,12 @@ TEST(Geometry, CropMatchesOpenCvReferenceAndNormalises) {
   for (int c = 0; c < 3; ++c) cfg.img_mean[c] = d["img_mean"][c], cfg.img_std[c] = d["img_std"][c];
   for (const auto& c : d["cases"]) {
     const int S = c["size"];
-    geometry::CropAffine M;
-    M.a = c["affine"][0][0], M.tx = c["affine"][0][2], M.ty = c["affine"][1][2];
+    // The affine from the case's points, built as the engine builds it, must be the official one exactly; then the
+    // crop must be cv2.warpAffine's, pixel for pixel.
+    std::vector<Eigen::Vector2d> uv;
+    for (const auto& p : c["uv"]) uv.emplace_back(p[0].get<double>(), p[1].get<double>());
+    const geometry::CropAffine M = geometry::crop_affine(uv, S, S);
+    for (int k = 0; k < 6; ++k) EXPECT_EQ(M.m[k], c["affine"][k / 3][k % 3].get<double>()) << "affine entry " << k;
     const cv::Mat crop = geometry::crop_image(rgb, M, S);
     ASSERT_EQ(crop.rows, S);
     ASSERT_EQ(crop.type(), CV_8UC3);

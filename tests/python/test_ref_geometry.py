@@ -40,7 +40,7 @@ class TestAgainstOfficialConstructions(unittest.TestCase):
         worst = 0.0
         for _ in range(200):
             uv = g.view_geometry(random_box(rng), CFG, P2)
-            M, Mo = uv["affine"], uv["affine_official"]
+            M, Mo = uv["affine_closed_form"], uv["affine"]
             pts = np.concatenate([uv["uv"], np.ones((9, 1))], axis=1)
             worst = max(worst, np.abs(pts @ M.T - pts @ Mo.T).max())
         self.assertLess(worst, 2e-3)  # crop pixels (float32 points in cv2.getAffineTransform)

@@ -2,8 +2,8 @@
 
 Written from spec SNVC_VA_SPEC.md §0, §2, §4 and Appendix A, following the official code path of
 `tools/inference_agnostic.py` (Nicholasli1995/SNVC) step by step: the crop affine is built the repo's way
-(`kpts2cs` + `get_affine_transform(absolute=True)` through `cv2.getAffineTransform` on float32 points) and by the
-closed form; the registration is the repo's SVD Kabsch fit with unweighted centroids followed by the registration of
+(`kpts2cs` + `get_affine_transform(absolute=True)` through `cv2.getAffineTransform` on float32 points; the closed form
+is kept for comparison); the registration is the repo's SVD Kabsch fit with unweighted centroids followed by the registration of
 the canonical box to the transformed points (`ry = -theta`). Used by `make_fixtures.py` to write the fixtures the C++
 tests in tests/geometry and tests/refine compare against.
 """
@@ -104,12 +104,13 @@ def affine_closed_form(centre, size, out_w, out_h):
 
 
 def view_geometry(box, cfg, P):
-    """Per view: projected crop-cuboid points, depths, closed-form and official affines."""
+    """Per view: projected crop-cuboid points, depths, the crop affine (built the official way, `affine`: what the
+    crops, grids and labels use, in the engine too) and its closed form (`affine_closed_form`, for comparison)."""
     uv, depth = project(P, box_points(crop_cuboid(box, cfg)))
     S = cfg["crop"]
     centre, size = kpts2cs(uv, aspect_ratio=1.0)
-    return dict(uv=uv, depth=depth, affine=affine_closed_form(centre, size, S, S),
-                affine_official=affine_official(centre, size, S, S))
+    return dict(uv=uv, depth=depth, affine=affine_official(centre, size, S, S),
+                affine_closed_form=affine_closed_form(centre, size, S, S))
 
 
 def crop_pixels(P, M, pts):

@@ -1,9 +1,11 @@
 #!/usr/bin/python3
 """Writes the geometry / post-processing fixtures of tests/geometry/fixtures (deterministic, seed fixed).
 
-  geometry.json     random proposals x two configs: projected crop cuboid, depths, crop affine (closed form, and
-                    the repo's getAffineTransform construction for information), grid_sample coordinates per view
-  crop.json + crop_source.png   a generated image, affines, the warpAffine crops (uint8) and normalised crops
+  geometry.json     random proposals x two configs: projected crop cuboid, depths, crop affine (the repo's
+                    getAffineTransform construction, exact; the closed form for information), grid_sample
+                    coordinates per view
+  crop.json + crop_source.png   a generated image, projected points, the affines the repo builds from them, the
+                    warpAffine crops (uint8) and normalised crops
   postprocess.json  random proposals, random part maps and coordinates: the repo's refined x, z, ry, alpha (all
                     parts, SVD path) and the centre-only ablation; some maps break the filter
 
@@ -45,6 +47,11 @@ def r(a, nd=9):
     return np.round(np.asarray(a, np.float64), nd).tolist()
 
 
+def exact(a):
+    """Every float64 as JSON's shortest round-trip form: the C++ side reads the same bits."""
+    return np.asarray(a, np.float64).tolist()
+
+
 def geometry_cases(rng):
     cases = []
     for name, cfg in CONFIGS.items():
@@ -54,8 +61,8 @@ def geometry_cases(rng):
             for P in (P2, P3):
                 v = g.view_geometry(box, cfg, P)
                 grid = g.grid_coordinates(box, cfg, np.asarray(P), v["affine"])
-                case["views"].append(dict(uv=r(v["uv"]), depth=r(v["depth"]), affine=r(v["affine"], 12),
-                                          affine_official=r(v["affine_official"], 9), grid=r(grid, 8)))
+                case["views"].append(dict(uv=r(v["uv"]), depth=r(v["depth"]), affine=exact(v["affine"]),
+                                          affine_closed_form=r(v["affine_closed_form"], 12), grid=r(grid, 8)))
             cases.append(case)
     return dict(P2=P2, P3=P3, configs=CONFIGS, box_points=[dict(box=b, points=r(g.box_points(b)))
                                                             for b in [random_box(rng) for _ in range(3)]],
@@ -71,12 +78,15 @@ def crop_cases(rng, out_dir):
     mean, std = [0.485, 0.456, 0.406], [0.229, 0.224, 0.225]
     cases = []
     for S in (32, 48):
-        for _ in range(2):
-            a = float(rng.uniform(0.3, 1.6))
+        for _ in range(4):
+            # 9 "projected points" around a random centre (scale 0.3-1.6 crop px per image px once enlarged)
             cu, cv = float(rng.uniform(-10, w + 10)), float(rng.uniform(-10, h + 10))
-            M = np.array([[a, 0, S / 2 - a * cu], [0, a, S / 2 - a * cv]])
+            half = S / 1.1 / float(rng.uniform(0.3, 1.6)) / 2
+            uv = np.stack([cu + rng.uniform(-half, half, 9), cv + rng.uniform(-half, half, 9) * 0.7], 1)
+            centre, size = g.kpts2cs(uv, aspect_ratio=1.0)
+            M = g.affine_official(centre, size, S, S)
             crop = g.crop_image(img, M, S)
-            cases.append(dict(size=S, affine=r(M, 12), crop=crop.reshape(-1).tolist(),
+            cases.append(dict(size=S, uv=exact(uv), affine=exact(M), crop=crop.reshape(-1).tolist(),
                               normalised=r(g.normalise(crop, mean, std).reshape(-1), 7)))
     return dict(image="crop_source.png", img_mean=mean, img_std=std, cases=cases)
 

@@ -55,15 +55,22 @@ struct Projected {
 };
 Projected project(const Mat34& P, const Eigen::Vector3d& X);
 
-// The crop affine of §2.4 (pure scale + translation): crop pixel = a * image pixel + t.
+// The crop affine of §2.4: crop pixel = m * (u, v, 1), m row-major 2x3. Nominally a pure scale + translation, but
+// built the official way (crop_affine), whose float32 points leave x and y scales unequal in the last digits and the
+// translation off by up to ~2e-3 px; OpenCV's warpAffine quantises to 1/32 px, so only the same matrix gives the
+// same crop as the official code.
 struct CropAffine {
-  double a = 1, tx = 0, ty = 0;
-  Eigen::Vector2d apply(const Eigen::Vector2d& uv) const { return {a * uv.x() + tx, a * uv.y() + ty}; }
-  Eigen::Vector2d inverse(const Eigen::Vector2d& xy) const { return {(xy.x() - tx) / a, (xy.y() - ty) / a}; }
+  std::array<double, 6> m{1, 0, 0, 0, 1, 0};
+  Eigen::Vector2d apply(const Eigen::Vector2d& uv) const {
+    return {m[0] * uv.x() + m[1] * uv.y() + m[2], m[3] * uv.x() + m[4] * uv.y() + m[5]};
+  }
+  Eigen::Vector2d inverse(const Eigen::Vector2d& xy) const;
   cv::Mat matrix() const;  // 2x3 CV_64F, for cv::warpAffine
 };
-// From the projected points: box of the points, enlarged by `enlarge`, fixed to the aspect out_h/out_w,
-// scaled to out_w. Throws snvc::Error when the points have no extent.
+// From the projected points, as the official `kpts2cs` + `get_affine_transform(absolute=True)`: the points' box
+// (centre, size = enlarge x extent) fixed to the aspect out_h/out_w, then cv::getAffineTransform of three float32
+// point pairs: the centre -> the crop's centre, the centre moved up by half the width -> the top middle, and that
+// point turned by 90 degrees about the second. Throws snvc::Error when the points have no extent.
 CropAffine crop_affine(const std::vector<Eigen::Vector2d>& uv, int out_w, int out_h, double enlarge = 1.1);
 
 // Everything one view needs for one proposal.
