@@ -231,6 +231,11 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   }
   if (opt.score && !(*opt.score >= 0 && *opt.score < 1)) throw Error("--score must be in [0, 1)");
   if (opt.max_boxes && *opt.max_boxes < 1) throw Error("--max-boxes must be at least 1");
+  // The output folders, before the network build: <id>.txt, <id>.png (depth), <id>_bev.png.
+  size_t longest_id = 0;
+  for (const auto& id : ids) longest_id = std::max(longest_id, id.size());
+  for (const auto& d : {opt.out, opt.depth_out, opt.bev_out})
+    if (!d.empty()) util::prepare_output_dir(d, longest_id + 8);
 
   // ---- 2. the network
   model::MainConfig cfg;
@@ -285,8 +290,6 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   }
 
   // ---- 3. frames
-  for (const auto& d : {opt.out, opt.depth_out, opt.bev_out})
-    if (!d.empty()) fs::create_directories(d);
   std::vector<std::string> written;
   Progress prog;
   prog.frames_total = ids.size();

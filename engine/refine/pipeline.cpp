@@ -179,6 +179,11 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
                            std::to_string(lh) + " vs " + std::to_string(rw) + "x" + std::to_string(rh) + ")");
     for (const auto& ln : f.lines) candidates += ln.kind == LineKind::kNetwork;
   }
+  // The output folders too, before the network build: <id>.txt, and the dump's <id>_<line>_parts.png.
+  size_t longest_id = 0;
+  for (const auto& f : frames) longest_id = std::max(longest_id, f.id.size());
+  if (!opt.out.empty()) util::prepare_output_dir(opt.out, longest_id + 4);
+  if (!opt.dump.empty()) util::prepare_output_dir(opt.dump, longest_id + 20);
 
   // ---- 2. the network
   if (opt.weights.empty()) throw Error("no weight file given (--weights FILE)");
@@ -220,8 +225,6 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   Progress prog;
   prog.frames_total = frames.size();
   prog.proposals_total = candidates;
-  if (!opt.out.empty()) fs::create_directories(opt.out);
-  if (!opt.dump.empty()) fs::create_directories(opt.dump);
 
   auto write_frame = [&](Frame& f) {
     std::string text;

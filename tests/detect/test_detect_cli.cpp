@@ -120,6 +120,12 @@ TEST(DetectCli, BadInputFailsCleanly) {
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("image_3/000001.png"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(d / "out" / "000000.txt"));
+  // --out names a file: reported by name before the weights are read (the weight file here does not exist).
+  std::ofstream(d / "a_file") << "x";
+  r = run("--data '" + kSample + "' --out '" + (d / "a_file").string() + "' --weights /nonexistent.safetensors",
+          d / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find((d / "a_file").string() + ": exists and is not a folder"), std::string::npos) << r.output;
   // The V-A weight file is not M's.
   r = run("--data '" + kSample + "' --out '" + (d / "out2").string() + "' --weights '" + std::string(SNVC_SOURCE_DIR) +
               "/weights/snvc-va-tiny-synthetic.safetensors'",

@@ -432,6 +432,29 @@ TEST(RefineRun, EndToEndOnASmallKittiSample) {
   EXPECT_NE(rs.out.find("2 proposals refined"), std::string::npos) << rs.out;
 }
 
+// An unusable --out was found only after the weights were read and the network built (15-50 s), as a raw
+// "filesystem error"; now it is an error naming the folder before the weight file is even opened (so a missing
+// weight file does not mask it).
+TEST(RefineErrors, UnusableOutputIsReportedBeforeTheWeightsAreRead) {
+  Sample s("badout");
+  s.add_frame("000001", 1);
+  s.proposals("000001", kCars[0] + "\n");
+  write_text(s.out(), "not a folder");
+  const Result r = s.run("", "/nonexistent/weights.safetensors");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find(s.out().string() + ": exists and is not a folder"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("filesystem error"), std::string::npos) << r.err;
+  fs::remove(s.out());
+  // A frame id so long that <id>.txt plus the temporary suffix passes the file system's 255 bytes.
+  const std::string id(246, '7');
+  s.add_frame(id, 2);
+  s.proposals(id, kCars[0] + "\n");
+  const Result r2 = s.run("", "/nonexistent/weights.safetensors");
+  EXPECT_EQ(r2.code, 1) << r2.err;
+  EXPECT_NE(r2.err.find("an output file name would have 250 characters"), std::string::npos) << r2.err;
+  EXPECT_FALSE(fs::exists(s.out() / (id + ".txt")));
+}
+
 // Regressions: rotation_y = 1e30 hung snvc refine (wrap_pi's loop), and x = z = 1e308 aborted the whole run
 // ("crop affine: the projected points have no extent", no file, no line) instead of copying that line through.
 TEST(RefineRun, HugeCoordinatesAreCopiedThroughAndHugeAnglesWrapped) {

@@ -18,6 +18,7 @@
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/split.hpp"
 #include "snvc/kitti/velodyne.hpp"
+#include "snvc/util/file_io.hpp"
 #include "snvc/util/image_io.hpp"
 #include "snvc/viz/box_pictures.hpp"
 
@@ -131,7 +132,9 @@ int run_draw(const std::vector<std::string>& args) {
   if (left != "all" && left != "none")
     for (const auto& s : snvc::cli::split_commas(left))
       left_ids.insert(std::string(s.size() < 6 ? 6 - s.size() : 0, '0') + s);
-  fs::create_directories(out);
+  size_t longest_id = 0;
+  for (const auto& id : ids) longest_id = std::max(longest_id, id.size());
+  snvc::util::prepare_output_dir(out, longest_id + 9);  // <id>_left.png
   size_t pictures = 0;
   for (const auto& id : ids) {
     std::vector<snvc::viz::BoxSet> boxes;
