@@ -53,6 +53,8 @@ target_compile_definitions(snvc PRIVATE
   # snvc bench model's inputs: real crops and grids from the bundled sample's Car labels
   SNVC_DEFAULT_SAMPLE_DATA="${CMAKE_SOURCE_DIR}/tests/data/sample/training")
 
+enable_testing()
+
 # Further C++ tools with their own CMakeLists (tools/<name>/CMakeLists.txt).
 file(GLOB SNVC_TOOL_DIRS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/*/CMakeLists.txt)
 foreach(tool_cmake ${SNVC_TOOL_DIRS})
@@ -61,7 +63,6 @@ foreach(tool_cmake ${SNVC_TOOL_DIRS})
 endforeach()
 
 # Tests: one GoogleTest executable per tests/<area>/ folder.
-enable_testing()
 include(GoogleTest)
 file(GLOB SNVC_TEST_AREAS LIST_DIRECTORIES true ${CMAKE_SOURCE_DIR}/tests/*)
 foreach(area_dir ${SNVC_TEST_AREAS})

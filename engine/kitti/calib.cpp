@@ -23,8 +23,10 @@ void fill(Eigen::Matrix<double, R, C>& m, const std::vector<std::string>& t, con
 
 }  // namespace
 
-Calib read_calib_file(const std::string& path) {
-  const auto lines = detail::read_lines(path);
+Calib read_calib_file(const std::string& path) { return parse_calib_text(detail::read_text(path), path); }
+
+Calib parse_calib_text(const std::string& text, const std::string& path) {
+  const auto lines = detail::split_lines(text);
   Calib c;
   bool seen[4] = {false, false, false, false};
   bool seen_r0 = false;

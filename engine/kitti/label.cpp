@@ -18,9 +18,17 @@ Object parse_label_line(const std::string& text, const std::string& file, int li
     throw InputError(file, line, "a KITTI label line has 15 fields (16 with score), found " + std::to_string(t.size()));
   Object o;
   o.type = t[0];
+  // The type is the one free-text field: printable ASCII only (a NUL byte inside it was accepted and cut the
+  // type short when the line was written again).
+  for (const char ch : o.type)
+    if (ch < 0x21 || ch > 0x7e)
+      throw InputError(file, line, "the object type has a non-printable character (byte " +
+                                       std::to_string(static_cast<unsigned char>(ch)) + ")");
   o.truncated = parse_number(t[1], file, line, "truncated");
   const double occ = parse_number(t[2], file, line, "occluded");
   if (occ != std::floor(occ)) throw InputError(file, line, "occluded: '" + t[2] + "' is not an integer");
+  // KITTI's levels 0..3 and -1 (DontCare); found by fuzzing: -1.1e72 overflowed the int conversion (undefined).
+  if (occ < -1 || occ > 3) throw InputError(file, line, "occluded: '" + t[2] + "' is not -1, 0, 1, 2 or 3");
   o.occluded = static_cast<int>(occ);
   o.alpha = parse_number(t[3], file, line, "alpha");
   static const char* kBox[4] = {"bbox left", "bbox top", "bbox right", "bbox bottom"};

@@ -66,13 +66,30 @@ double parse_number(const std::string& token, const std::string& file, int line,
   return v;
 }
 
-std::vector<std::string> read_lines(const std::string& path) {
+std::vector<std::string> read_lines(const std::string& path) { return split_lines(read_text(path)); }
+
+std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "cannot open file");
-  std::vector<std::string> lines;
-  std::string s;
-  while (std::getline(in, s)) lines.push_back(s);
+  std::ostringstream ss;
+  ss << in.rdbuf();
   if (in.bad()) throw InputError(path, 0, "read error");
+  return ss.str();
+}
+
+std::vector<std::string> split_lines(const std::string& text) {
+  // as std::getline: '\n' ends a line, a last line without one still counts, nothing after a final '\n'
+  std::vector<std::string> lines;
+  size_t b = 0;
+  while (b < text.size()) {
+    const size_t e = text.find('\n', b);
+    if (e == std::string::npos) {
+      lines.push_back(text.substr(b));
+      break;
+    }
+    lines.push_back(text.substr(b, e - b));
+    b = e + 1;
+  }
   return lines;
 }
 

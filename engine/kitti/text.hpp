@@ -14,5 +14,8 @@ double parse_number(const std::string& token, const std::string& file, int line,
 
 // All lines of a file (throws InputError naming the file when it cannot be opened).
 std::vector<std::string> read_lines(const std::string& path);
+// A file's whole text (the same errors), and a text's lines as read_lines splits them.
+std::string read_text(const std::string& path);
+std::vector<std::string> split_lines(const std::string& text);
 
 }  // namespace snvc::kitti::detail

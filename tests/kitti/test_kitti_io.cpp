@@ -106,6 +106,18 @@ TEST(KittiText, NumbersAreDecimalOnlyAndErrorsSayWhy) {
   EXPECT_NE(bad("1e309").find("is out of range"), std::string::npos) << bad("1e309");
   // 1e-320 is a finite (subnormal) number: taken as it is
   EXPECT_EQ(parse_label_line("Car 0 0 0 1 2 3 4 1.5 1.6 3.9 1e-320 2 30 0.1", "f", 1).x, 1e-320);
+  // Found by fuzzing (tools/fuzz/run.sh label): a NUL byte inside the type was accepted, and the type written
+  // back was cut at it.
+  const std::string nul_type = std::string("Car\0\0x", 6) + " 0 0 0 1 2 3 4 1.5 1.6 3.9 1 2 30 0.1";
+  EXPECT_NE(error_of([&] { parse_label_line(nul_type, "f.txt", 2); }).find("f.txt:2: the object type has a non-printable character (byte 0)"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_label_line("Car\x7f 0 0 0 1 2 3 4 1.5 1.6 3.9 1 2 30 0.1", "f", 1); }).find("non-printable"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { parse_label_line("Car 0 -1.11e72 0 1 2 3 4 1.5 1.6 3.9 1 2 30 0.1", "f", 1); })
+                .find("occluded: '-1.11e72' is not -1, 0, 1, 2 or 3"),
+            std::string::npos);  // found by fuzzing: the int conversion overflowed
+  EXPECT_NE(error_of([] { parse_label_line("Car 0 4 0 1 2 3 4 1.5 1.6 3.9 1 2 30 0.1", "f", 1); }).find("occluded"),
+            std::string::npos);
   for (const char* tok : {"+1.5", "-.5", "5.", "1E+3", "-2.5e-3", "0007"})
     EXPECT_NO_THROW(parse_label_line("Car 0 0 0 1 2 3 4 1.5 1.6 3.9 " + std::string(tok) + " 2 30 0.1", "f", 1))
         << tok;

@@ -19,6 +19,8 @@ struct Calib {
 
 // Strict reader: P0..P3 and R0_rect are required; every value must parse; errors name file and line.
 Calib read_calib_file(const std::string& path);
+// The same for a file's text; `path` only names it in errors.
+Calib parse_calib_text(const std::string& text, const std::string& path);
 
 // Writes the file in KITTI's layout (12 or 9 numbers per key, %.12e), atomically.
 void write_calib_file(const std::string& path, const Calib& c);
