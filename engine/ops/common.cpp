@@ -39,11 +39,12 @@ int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_
 
 uint32_t shuffle_subgroup_size(const vk::Context& ctx) {
   const auto& d = ctx.info();
-  if (d.subgroup_size == 8 || d.subgroup_size == 16 || d.subgroup_size == 32) return d.subgroup_size;
-  for (uint32_t s : {32u, 16u, 8u})
+  if (d.subgroup_size == 4 || d.subgroup_size == 8 || d.subgroup_size == 16 || d.subgroup_size == 32)
+    return d.subgroup_size;
+  for (uint32_t s : {32u, 16u, 8u, 4u})
     if (d.max_subgroup_size && d.min_subgroup_size <= s && s <= d.max_subgroup_size) return s;
   throw Error("device '" + d.name + "' runs " + std::to_string(d.subgroup_size) +
-              "-lane subgroups; snvc's kernels need 8, 16 or 32 (or subgroup size control)");
+              "-lane subgroups; snvc's kernels need 4, 8, 16 or 32 (or subgroup size control)");
 }
 
 }  // namespace snvc::ops

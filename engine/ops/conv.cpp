@@ -90,7 +90,8 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
       throw Error(name + ": bias/scale/shift must have " + std::to_string(p.cout) + " values");
   sg_ = shuffle_subgroup_size(ctx);
   // Few output channels: run the split kernel (two tiles per subgroup, each half covering sg/2 * 4 channels).
-  split_ = static_cast<uint32_t>(p.cout) <= 2 * sg_;
+  // Not on 4-lane subgroups: the kernel walks K in steps of at least 4 lanes.
+  split_ = sg_ >= 8 && static_cast<uint32_t>(p.cout) <= 2 * sg_;
   const uint32_t lanes = split_ ? sg_ / 2 : sg_;
   co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, lanes);
   const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;

@@ -9,15 +9,20 @@
 #   2. the whole default suite but the Python tests (the fixture steps, every parity, refine, detect, draw, bench
 #      and op test) runs with LP_NATIVE_VECTOR_WIDTH = 128 and 256.
 # Prints one line per configuration and a summary; exits 1 when any configuration fails. Takes ~30 min on 2 cores.
-# Options: --quick (only ATEN_CPU_CAPABILITY=default with 1 thread, and width 128), --keep (keep the generated files).
+# Options: --quick (only ATEN_CPU_CAPABILITY=default with 1 thread, and width 128), --only torch|lavapipe (one of the
+# two parts), --keep (keep the generated files).
 set -uo pipefail
 cd "$(dirname "$0")/../.."
-quick=0 keep=0
-for a in "$@"; do
+quick=0 keep=0 only=""
+while [[ $# -gt 0 ]]; do
+  a=$1
+  shift
   case "$a" in
     --quick) quick=1 ;;
     --keep) keep=1 ;;
-    -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --only) only=${1:-}; shift || true
+            [[ "$only" == torch || "$only" == lavapipe ]] || { echo "portability: --only torch|lavapipe" >&2; exit 2; } ;;
+    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "portability: unknown option $a (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -30,6 +35,8 @@ grep -q avx512f /proc/cpuinfo && caps+=(avx512)
 threads=(1 2)
 widths=(128 256)
 if [[ $quick -eq 1 ]]; then caps=(default); threads=(1); widths=(128); fi
+if [[ "$only" == lavapipe ]]; then caps=(); fi
+if [[ "$only" == torch ]]; then widths=(); fi
 echo "portability: CPU $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores," \
      "AVX-512 $(grep -q avx512f /proc/cpuinfo && echo yes || echo no)"
 results=()
@@ -39,7 +46,7 @@ record() {  # name, status, seconds
   [[ "$2" == "ok" ]] || failed=1
   echo "portability: $1: $2 ($3 s)"
 }
-for cap in "${caps[@]}"; do
+for cap in ${caps[@]+"${caps[@]}"}; do
   for t in "${threads[@]}"; do
     name="fixtures ATEN_CPU_CAPABILITY=$cap threads=$t"
     dir="$root/torch-$cap-t$t"
@@ -58,7 +65,7 @@ for cap in "${caps[@]}"; do
     [[ $keep -eq 1 ]] || rm -f "$dir"/*.safetensors
   done
 done
-for w in "${widths[@]}"; do
+for w in ${widths[@]+"${widths[@]}"}; do
   name="suite LP_NATIVE_VECTOR_WIDTH=$w"
   start=$SECONDS
   if LP_NATIVE_VECTOR_WIDTH=$w ctest --test-dir build --output-on-failure -LE "slow|python" -j1 \

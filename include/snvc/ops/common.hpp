@@ -34,7 +34,7 @@ inline uint32_t groups(uint64_t n, uint32_t size) { return static_cast<uint32_t>
 // Throws unless the tensor has exactly this shape; `what` names the op and the operand.
 void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& what);
 
-// The subgroup-size variant (8, 16 or 32) of subgroup-shuffle kernels this device runs, and whether it must be
+// The subgroup-size variant (4, 8, 16 or 32) of subgroup-shuffle kernels this device runs, and whether it must be
 // requested through subgroup size control.
 uint32_t shuffle_subgroup_size(const vk::Context& ctx);
 
