@@ -5,25 +5,17 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
-#include "snvc/error.hpp"
+#include "common/error_of.hpp"
 #include "snvc/util/image_io.hpp"
 
 namespace fs = std::filesystem;
 
-namespace {
+using test::error_of;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const snvc::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+namespace {
 
 uint32_t crc32(const std::string& s) {  // the PNG chunk CRC (ISO 3309), bitwise
   uint32_t c = 0xffffffffu;
