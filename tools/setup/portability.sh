@@ -73,7 +73,7 @@ for w in ${widths[@]+"${widths[@]}"}; do
     status=ok
   else
     status=FAIL
-    awk -f tools/setup/not_run_summary.awk "$root/lavapipe-$w.log" | grep -E "Failed|not run|tests passed" >&2
+    /usr/bin/python3 tools/setup/not_run_summary.py < "$root/lavapipe-$w.log" | grep -E "Failed|not run|tests passed" >&2
   fi
   echo "portability: $(grep -E 'tests passed' "$root/lavapipe-$w.log")"
   record "$name" "$status" $((SECONDS - start))

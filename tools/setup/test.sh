@@ -10,4 +10,4 @@ if [[ "${1:-}" == "--portability" ]]; then
   exec bash tools/setup/portability.sh "$@"
 fi
 bash tools/setup/build.sh --python
-ctest --test-dir build --output-on-failure -LE slow -j1 "$@" 2>&1 | awk -f tools/setup/not_run_summary.awk
+ctest --test-dir build --output-on-failure -LE slow -j1 "$@" 2>&1 | /usr/bin/python3 tools/setup/not_run_summary.py
