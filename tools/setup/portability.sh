@@ -8,7 +8,7 @@
 #      ATEN_CPU_CAPABILITY = default, avx2 (and avx512 where the CPU has it) x torch.set_num_threads 1 and 2;
 #   2. the whole default suite but the Python tests (the fixture steps, every parity, refine, detect, draw, bench
 #      and op test) runs with LP_NATIVE_VECTOR_WIDTH = 128 and 256.
-# Prints one line per configuration and a summary; exits 1 when any configuration fails. Takes ~30 min on 2 cores.
+# Prints one line per configuration and a summary; exits 1 when any configuration fails. Takes ~40 min on 2 cores.
 # Options: --quick (only ATEN_CPU_CAPABILITY=default with 1 thread, and width 128), --only torch|lavapipe (one of the
 # two parts), --keep (keep the generated files).
 set -uo pipefail
