@@ -113,9 +113,9 @@ def make_grids(cfg, rng, n):
 
 def randn32(g, *shape):
     """Standard normal float32 values that are the same bits on every CPU: PyTorch fills float32 tensors of 16 or
-    more values with a Box-Muller kernel vectorised per ATEN_CPU_CAPABILITY (AVX2 and the scalar path differ in the
-    last bit), float64 ones with a serial one. A last-bit change of the crops moved the calibrated BN statistics by
-    up to 5e-6 relative."""
+    more values with a Box-Muller kernel vectorised per ATEN_CPU_CAPABILITY, float64 ones with a serial one. With
+    float32 draws, the BN statistics calibrated in float64 still differed by up to 5e-6 relative between
+    ATEN_CPU_CAPABILITY=default and avx2."""
     return torch.randn(*shape, generator=g, dtype=torch.float64).float()
 
 
@@ -177,8 +177,8 @@ def calibrate(model, inputs, seed):
 def float64_default():
     """torch's default dtype float64 inside the block: random weights drawn in float64 and rounded to float32 once
     are the same bits on every CPU. Drawn in float32 they are not: PyTorch compiles its sampling kernels once per
-    ATEN_CPU_CAPABILITY, the AVX2 build contracts from + (to - from) * u into an FMA, and 49 % of tiny_bn's weights
-    came out one ulp apart between ATEN_CPU_CAPABILITY=default and avx2."""
+    ATEN_CPU_CAPABILITY (FMA contraction in the AVX2 build is the likely reason), and 4,839,753 of the 9,932,578
+    values of tiny_bn's weight file differed in their last bits between ATEN_CPU_CAPABILITY=default and avx2."""
     old = torch.get_default_dtype()
     torch.set_default_dtype(torch.float64)
     try:
