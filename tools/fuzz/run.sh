@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Fuzzes one target with libFuzzer under AddressSanitizer and UndefinedBehaviorSanitizer:
 #   bash tools/fuzz/run.sh TARGET SECONDS [JOBS]      TARGET: safetensors | label | calib
-# Builds build-fuzz/fuzz_TARGET with clang (Debian clang-14 and its libclang-rt-14-dev, or clang-15 with
+# Builds build-fuzz/TARGET/fuzz_TARGET with clang (Debian clang-14 and its libclang-rt-14-dev, or clang-15 with
 # libfuzzer-15-dev), starts from the committed corpus tools/fuzz/corpus/TARGET (new inputs go to
-# build-fuzz/corpus/TARGET, never into the repository), 1 s timeout per input, and stops after SECONDS. Prints
+# build-fuzz/TARGET/corpus, never into the repository), 1 s timeout per input, and stops after SECONDS. Prints
 # libFuzzer's last status line (executions, coverage); exits non-zero on a crash, a hang or a sanitizer report,
-# leaving the reproducer in build-fuzz/ (crash-*, timeout-*, leak-*).
+# leaving the reproducer in build-fuzz/TARGET/ (crash-*, timeout-*, leak-*).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 target=${1:?usage: tools/fuzz/run.sh TARGET SECONDS [JOBS]}
@@ -21,23 +21,29 @@ src+=(engine/kitti/text.cpp engine/util/file_io.cpp)
 cxx=""
 for c in clang++-15 clang++-14 clang++; do command -v "$c" > /dev/null && { cxx=$c; break; }; done
 [[ -n "$cxx" ]] || { echo "run.sh: no clang++ (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 2; }
-mkdir -p build-fuzz/corpus/"$target"
-bin=build-fuzz/fuzz_$target
+# One working folder per target: libFuzzer writes its reproducers and, with several jobs, its fuzz-<job>.log files
+# into the current folder, so runs of two targets at once must not share one.
+work=build-fuzz/$target
+mkdir -p "$work"/corpus
+bin=$work/fuzz_$target
 "$cxx" -std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
   -Iinclude -Iengine -I/usr/include/eigen3 tools/fuzz/fuzz_"$target".cpp "${src[@]}" -o "$bin"
 echo "run.sh: $bin built with $cxx; fuzzing for $seconds s ($jobs job(s))"
-cd build-fuzz
-log=fuzz_$target.log
+cd "$work"
+log=fuzz.log
+par=()
+[[ "$jobs" -gt 1 ]] && par=(-jobs="$jobs" -workers="$jobs")  # job mode: each worker logs to fuzz-<job>.log
 set +e
 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ./fuzz_"$target" -max_total_time="$seconds" -timeout=1 \
-  -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 -jobs="$jobs" -workers="$jobs" \
-  corpus/"$target" ../tools/fuzz/corpus/"$target" > "$log" 2>&1
+  -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 ${par[@]+"${par[@]}"} \
+  corpus ../../tools/fuzz/corpus/"$target" > "$log" 2>&1
 rc=$?
 set -e
+cat fuzz-*.log >> "$log" 2> /dev/null || true
 grep -E "^#[0-9]+.*(DONE|pulse|NEW|REDUCE)" "$log" | tail -1 || true
 grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" || true
 if [[ $rc -ne 0 ]]; then
-  echo "run.sh: FINDING (exit $rc): see build-fuzz/$log" >&2
+  echo "run.sh: FINDING (exit $rc): see $work/$log" >&2
   grep -E "ERROR|SUMMARY|runtime error|crash-|timeout-" "$log" | head -20 >&2
 fi
 exit $rc
