@@ -123,8 +123,6 @@ std::string RefineBudget::str() const {
 
 namespace {
 
-cv::Mat read_bgr(const std::string& path) { return util::read_bgr(path); }
-
 // The depth map at the original image size, KITTI depth convention: uint16 = round(metres * 256), 0 = none.
 cv::Mat depth_png(const std::vector<float>& depth, const model::MainConfig& cfg, const FrameInput& f) {
   const int W = cfg.input_hw[1];
@@ -298,7 +296,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       const std::string& id = ids[i];
       const std::string lp = (root / "image_2" / (id + ".png")).string();
       // Each image is read once: M's input and, with --refine va, V-A's crops.
-      const cv::Mat left_bgr = read_bgr(lp), right_bgr = read_bgr((root / "image_3" / (id + ".png")).string());
+      const cv::Mat left_bgr = util::read_bgr(lp), right_bgr = util::read_bgr((root / "image_3" / (id + ".png")).string());
       const FrameInput f = prepare_frame(cfg, left_bgr, right_bgr, calibs[i], lp);
       const auto tn = std::chrono::steady_clock::now();
       net->run(f.left, f.right, {model::main_geometry(cfg, f.P2, f.fub)});

@@ -289,7 +289,7 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
           continue;
         }
         if (rgb[0].empty()) {
-          rgb[0] = detail::read_rgb(f.left_path), rgb[1] = detail::read_rgb(f.right_path);
+          rgb[0] = util::read_rgb(f.left_path), rgb[1] = util::read_rgb(f.right_path);
           if (rgb[0].size() != rgb[1].size())
             throw InputError(f.right_path, 0, "left and right images differ in size");
         }

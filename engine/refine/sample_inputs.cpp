@@ -22,8 +22,8 @@ SampleInputs sample_inputs(const model::Config& cfg, const std::string& training
     for (const auto& o : objects) {
       if (o.type != "Car" || out.distinct == n) continue;
       if (rgb_store[0].empty()) {
-        rgb_store[0] = detail::read_rgb(training_dir + "/image_2/" + id + ".png");
-        rgb_store[1] = detail::read_rgb(training_dir + "/image_3/" + id + ".png");
+        rgb_store[0] = util::read_rgb(training_dir + "/image_2/" + id + ".png");
+        rgb_store[1] = util::read_rgb(training_dir + "/image_3/" + id + ".png");
         calib = kitti::read_calib_file(training_dir + "/calib/" + id + ".txt");
       }
       const cv::Mat* rgb[2] = {&rgb_store[0], &rgb_store[1]};

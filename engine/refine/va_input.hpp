@@ -15,9 +15,6 @@
 
 namespace snvc::refine::detail {
 
-// An image file as 8-bit RGB (what the crops are cut from); an unreadable file is an InputError naming it.
-inline cv::Mat read_rgb(const std::string& path) { return util::read_rgb(path); }
-
 // rgb[v]: 8-bit RGB image of view v (0 left / P2, 1 right / P3). Returns why the box cannot be refined ("behind
 // the camera (left view)", ...) and writes nothing, or "" after writing view[v], crops[v] (3 S^2 floats),
 // grids[v] (2 P floats) and, when crop_out is given, the 8-bit crops.
