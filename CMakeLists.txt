@@ -50,6 +50,7 @@ target_compile_definitions(snvc PRIVATE
   SNVC_DEFAULT_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-va-tiny-synthetic.safetensors"
   SNVC_DEFAULT_M_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-m-tiny-synthetic.safetensors"
   SNVC_DEFAULT_VS_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-vs-tiny-synthetic.safetensors"
+  SNVC_DEFAULT_VA_POLICY="${CMAKE_SOURCE_DIR}/weights/cascade-policy-va-tiny.json"
   # snvc bench model's inputs: real crops and grids from the bundled sample's Car labels
   SNVC_DEFAULT_SAMPLE_DATA="${CMAKE_SOURCE_DIR}/tests/data/sample/training")
 

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "snvc/detect/cascade_policy.hpp"
 #include "snvc/detect/postprocess.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/label.hpp"
@@ -147,11 +148,13 @@ cv::Mat to_rgb(const cv::Mat& bgr) {
   return rgb;
 }
 
-// The cascade on one frame: the boxes (descending score) the budget selects go through V-A; x, z, ry, alpha of the
-// refined ones are replaced (M's 2D box is kept, as snvc refine keeps a proposal's).
-void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const cv::Mat& left_bgr,
+// The cascade on one frame: the boxes (descending score) the policy's budget selects go through V; x, z, ry, alpha
+// (and with a rescoring policy the score) of the refined ones become what the policy makes of M's and V's box (M's
+// 2D box is kept, as snvc refine keeps a proposal's); then the boxes are put back in descending score order.
+void refine_boxes(refine::BoxRefiner& refiner, const CascadePolicy& policy, const cv::Mat& left_bgr,
                   const cv::Mat& right_bgr, const kitti::Calib& calib, std::vector<kitti::Object>& boxes,
                   Summary& sum) {
+  const RefineBudget& budget = policy.budget;
   std::vector<size_t> chosen;
   for (size_t b = 0; b < boxes.size(); ++b) {
     if (budget.kind == RefineBudget::Kind::kBeyond && !(boxes[b].z > budget.value)) continue;
@@ -183,17 +186,22 @@ void refine_boxes(refine::BoxRefiner& refiner, const RefineBudget& budget, const
       const auto& r = res[c - c0];
       kitti::Object& o = boxes[chosen[c]];
       switch (r.kind) {
-        case refine::BoxRefiner::Result::Kind::kRefined:
-          o.x = r.x, o.z = r.z, o.ry = r.ry;
-          o.alpha = refine::wrap_pi(o.ry - std::atan2(o.x, o.z));
+        case refine::BoxRefiner::Result::Kind::kRefined: {
+          kitti::Object v = o;
+          v.x = r.x, v.z = r.z, v.ry = r.ry;
+          o = policy.apply(o, v);
           ++sum.refined;
           break;
+        }
         case refine::BoxRefiner::Result::Kind::kFiltered: ++sum.refine_filtered; break;
         case refine::BoxRefiner::Result::Kind::kPassedThrough: ++sum.refine_passed; break;
       }
     }
   }
   sum.refine_seconds = refiner.network_seconds();
+  std::stable_sort(boxes.begin(), boxes.end(), [](const kitti::Object& a, const kitti::Object& b) {
+    return a.score.value_or(0) > b.score.value_or(0);
+  });
 }
 
 }  // namespace
@@ -229,6 +237,9 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   }
   if (opt.score && !(*opt.score >= 0 && *opt.score < 1)) throw Error("--score must be in [0, 1)");
   if (opt.max_boxes && *opt.max_boxes < 1) throw Error("--max-boxes must be at least 1");
+  const CascadePolicy policy =
+      opt.refine_policy.empty() ? CascadePolicy::take_v(opt.budget) : CascadePolicy::read(opt.refine_policy);
+  if (!opt.refine_policy.empty()) sum.policy = policy.str();
   // The output folders, before the network build: <id>.txt, <id>.png (depth), <id>_bev.png.
   size_t longest_id = 0;
   for (const auto& id : ids) longest_id = std::max(longest_id, id.size());
@@ -303,8 +314,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       const auto cls = net->read("bbox_cls"), reg = net->read("bbox_reg");
       sum.network_seconds += since(tn);
       auto boxes = postprocess(cfg, cls.data(), reg.data(), calibs[i].P[2], f.width, f.height);
-      if (refiner) refine_boxes(*refiner, opt.budget, left_bgr, right_bgr, calibs[i], boxes,
-                                sum);
+      if (refiner) refine_boxes(*refiner, policy, left_bgr, right_bgr, calibs[i], boxes, sum);
       const std::string lab = (fs::path(opt.out) / (id + ".txt")).string();
       kitti::write_label_file(lab, boxes);
       written.push_back(lab);

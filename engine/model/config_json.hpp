@@ -1,6 +1,7 @@
-// Reading a model config from the JSON string of a weight file (shared by V-A's and M's configs): parse errors,
-// missing, unknown or mistyped keys and wrong arities become snvc::Error naming the file and the key. Internal to
-// engine/model.
+// Reading a model config from the JSON string of a weight file (shared by V-A's and M's configs, and by the
+// cascade policy file): parse errors, missing, unknown or mistyped keys and wrong arities become snvc::Error naming
+// the file and the key. `noun` says what the JSON is in messages ("model config", "cascade policy"). Internal to
+// the engine.
 #pragma once
 #include <array>
 #include <nlohmann/json.hpp>
@@ -18,20 +19,21 @@ constexpr size_t kMaxConfigBytes = 1 << 20;
 constexpr int kMaxConfigDepth = 8;
 constexpr size_t kMaxConfigString = 256;
 
-inline nlohmann::json parse_config(const std::string& text, const std::string& where) {
+inline nlohmann::json parse_config(const std::string& text, const std::string& where,
+                                   const std::string& noun = "model config") {
   if (text.size() > kMaxConfigBytes)
-    throw Error(where + ": model config is " + std::to_string(text.size()) + " bytes (at most " +
+    throw Error(where + ": " + noun + " is " + std::to_string(text.size()) + " bytes (at most " +
                 std::to_string(kMaxConfigBytes) + ")");
   try {
     return nlohmann::json::parse(text, [&](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
       if (depth > kMaxConfigDepth)
-        throw Error(where + ": model config is nested deeper than " + std::to_string(kMaxConfigDepth) + " levels");
+        throw Error(where + ": " + noun + " is nested deeper than " + std::to_string(kMaxConfigDepth) + " levels");
       return true;
     });
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {
-    throw Error(where + ": model config is not valid JSON: " + e.what());
+    throw Error(where + ": " + noun + " is not valid JSON: " + e.what());
   }
 }
 
@@ -74,31 +76,37 @@ void check_value(const nlohmann::json& v) {
 // Reads the keys of one config object; finish() rejects the keys that nobody read.
 class ConfigReader {
  public:
-  ConfigReader(const nlohmann::json& j, std::string where) : j_(j), where_(std::move(where)) {
-    if (!j_.is_object()) throw Error(where_ + ": model config is not a JSON object");
+  ConfigReader(const nlohmann::json& j, std::string where, std::string noun = "model config")
+      : j_(j), where_(std::move(where)), noun_(std::move(noun)) {
+    if (!j_.is_object()) throw Error(where_ + ": " + noun_ + " is not a JSON object");
   }
 
   template <class T>
   void get(const char* key, T& dst) {
     read_.insert(key);
-    if (!j_.contains(key)) throw Error(where_ + ": model config lacks \"" + std::string(key) + "\"");
+    if (!j_.contains(key)) throw Error(where_ + ": " + noun_ + " lacks \"" + std::string(key) + "\"");
     try {
       check_value<std::decay_t<T>>(j_.at(key));
       dst = j_.at(key).get<std::decay_t<T>>();
     } catch (const std::exception& e) {
-      throw Error(where_ + ": model config \"" + std::string(key) + "\" " + e.what());
+      throw Error(where_ + ": " + noun_ + " \"" + std::string(key) + "\" " + e.what());
     }
   }
+
+  // A key that may be present and is not interpreted (provenance records): finish() accepts it.
+  void ignore(const char* key) { read_.insert(key); }
+
+  bool has(const char* key) const { return j_.contains(key); }
 
   void finish() const {
     for (auto it = j_.begin(); it != j_.end(); ++it)
       if (!read_.count(it.key()))
-        throw Error(where_ + ": model config has an unknown key \"" + it.key().substr(0, 64) + "\"");
+        throw Error(where_ + ": " + noun_ + " has an unknown key \"" + it.key().substr(0, 64) + "\"");
   }
 
  private:
   const nlohmann::json& j_;
-  std::string where_;
+  std::string where_, noun_;
   std::set<std::string> read_;
 };
 

@@ -18,6 +18,7 @@ constexpr const char* kUsage =
     R"(usage: snvc detect --data DIR --out DIR [--weights FILE | --random-weights SEED [--preset tiny|S|D]]
                    [--split FILE] [--score S] [--max-boxes N] [--depth-out DIR] [--bev-out DIR] [--device D]
                    [--refine none|va|vs] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
+                   [--refine-policy FILE|none]
 
 Detects 3D boxes in KITTI stereo frames with the main-scale network M (DSGN-style: a plane-sweep volume, a
 depth head, a 3D world volume, a bird's-eye-view hourglass and an anchor head; MAIN_SCALE_SPEC.md). The boxes
@@ -60,6 +61,12 @@ options:
                       metres), top:K (the K best), time:MS (batches while the frame's V time stays under MS
                       milliseconds; the first batch always runs)
   --refine-batch N    proposals per V run (default 4)
+  --refine-policy FILE|none
+                      a cascade policy calibrated on held-out frames (tools/cascade_policy.py; docs/cascade.md):
+                      its budget, which share of V's move each box takes (by M's score and depth) and how V's
+                      disagreement with M lowers the box's score. Default with --refine va and both default
+                      weight files: the shipped weights/cascade-policy-va-tiny.json; otherwise none (every box the
+                      budget selects takes V's box, scores unchanged). Not with --refine-budget
   -h, --help          this text
 
 Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
@@ -83,13 +90,14 @@ int run_detect(const std::vector<std::string>& args) {
     return 0;
   }
   snvc::detect::Options o;
-  bool preset_given = false;
+  bool preset_given = false, budget_given = false;
+  std::string policy_arg;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--weights" && a != "--random-weights" && a != "--preset" &&
         a != "--split" && a != "--score" && a != "--max-boxes" && a != "--depth-out" && a != "--bev-out" &&
         a != "--device" && a != "--refine" && a != "--refine-weights" && a != "--refine-budget" &&
-        a != "--refine-batch")
+        a != "--refine-batch" && a != "--refine-policy")
       return usage_error("unknown argument '" + a + "'");
     if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
     const std::string& v = args[++i];
@@ -113,7 +121,10 @@ int run_detect(const std::vector<std::string>& args) {
       o.refine = v;
     } else if (a == "--refine-weights")
       o.refine_weights = v;
+    else if (a == "--refine-policy")
+      policy_arg = v;
     else if (a == "--refine-budget") {
+      budget_given = true;
       try {
         o.budget = snvc::detect::RefineBudget::parse(v);
       } catch (const snvc::Error& e) {
@@ -158,6 +169,14 @@ int run_detect(const std::vector<std::string>& args) {
       return usage_error("no --refine-weights given and the default weight file " + o.refine_weights +
                          (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
   }
+  if (!policy_arg.empty() && o.refine == "none") return usage_error("--refine-policy goes with --refine va|vs");
+  if (!policy_arg.empty() && policy_arg != "none" && budget_given)
+    return usage_error("give --refine-budget or --refine-policy, not both (a policy has its own budget)");
+  // The shipped policy belongs to the shipped M and V-A: it is the default only when both are the defaults.
+  if (policy_arg.empty() && o.refine == "va" && !budget_given && o.weights == SNVC_DEFAULT_M_WEIGHTS &&
+      o.refine_weights == SNVC_DEFAULT_WEIGHTS && std::filesystem::exists(SNVC_DEFAULT_VA_POLICY))
+    policy_arg = SNVC_DEFAULT_VA_POLICY;
+  if (policy_arg != "none") o.refine_policy = policy_arg;
   if (preset_given && !o.random_weights) return usage_error("--preset goes with --random-weights (a weight file has its own config)");
 
   const bool tty = ::isatty(2);
@@ -179,13 +198,14 @@ int run_detect(const std::vector<std::string>& args) {
   if (shown) std::fprintf(stderr, "\n");
   std::string cascade;
   if (o.refine != "none") {
-    char buf[320];
+    const std::string how = s.policy.empty() ? "budget " + o.budget.str() : "policy: " + s.policy;
+    char buf[640];
     std::snprintf(buf, sizeof buf,
-                  "; %s (budget %s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget) "
+                  "; %s (%s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget) "
                   "in %.2f s, %.1f ms per refined proposal",
-                  o.refine == "va" ? "V-A" : "V-S", o.budget.str().c_str(), s.refined, s.refine_filtered,
-                  s.refine_passed, o.refine == "va" ? "outside a view" : "outside M's volume", s.refine_skipped,
-                  s.refine_seconds, s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);
+                  o.refine == "va" ? "V-A" : "V-S", how.c_str(), s.refined, s.refine_filtered, s.refine_passed,
+                  o.refine == "va" ? "outside a view" : "outside M's volume", s.refine_skipped, s.refine_seconds,
+                  s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);
     cascade = buf;
   }
   std::printf("detected %zu box%s in %zu frame%s with M (%s%s): %.2f s per frame in the network, %.2f s in all, "

@@ -66,6 +66,9 @@ struct Options {
   std::string refine_weights;  // snvc-va / snvc-vs weight file (required with refine = "va" / "vs")
   int refine_batch = 4;        // proposals per V run
   RefineBudget budget;
+  // Optional cascade policy file (detect/cascade_policy.hpp): its budget replaces `budget`, and it blends M's and
+  // V's boxes and rescores them; empty: every refined box takes V's box as it is.
+  std::string refine_policy;
 };
 
 struct Progress {
@@ -77,6 +80,7 @@ struct Summary {
   size_t frames = 0, boxes = 0;
   double seconds = 0, network_seconds = 0;
   size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine = "va" or "vs"
+  std::string policy;         // the cascade policy in words (CascadePolicy::str), with refine_policy
   double refine_seconds = 0;  // V's network time
   uint64_t activation_bytes = 0;  // the activation arena (liveness-shared)
   std::string device, preset;
