@@ -166,8 +166,9 @@ def policy_dict(s, z, wc, wu, tau):
     return dict(score_below=s, depth_beyond=z, blend_certain=wc, blend_uncertain=wu, rescore_tau=tau)
 
 
-def fit(frames, ids, a, work, log):
-    """Grid search on `ids` -> (policy, AP_3D moderate)."""
+def fit(frames, ids, a, work, log, grid_score=GRID_SCORE, grid_depth=GRID_DEPTH, grid_blend=GRID_BLEND,
+        grid_tau=GRID_TAU):
+    """Grid search on `ids` -> (policy, AP_3D moderate); a.eval is the snvc program, a.gt the label folder."""
     det = os.path.join(work, "det")
 
     def score(p):
@@ -176,8 +177,12 @@ def fit(frames, ids, a, work, log):
         return evaluate(a.eval, a.gt, det, ids, work)["3d"]["moderate"]
 
     best, best_ap = None, -1.0
-    grid = [(s, z, wc, wu) for s, z, wc, wu in itertools.product(GRID_SCORE, GRID_DEPTH, GRID_BLEND, GRID_BLEND)
-            if not (wc == wu and (s, z) != (0.0, 1e9))]  # equal blends make the split irrelevant: one entry
+    grid, seen = [], set()
+    for s, z, wc, wu in itertools.product(grid_score, grid_depth, grid_blend, grid_blend):
+        key = (0.0, 1e9, wc, wu) if wc == wu else (s, z, wc, wu)  # equal blends: the split does not matter
+        if key not in seen:
+            seen.add(key)
+            grid.append(key)
     for n, (s, z, wc, wu) in enumerate(grid, 1):
         p = policy_dict(s, z, wc, wu, 0.0)
         ap = score(p)
@@ -185,7 +190,7 @@ def fit(frames, ids, a, work, log):
             best, best_ap = p, ap
         if n % 50 == 0:
             log(f"  {n}/{len(grid)} policies, best AP_3D moderate {best_ap:.2f}")
-    for tau in GRID_TAU[1:]:
+    for tau in [t for t in grid_tau if t > 0]:
         p = dict(best, rescore_tau=tau)
         ap = score(p)
         if ap > best_ap + 1e-9:

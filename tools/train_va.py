@@ -48,6 +48,9 @@ def parse(argv):
                         help=f"proposal noise sigma on {k}, metres (default {DEFAULT_NOISE[k]})")
     ap.add_argument("--noise-ry", type=float, default=DEFAULT_NOISE["ry_deg"],
                     help=f"proposal noise sigma on rotation_y, degrees (default {DEFAULT_NOISE['ry_deg']})")
+    ap.add_argument("--noise-depth-q", type=float, default=0.0,
+                    help="the x and z sigmas grow with the car's depth z as (1 + Q z^2), at most 6x (M's stereo "
+                         "error does: docs/vernier_error_budget.md); default 0 = the same at every depth")
     ap.add_argument("--sigma", type=int, default=1, help="part heatmap Gaussian sigma in grid cells (default 1)")
     for k, v in DEFAULT_WEIGHTS.items():
         ap.add_argument(f"--w-{k}", type=float, default=v, help=f"weight of the {k} loss (default {v})")
@@ -96,6 +99,8 @@ def parse(argv):
         ap.error("--freeze-bn and --batch-renorm exclude each other")
     a.noise = {k: getattr(a, f"noise_{k}") for k in ("x", "y", "z", "h", "w", "l")}
     a.noise["ry_deg"] = a.noise_ry
+    if a.noise_depth_q:  # only when set: runs without it keep their recorded noise (and --resume) as before
+        a.noise["depth_q"] = a.noise_depth_q
     if any(v < 0 for v in a.noise.values()):
         ap.error("noise sigmas must be >= 0")
     a.loss_weights = {k: getattr(a, f"w_{k}") for k in DEFAULT_WEIGHTS}

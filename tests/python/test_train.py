@@ -286,6 +286,25 @@ class TestTrainingRun(unittest.TestCase):
             self.assertIn(os.path.join(d, "ImageSets", "train.txt"), r.stderr)
 
 
+class TestDepthNoise(unittest.TestCase):
+    def test_x_and_z_sigmas_grow_with_depth_squared_up_to_the_cap(self):
+        noise = dict(S.DEFAULT_NOISE, x=0.1, z=0.2, ry_deg=0.0, depth_q=0.005)
+        for z, want in ((4.0, 1.08), (20.0, 3.0), (40.0, S.DEPTH_SCALE_CAP)):  # 1 + 0.005 z^2, capped at 6
+            gt = dict(h=1.5, w=1.6, l=3.9, x=1.0, y=1.6, z=z, ry=0.4)
+            rng = np.random.default_rng(5)
+            d = np.array([[p["x"] - gt["x"], p["z"] - gt["z"], p["h"] - gt["h"]]
+                          for p in (S.perturb(gt, noise, rng) for _ in range(4000))])
+            sx, sz, sh = d.std(axis=0)
+            self.assertAlmostEqual(sx / (0.1 * want), 1.0, delta=0.05)  # 4000 draws: the std within ~2.2%
+            self.assertAlmostEqual(sz / (0.2 * want), 1.0, delta=0.05)
+            self.assertAlmostEqual(sh / 0.05, 1.0, delta=0.05)          # sizes do not grow
+        gt = dict(h=1.5, w=1.6, l=3.9, x=1.0, y=1.6, z=30.0, ry=0.4)
+        plain = dict(S.DEFAULT_NOISE)
+        a, b = S.perturb(gt, plain, np.random.default_rng(1)), S.perturb(gt, dict(plain, depth_q=0.0),
+                                                                          np.random.default_rng(1))
+        self.assertEqual(a, b)  # without depth_q the draws are the former ones
+
+
 class TestProposals(unittest.TestCase):
     def test_one_noisy_proposal_per_car_deterministic(self):
         with tempfile.TemporaryDirectory() as d:

@@ -31,12 +31,23 @@ DEFAULT_NOISE = dict(x=0.3, y=0.0, z=0.3, h=0.05, w=0.05, l=0.05, ry_deg=5.0)
 NOISE_KEYS = ("h", "w", "l", "x", "y", "z", "ry_deg")
 
 
+DEPTH_SCALE_CAP = 6.0
+
+
+def depth_scale(noise, z):
+    """How much the x and z sigmas grow at depth z: 1 + depth_q * z^2, at most DEPTH_SCALE_CAP (1 without depth_q).
+    Stereo depth error grows with depth squared; M's residuals do (docs/vernier_error_budget.md)."""
+    return min(DEPTH_SCALE_CAP, 1.0 + noise.get("depth_q", 0.0) * z * z)
+
+
 def perturb(gt, noise, rng):
-    """ESA proposal: gt + N(0, sigma^2) per field, sigma from noise (metres; ry in degrees); dims stay >= 0.1 m."""
+    """ESA proposal: gt + N(0, sigma^2) per field, sigma from noise (metres; ry in degrees), the x and z sigmas
+    times depth_scale(noise, gt z); dims stay >= 0.1 m."""
     p = dict(gt)
+    grow = depth_scale(noise, gt["z"])
     for k in ("h", "w", "l", "x", "y", "z"):
         if noise[k] > 0:
-            p[k] = gt[k] + rng.normal(0.0, noise[k])
+            p[k] = gt[k] + rng.normal(0.0, noise[k] * (grow if k in ("x", "z") else 1.0))
     for k in ("h", "w", "l"):
         p[k] = max(p[k], 0.1)
     if noise["ry_deg"] > 0:
