@@ -6,6 +6,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -212,6 +213,63 @@ TEST(DetectCascade, BudgetsChooseWhichBoxesV_ARefines) {
   EXPECT_EQ(run(common + " --out x --refine vx", d / "l4.txt").code, 2);
   EXPECT_EQ(run(common + " --out x --refine va --refine-budget top:0", d / "l4.txt").code, 2);
   EXPECT_EQ(run(common + " --out x --refine va --refine-budget soon", d / "l4.txt").code, 2);
+}
+
+// A cascade policy (detect/cascade_policy.hpp) on the sample frame: blend 0 gives M's boxes, blend 0.5 the midpoint
+// of M's and V's, and rescoring lowers the refined boxes' scores (file re-sorted); misuse is a usage error, a bad
+// policy file an error naming it before any network is built.
+TEST(DetectCascade, PolicyBlendsAndRescores) {
+  const fs::path d = fresh_dir("policy");
+  std::ofstream(d / "split.txt") << "000000\n";
+  const std::string common = "--data '" + kSample + "' --random-weights 1 --split '" + (d / "split.txt").string() + "'";
+  auto policy = [&](const std::string& name, double blend, double tau) {
+    const fs::path p = d / (name + ".json");
+    std::ofstream(p) << R"({"format": "snvc-cascade-policy", "version": 1, "budget": "top:2", "score_below": 0,
+                            "depth_beyond": 1e9, "blend_certain": )" << blend << R"(, "blend_uncertain": 0,
+                            "rescore_tau": )" << tau << "}";
+    return p.string();
+  };
+  ASSERT_EQ(run(common + " --out '" + (d / "none").string() + "'", d / "l0.txt").code, 0);
+  const CliRun top = run(common + " --out '" + (d / "top").string() + "' --refine va --refine-budget top:2", d / "l1.txt");
+  ASSERT_EQ(top.code, 0) << top.output;
+  const CliRun keep = run(common + " --out '" + (d / "keep").string() + "' --refine va --refine-policy '" +
+                              policy("keep", 0, 0) + "'", d / "l2.txt");
+  ASSERT_EQ(keep.code, 0) << keep.output;
+  EXPECT_NE(keep.output.find("V-A (policy: budget top 2"), std::string::npos) << keep.output;
+  const auto m = token_lines(d / "none" / "000000.txt"), v = token_lines(d / "top" / "000000.txt");
+  EXPECT_EQ(token_lines(d / "keep" / "000000.txt"), m);
+  const CliRun half = run(common + " --out '" + (d / "half").string() + "' --refine va --refine-policy '" +
+                              policy("half", 0.5, 0.5) + "'", d / "l3.txt");
+  ASSERT_EQ(half.code, 0) << half.output;
+  const auto h = snvc::kitti::read_label_file((d / "half" / "000000.txt").string());
+  const auto mo = snvc::kitti::read_label_file((d / "none" / "000000.txt").string());
+  const auto vo = snvc::kitti::read_label_file((d / "top" / "000000.txt").string());
+  ASSERT_EQ(h.size(), mo.size());
+  ASSERT_GT(mo.size(), 2u);
+  for (size_t i = 1; i < h.size(); ++i) EXPECT_GE(*h[i - 1].score, *h[i].score) << "line " << i;  // re-sorted
+  for (size_t b = 0; b < 2; ++b) {  // each of M's two best boxes: found in the output by its 2D box
+    size_t k = 0;
+    while (k < h.size() && h[k].box2d != mo[b].box2d) ++k;
+    ASSERT_LT(k, h.size());
+    EXPECT_NEAR(h[k].x, 0.5 * (mo[b].x + vo[b].x), 0.011);  // files hold 2 decimals
+    EXPECT_NEAR(h[k].z, 0.5 * (mo[b].z + vo[b].z), 0.011);
+    // score * exp(-(d / 0.5)^2); d from 2-decimal files is off by up to 0.0142 m, which moves the factor by up
+    // to 2 d 0.0142 / 0.5^2 of itself (plus the 4-decimal rounding of the scores)
+    const double dist = std::hypot(vo[b].x - mo[b].x, vo[b].z - mo[b].z);
+    const double want = *mo[b].score * std::exp(-dist * dist / 0.25);
+    EXPECT_NEAR(*h[k].score, want, 2e-4 + want * 2 * (dist + 0.0142) * 0.0142 / 0.25);
+    EXPECT_LE(*h[k].score, *mo[b].score);
+  }
+  EXPECT_EQ(run(common + " --out x --refine va --refine-budget top:2 --refine-policy '" + policy("p", 1, 0) + "'",
+                d / "l4.txt").code, 2);
+  EXPECT_EQ(run(common + " --out x --refine-policy '" + policy("p", 1, 0) + "'", d / "l4.txt").code, 2);
+  std::ofstream(d / "bad.json") << R"({"format": "snvc-cascade-policy", "version": 1})";
+  const CliRun bad = run(common + " --out '" + (d / "bad").string() + "' --refine va --refine-policy '" +
+                             (d / "bad.json").string() + "'", d / "l5.txt");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.output.find((d / "bad.json").string() + ": cascade policy lacks \"budget\""), std::string::npos)
+      << bad.output;
+  EXPECT_FALSE(fs::exists(d / "bad" / "000000.txt"));
 }
 
 // V-S in the cascade (random V-S weights of the vs_tiny parity fixture on M's random-weight volume): the budget's

@@ -3,8 +3,9 @@
 # (tests/data/sample: 8 stereo frames and their ESA-noised proposals) with the shipped weights, evaluates the
 # proposals and the refined boxes with the KITTI metrics, and draws a bird's-eye view per frame and the left image
 # of frame 000000 with the boxes projected; then the cascade on the same frames: the main-scale network M alone and
-# M + V-S (the 5 best boxes of each frame refined from M's own volume in the same run), both evaluated, with a
-# bird's-eye view per frame. Everything it writes goes to build/demo/.
+# M + V-A under the shipped cascade policy (weights/cascade-policy-va-tiny.json: the 6 best boxes of each frame
+# refined, V's box taken beyond 15 m, M's kept nearer), both evaluated, with a bird's-eye view per frame.
+# Everything it writes goes to build/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bash tools/setup/build.sh
@@ -26,9 +27,11 @@ echo
   --out "$OUT/pictures" --left 000000
 echo "pictures: $OUT/pictures/<id>_bev.png (green ground truth, yellow proposal, red refined) and $OUT/pictures/000000_left.png"
 echo
-echo "== the cascade: M alone, then M + V-S (top 5 per frame), shipped weights"
+echo "== the cascade: M alone, then M + V-A under the shipped cascade policy, shipped weights"
 ./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m"
-./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m_vs" --refine vs --refine-budget top:5 --bev-out "$OUT/cascade"
+./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m_va" --refine va --bev-out "$OUT/cascade"
 evaluate "M alone" "$OUT/m"
-evaluate "M + V-S" "$OUT/m_vs"
-echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-S)"
+evaluate "M + V-A (cascade policy)" "$OUT/m_va"
+echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-A)"
+echo "8 frames are too few to show the cascade's gain (the devkit's AP needs >= 40 matches per difficulty); the"
+echo "323-frame calibration and its cross-fitted gain: docs/cascade.md"
