@@ -61,11 +61,19 @@ CascadePolicy CascadePolicy::read(const std::string& path) {
   return p;
 }
 
+namespace {
+bool uncertain(const CascadePolicy& p, const kitti::Object& m) {
+  return m.score.value_or(1.0) < p.score_below || m.z > p.depth_beyond;
+}
+}  // namespace
+
+bool CascadePolicy::needs_v(const kitti::Object& m) const {
+  return (uncertain(*this, m) ? blend_uncertain : blend_certain) > 0 || (rescore_tau > 0 && m.score);
+}
+
 kitti::Object CascadePolicy::apply(const kitti::Object& m, const kitti::Object& v) const {
   kitti::Object o = m;
-  const double score = m.score.value_or(1.0);
-  const bool uncertain = score < score_below || m.z > depth_beyond;
-  const double w = uncertain ? blend_uncertain : blend_certain;
+  const double w = uncertain(*this, m) ? blend_uncertain : blend_certain;
   o.x = m.x + w * (v.x - m.x);
   o.z = m.z + w * (v.z - m.z);
   o.ry = refine::wrap_pi(m.ry + w * refine::wrap_pi(v.ry - m.ry));

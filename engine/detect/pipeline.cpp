@@ -156,12 +156,18 @@ void refine_boxes(refine::BoxRefiner& refiner, const CascadePolicy& policy, cons
                   Summary& sum) {
   const RefineBudget& budget = policy.budget;
   std::vector<size_t> chosen;
+  size_t in_budget = 0;
+  const size_t kept_before = sum.policy_kept;
   for (size_t b = 0; b < boxes.size(); ++b) {
     if (budget.kind == RefineBudget::Kind::kBeyond && !(boxes[b].z > budget.value)) continue;
-    if (budget.kind == RefineBudget::Kind::kTop && chosen.size() >= static_cast<size_t>(budget.value)) continue;
+    if (budget.kind == RefineBudget::Kind::kTop && ++in_budget > static_cast<size_t>(budget.value)) continue;
+    if (!policy.needs_v(boxes[b])) {  // V's result would be discarded
+      ++sum.policy_kept;
+      continue;
+    }
     chosen.push_back(b);
   }
-  sum.refine_skipped += boxes.size() - chosen.size();
+  sum.refine_skipped += boxes.size() - chosen.size() - (sum.policy_kept - kept_before);
   if (chosen.empty()) return;
   const bool vs = refiner.config().sampled();  // V-S samples M's volume, not the images
   const cv::Mat left = vs ? cv::Mat() : to_rgb(left_bgr), right = vs ? cv::Mat() : to_rgb(right_bgr);

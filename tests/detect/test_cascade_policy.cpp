@@ -126,3 +126,11 @@ TEST(CascadePolicy, RejectsBadFiles) {
   EXPECT_NE(test::error_of([] { detect::CascadePolicy::read("/nonexistent/policy.json"); }).find("not found"),
             std::string::npos);
 }
+
+TEST(CascadePolicy, NeedsVOnlyWhereItsResultCounts) {
+  const auto p = policy(0.4, 15.0, 0.0, 1.0, 0.0);
+  EXPECT_FALSE(p.needs_v(box(1, 10, 0, 0.8)));  // certain, blend 0, no rescoring: V's box would be discarded
+  EXPECT_TRUE(p.needs_v(box(1, 20, 0, 0.8)));   // beyond 15 m
+  EXPECT_TRUE(p.needs_v(box(1, 10, 0, 0.3)));   // below score 0.4
+  EXPECT_TRUE(policy(0.4, 15.0, 0.0, 1.0, 0.2).needs_v(box(1, 10, 0, 0.8)));  // rescoring reads V's move
+}

@@ -236,6 +236,12 @@ TEST(DetectCascade, PolicyBlendsAndRescores) {
                               policy("keep", 0, 0) + "'", d / "l2.txt");
   ASSERT_EQ(keep.code, 0) << keep.output;
   EXPECT_NE(keep.output.find("V-A (policy: budget top 2"), std::string::npos) << keep.output;
+  // blend 0 without rescoring: V's result could not change a box, so V does not run for them
+  EXPECT_NE(keep.output.find("refined 0 (0 kept by the filter, 0 outside a view, " +
+                             std::to_string(token_lines(d / "none" / "000000.txt").size() - 2) +
+                             " outside the budget, 2 kept as M's by the policy)"),
+            std::string::npos)
+      << keep.output;
   const auto m = token_lines(d / "none" / "000000.txt"), v = token_lines(d / "top" / "000000.txt");
   EXPECT_EQ(token_lines(d / "keep" / "000000.txt"), m);
   const CliRun half = run(common + " --out '" + (d / "half").string() + "' --refine va --refine-policy '" +

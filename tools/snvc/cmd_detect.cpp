@@ -199,12 +199,14 @@ int run_detect(const std::vector<std::string>& args) {
   std::string cascade;
   if (o.refine != "none") {
     const std::string how = s.policy.empty() ? "budget " + o.budget.str() : "policy: " + s.policy;
-    char buf[640];
+    const std::string kept = s.policy.empty() ? "" : ", " + std::to_string(s.policy_kept) + " kept as M's by the policy";
+    char buf[768];
     std::snprintf(buf, sizeof buf,
-                  "; %s (%s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget) "
+                  "; %s (%s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget%s) "
                   "in %.2f s, %.1f ms per refined proposal",
                   o.refine == "va" ? "V-A" : "V-S", how.c_str(), s.refined, s.refine_filtered, s.refine_passed,
-                  o.refine == "va" ? "outside a view" : "outside M's volume", s.refine_skipped, s.refine_seconds,
+                  o.refine == "va" ? "outside a view" : "outside M's volume", s.refine_skipped, kept.c_str(),
+                  s.refine_seconds,
                   s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);
     cascade = buf;
   }

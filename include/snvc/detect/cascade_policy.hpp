@@ -28,6 +28,9 @@ struct CascadePolicy {
   // Reads and checks a policy file; snvc::Error naming the file and the key otherwise.
   static CascadePolicy read(const std::string& path);
 
+  // Whether V's result can change box m at all (false for a box whose blend is 0 with rescoring off: the cascade
+  // then leaves it out of V's run, which gives the same output for less time).
+  bool needs_v(const kitti::Object& m) const;
   // `m` is M's box, `v` the same box as V refined it; returns the box the cascade outputs.
   kitti::Object apply(const kitti::Object& m, const kitti::Object& v) const;
   std::string str() const;

@@ -81,6 +81,7 @@ struct Summary {
   double seconds = 0, network_seconds = 0;
   size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine = "va" or "vs"
   std::string policy;         // the cascade policy in words (CascadePolicy::str), with refine_policy
+  size_t policy_kept = 0;     // boxes in the budget that the policy keeps as M's without running V
   double refine_seconds = 0;  // V's network time
   uint64_t activation_bytes = 0;  // the activation arena (liveness-shared)
   std::string device, preset;
