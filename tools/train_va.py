@@ -73,7 +73,7 @@ def parse(argv):
     ap.add_argument("--freeze-bn", action="store_true",
                     help="BatchNorm layers use fixed statistics (recomputed once at the start over --bn-batches "
                          "batches) instead of each batch's: training then computes what inference computes. "
-                         "Use it to fine-tune a model trained with batch statistics (see README, Training)")
+                         "Use it to fine-tune a model trained with batch statistics (see docs/training.md)")
     ap.add_argument("--batch-renorm", action="store_true",
                     help="Batch Renormalization in every BatchNorm (training then normalises as inference does, "
                          "with BatchNorm's gradients); statistics re-estimated at the start over --bn-batches")

@@ -4,7 +4,7 @@
 // the easy / moderate / hard difficulties, with 41 sampled recall positions reported in both conventions,
 // R11 (every 4th sample from recall 0: 11 points) and R40 (the 40 samples after recall 0).
 //
-// The devkit's rules, reproduced here (see README "snvc eval" for the full list):
+// The devkit's rules, reproduced here (see docs/cli.md, "snvc eval", for the full list):
 //  - difficulty: ground truth counts when its 2D box height > 40 / 25 / 25 px (the current official
 //    evaluate_object.cpp ignores height <= MIN_HEIGHT; its 2017 offline variant used <), occlusion
 //    <= 0 / 1 / 2 and truncation <= 0.15 / 0.3 / 0.5; otherwise it is ignored (matched detections are

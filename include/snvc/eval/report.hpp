@@ -11,7 +11,7 @@ namespace snvc::eval {
 // with 2 decimals; "-" where the devkit would not evaluate the metric (with the reason below the table).
 std::string format_table(const EvalResult& r);
 
-// The JSON document (see README "snvc eval" for its layout); `inputs` are recorded as given.
+// The JSON document (see docs/cli.md, "snvc eval", for its layout); `inputs` are recorded as given.
 std::string format_json(const EvalResult& r, const std::string& gt_dir, const std::string& det_dir,
                         const std::string& split_file);
 
