@@ -37,7 +37,7 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from snvc_train.kitti import DataError, read_split  # noqa: E402
+from snvc_train.kitti import DataError, read_labels, read_split  # noqa: E402
 
 GRID_SCORE = (0.0, 0.3, 0.4, 0.5, 0.6, 2.0)          # 0: no box uncertain by score; 2: every box
 GRID_DEPTH = (10.0, 15.0, 20.0, 25.0, 30.0, 1e9)      # 1e9: no box uncertain by depth
@@ -57,26 +57,14 @@ def wrap_pi(a):
 
 
 def read_lines(path):
-    """KITTI label lines of a detection file as (fields list, score); errors name the file and line."""
-    try:
-        with open(path) as f:
-            text = f.read().splitlines()
-    except OSError as e:
-        raise DataError(f"{path}: cannot read: {e.strerror}") from None
+    """A detection file as [(type, the 15 numbers after it)] (snvc_train.kitti.read_labels' checks; a score
+    required)."""
     out = []
-    for n, line in enumerate(text, 1):
-        if not line.strip():
-            continue
-        p = line.split()
-        if len(p) != 16:
-            raise DataError(f"{path}:{n}: expected 16 fields (a detection with a score), got {len(p)}")
-        try:
-            v = [float(x) for x in p[1:]]
-        except ValueError:
-            raise DataError(f"{path}:{n}: a numeric field is not a number") from None
-        if not all(math.isfinite(x) for x in v):
-            raise DataError(f"{path}:{n}: non-finite value")
-        out.append((p[0], v))
+    for d in read_labels(path):
+        if "score" not in d:
+            raise DataError(f"{path}:{d['line']}: expected 16 fields (a detection with a score), got 15")
+        out.append((d["type"], [d["truncated"], d["occluded"], d["alpha"], *d["bbox"], d["h"], d["w"], d["l"],
+                                d["x"], d["y"], d["z"], d["ry"], d["score"]]))
     return out
 
 
