@@ -1,4 +1,4 @@
-// Implicit-GEMM convolution, lavapipe/CPU family (see ../shared/perf/LAVAPIPE.md for why it looks like this).
+// Implicit-GEMM convolution, lavapipe/CPU family (see docs/spec/lavapipe.md for why it looks like this).
 //   out[n, co, j*os + oa] = act(epilogue(sum_k W[k, co] * Xp[n, k-block(k), tap(k) + j*s]))   per axis
 // j runs over the iteration extent (Dj, Hj, Wj). A forward conv has os = 1, oa = 0; a transposed conv runs as
 // one dispatch per output phase oa in [0, stride) with os = stride and that phase's taps (sub-pixel form).

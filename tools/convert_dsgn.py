@@ -3,8 +3,8 @@
 
 Input: a torch-saved .pth/.tar holding a dict with "state_dict" (the official training scripts) or a bare state
 dict; a leading "module." ((Distributed)DataParallel) is stripped from every key; "num_batches_tracked" entries are
-dropped. Every expected key (MainNet's state dict for the chosen config, spec §16) must be present with the exact
-shape, and no other key may be; the first offending key is named (with both shapes for a mismatch).
+dropped. Every expected key (MainNet's state dict for the chosen config, docs/spec/main_scale.md §16) must be present
+with the exact shape, and no other key may be; the first offending key is named (with both shapes for a mismatch).
 Output: float32 tensors in the model's order, config JSON in __metadata__["snvc_config"], written atomically.
 
 usage: /usr/bin/python3 tools/convert_dsgn.py IN.pth OUT.safetensors [--preset D|S|tiny | --config CFG.json]

@@ -5,9 +5,9 @@ usage: /usr/bin/python3 tools/convert_official.py --checkpoint epoch_80.tar --co
 
 Does not need the official repository: save_config.py is executed with stub modules (an EasyDict stand-in), the
 checkpoint is read with torch.load (weights-only first, then a permissive unpickler). BN vs GN is detected from
-conv1.0.1.running_mean (spec §7); the optional heads part_reg_head / bbox_head are rejected. Every tensor name and
-shape is checked against the reference model at the derived config; the output is written atomically (temp file +
-rename), with official names, raw shapes, BN as weight/bias/running_mean/running_var, config in
+conv1.0.1.running_mean (docs/spec/va_model.md §7); the optional heads part_reg_head / bbox_head are rejected. Every
+tensor name and shape is checked against the reference model at the derived config; the output is written atomically
+(temp file + rename), with official names, raw shapes, BN as weight/bias/running_mean/running_var, config in
 __metadata__["snvc_config"]. Exit status 0 on success, 1 on any conversion error, 2 on bad usage.
 """
 import argparse

@@ -2,7 +2,8 @@
 """Write tests/model/fixtures/expected_tensors/<name>.tsv: every tensor an snvc weight file must hold for a config
 (name <TAB> shape as comma-separated ints, file order = official registration order), as produced by the PyTorch
 reference. First line: '# snvc_config <TAB> <config JSON>'. For checking the C++ loader's expected-tensor list
-against the reference at configs other than the paper one (paper: spec *.tsv minus num_batches_tracked).
+against the reference at configs other than the paper one (paper: tests/model/fixtures/official_keys_{BN,GN}.tsv
+minus num_batches_tracked).
 
 usage: /usr/bin/python3 tools/make_expected_tensor_lists.py [--out DIR] [--check]
 """

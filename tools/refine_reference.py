@@ -6,10 +6,10 @@ usage: /usr/bin/python3 tools/refine_reference.py --data DIR/training --proposal
        [--split FILE] [--parts all|center] [--batch N]
 
 Per Car/Van proposal: crops and grid as at inference, the reference network in eval mode (BN with running
-statistics), the filter, decoding and registration of spec §4. Writes one <id>.txt per frame: the proposal lines
-with x, z, rotation_y refined and alpha recomputed (spec §4.6 format, 6 decimals); lines of other types, and
-proposals whose crop cuboid is behind a camera, are copied unchanged. Compare with `snvc refine` by
-tools/va_report.py --compare.
+statistics), the filter, decoding and registration of docs/spec/va_model.md §4. Writes one <id>.txt per frame: the
+proposal lines with x, z, rotation_y refined and alpha recomputed (docs/spec/va_model.md §4.6 format, 6 decimals);
+lines of other types, and proposals whose crop cuboid is behind a camera, are copied unchanged. Compare with
+`snvc refine` by tools/va_report.py --compare.
 """
 import argparse
 import os

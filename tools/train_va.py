@@ -11,7 +11,7 @@ perturbs each by independent Gaussian noise (the ESA proposals; --noise-* in met
 grids and targets are built as tools/snvc_train/sample.py documents. RUN_DIR gets checkpoint.pt (every
 --checkpoint-minutes and at the end), model.safetensors (the snvc weight file, exported with every checkpoint)
 and train_log.jsonl. A run is deterministic given --seed (sample s depends only on the seed and s) and continues
-with --resume after a stop or --max-minutes. V-S (MAIN_SCALE_SPEC.md §14): each frame's GV is computed once by M
+with --resume after a stop or --max-minutes. V-S (docs/spec/main_scale.md §14): each frame's GV is computed once by M
 (PyTorch reference, inference mode) and cached in GV_DIR as float16 (tools/snvc_train/gv_cache.py); V-S has no
 foreground head, so it needs no LiDAR and its loss is ncf + coordinates. Exit status 0 on success, 1 on a data or
 training error, 2 on bad usage.

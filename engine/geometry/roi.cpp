@@ -21,7 +21,8 @@ Eigen::Matrix3d roi_basis(double ry) {
 }
 
 std::array<Eigen::Vector3d, 9> box_points(const Box3d& b) {
-  // Object frame: x along the length, y down from the bottom centre, z along the width (§4.3 table).
+  // Object frame: x along the length, y down from the bottom centre, z along the width
+  // (docs/spec/va_model.md §4.3 table).
   const double l2 = b.l / 2, w2 = b.w / 2;
   const double xo[9] = {0, l2, l2, l2, l2, -l2, -l2, -l2, -l2};
   const double yo[9] = {-b.h / 2, -b.h, 0, -b.h, 0, -b.h, 0, -b.h, 0};

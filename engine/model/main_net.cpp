@@ -79,7 +79,7 @@ struct Builder : detail::LayerBuilder {
     return cbn(pre + "conv2.0", pre + "conv2.1.", cp(2, co, co, 3, 1, pad, Activation::kNone, dil), h, shortcut);
   }
 
-  // DSGN hourglass (spec §5), 2D or 3D: returns norm(deconv(post)) (+ outer residual when given).
+  // DSGN hourglass (docs/spec/main_scale.md §5), 2D or 3D: returns norm(deconv(post)) (+ outer residual when given).
   Id hourglass(const std::string& pre, int dims, int c, Id x, Id outer_residual) {
     const int c2 = 2 * c;
     const Id a = cbn(pre + "conv1.0.0", pre + "conv1.0.1.", cp(dims, c, c2, 3, 2, 1, Activation::kRelu), x);
@@ -258,7 +258,7 @@ void MainNet::build(WeightReader& wr, const MainNetOptions& opt) {
                             "", -1, -1, "bbox_cls.bias");
   const Id out_reg = b.conv("bbox_reg", cp(2, bd, K * (6 + A), 3, 1, 1, Activation::kNone), box, Norm::kNone,
                             "bbox_reg.weight", "", -1, -1, "bbox_reg.bias");
-  // Centerness is trained but not used at inference (spec §9): checked, not run.
+  // Centerness is trained but not used at inference (docs/spec/main_scale.md §9): checked, not run.
   wr.skip("bbox_centerness.weight", {A, bd, 3, 3});
   wr.skip("bbox_centerness.bias", {A});
   wr.expect_all_used();

@@ -52,7 +52,7 @@ struct Builder : detail::LayerBuilder {
     return bn_conv(pre + "conv2", pre + "bn2.", cp(2, c, c, 3, 1, 1, Activation::kRelu), h, x);
   }
 
-  // fuse output i of a module: relu(sum_j f_ij(x_j)), f_ii = identity (spec §3.2 fuse rule).
+  // fuse output i of a module: relu(sum_j f_ij(x_j)), f_ii = identity (docs/spec/va_model.md §3.2 fuse rule).
   Id fuse(const std::string& pre, int i, const std::vector<Id>& xs, const std::vector<int>& ch) {
     const int nb = static_cast<int>(xs.size());
     Id acc = xs[static_cast<size_t>(i)];
@@ -208,7 +208,8 @@ void VernierNet::build(WeightReader& wr, const NetOptions& opt) {
     left_grid_ = vk::Tensor::create(ctx, {N, P, 2}, "left_grid");
     right_grid_ = vk::Tensor::create(ctx, {N, P, 2}, "right_grid");
   }
-  // Coordinate maps (spec §3.4 step 15): channel 0 = j / (N_w - 1), channel 1 = k / (N_l - 1) on the [L, W] map.
+  // Coordinate maps (docs/spec/va_model.md §3.4 step 15): channel 0 = j / (N_w - 1), channel 1 = k / (N_l - 1)
+  // on the [L, W] map.
   coord_maps_ = vk::Tensor::create(ctx, {N, 2, nl, nw}, "coord_maps");
   {
     std::vector<float> maps(static_cast<size_t>(N * 2 * nl * nw));

@@ -23,8 +23,8 @@ void write_png(const std::string& path, const cv::Mat& img) {
   if (!cv::imwrite(path, img)) throw InputError(path, 0, "cannot write the dump image");
 }
 
-// The 8 corners of a box given as the 9 points of §4.3 (index 0, the centre, unused): the 12 edges and a
-// front cross.
+// The 8 corners of a box given as the 9 points of docs/spec/va_model.md §4.3 (index 0, the centre, unused): the
+// 12 edges and a front cross.
 const int kBoxEdges[][2] = {{1, 2}, {3, 4}, {5, 6}, {7, 8}, {1, 3}, {3, 7}, {7, 5},
                             {5, 1}, {2, 4}, {4, 8}, {8, 6}, {6, 2}, {1, 4}, {2, 3}};
 

@@ -15,7 +15,8 @@ namespace {
 
 geometry::Box3d box_of(const kitti::Object& o) { return {o.h, o.w, o.l, o.x, o.y, o.z, o.ry}; }
 
-// Box points 1..8 of geometry::box_points (spec §4.3): 1 FLT 2 FLB 3 FRT 4 FRB 5 RLT 6 RLB 7 RRT 8 RRB.
+// Box points 1..8 of geometry::box_points (docs/spec/va_model.md §4.3): 1 FLT 2 FLB 3 FRT 4 FRB
+// 5 RLT 6 RLB 7 RRT 8 RRB.
 constexpr int kEdges[12][2] = {{1, 3}, {3, 7}, {7, 5}, {5, 1}, {2, 4}, {4, 8},
                                {8, 6}, {6, 2}, {1, 2}, {3, 4}, {5, 6}, {7, 8}};
 

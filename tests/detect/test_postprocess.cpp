@@ -1,5 +1,5 @@
 // detect/postprocess (M's anchor decoding, rotated BEV NMS, the max-boxes cut, KITTI fields) on hand-built head
-// outputs whose decoded boxes are computed by hand from spec MAIN_SCALE_SPEC.md §8-§9.
+// outputs whose decoded boxes are computed by hand from docs/spec/main_scale.md §8-§9.
 #include <gtest/gtest.h>
 
 #include <cmath>

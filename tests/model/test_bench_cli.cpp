@@ -105,7 +105,7 @@ TEST(BenchCli, MainModelTinyWritesConsistentJson) {
   EXPECT_EQ(j["model"], "snvc-m");
   EXPECT_EQ(j["config"]["preset"], "tiny");
   EXPECT_GT(j["ms_per_frame"].get<double>(), 0.0);
-  // R-tiny: 16.0 GMAC per frame by the spec's PyTorch forward-hook count (MAIN_SCALE_SPEC.md §12.2, rounded to
+  // R-tiny: 16.0 GMAC per frame by the spec's PyTorch forward-hook count (docs/spec/main_scale.md §12.2, rounded to
   // 0.1), less what the engine skips: the right image's F_sem (3x3 224->32 and 32->16 on 32x104: 0.23 GMAC) and
   // the centerness head (0.01 GMAC).
   EXPECT_NEAR(j["gflop"].get<double>(), 2 * (16.0 - 0.24), 2 * 0.06);

@@ -1,5 +1,5 @@
 // The main-scale network's config (include/snvc/model/main_config.hpp): presets against the spec's numbers
-// (MAIN_SCALE_SPEC.md §1, §4, §5, §6, §12), JSON round trip, and errors that name the broken constraint.
+// (docs/spec/main_scale.md §1, §4, §5, §6, §12), JSON round trip, and errors that name the broken constraint.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>

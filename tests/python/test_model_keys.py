@@ -16,7 +16,8 @@ FIXTURES = os.path.join(REPO, "tests", "model", "fixtures")
 
 
 def read_tsv(norm):
-    """tests/model/fixtures/official_keys_{BN,GN}.tsv = copies of spec SNVC_VA_state_dict_keys_{BN,GN}.tsv."""
+    """tests/model/fixtures/official_keys_{BN,GN}.tsv: the official V-A state_dict key lists
+    (docs/spec/va_model.md §7)."""
     out = OrderedDict()
     with open(os.path.join(FIXTURES, f"official_keys_{norm.upper()}.tsv")) as f:
         for line in f:
@@ -65,7 +66,8 @@ class TestGeneralisedSizes(unittest.TestCase):
         self.assertEqual(tuple(sd["coord_head.3.weight"].shape), (18, 18, 6, 4))
         self.assertNotIn("coord_head.4.weight", sd)
         self.assertEqual(tuple(sd["feat_net.transition3.3.0.0.weight"].shape), (128, 64, 3, 3))
-        self.assertEqual(round(sum(p.numel() for p in m.parameters()) / 1e6, 2), 9.90)   # spec §6.2 R-tiny
+        # R-tiny: 9.90 M parameters (docs/spec/va_model.md §6.2)
+        self.assertEqual(round(sum(p.numel() for p in m.parameters()) / 1e6, 2), 9.90)
 
     def test_forward_shapes_and_sampling(self):
         cfg = preset("tiny").replace(hrnet_modules=[1, 1, 1], hrnet_blocks=1)
@@ -81,7 +83,8 @@ class TestGeneralisedSizes(unittest.TestCase):
                   "voxel": (n, 2 * w, nh, nw, nl), "trunk": (n, cfg.dim, nh, nw, nl),
                   "occupancy": (n, 1, nh, nw, nl), "ncf": (n, 9, nl, nw), "coordinates": (n, 9, 2)}
         self.assertEqual({k: tuple(v.shape) for k, v in out.items()}, shapes)
-        # voxel = bilinear with zero padding at feature coords x_c/4 - 0.5 = ((x_n + 1) * W - 1) / 2 (spec §2.5)
+        # voxel = bilinear with zero padding at feature coords x_c/4 - 0.5 = ((x_n + 1) * W - 1) / 2
+        # (docs/spec/va_model.md §2.5)
         feat = out["feat_left"].numpy()
         vox = out["voxel"].numpy()
         g = grid.numpy()

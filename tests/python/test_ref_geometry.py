@@ -1,5 +1,5 @@
 """tools/snvc_ref_geometry: the committed geometry fixtures reproduce, and the reference agrees with the official
-constructions it stands in for (spec SNVC_VA_SPEC.md §2.4, §2.5, §4.4)."""
+constructions it stands in for (docs/spec/va_model.md §2.4, §2.5, §4.4)."""
 import math
 import os
 import subprocess
@@ -61,7 +61,7 @@ class TestAgainstOfficialConstructions(unittest.TestCase):
 
     def test_grid_coordinates_follow_grid_sample_align_corners_false(self):
         # A feature map whose value is its own column index: grid_sample returns the feature-pixel coordinate
-        # x_f = x_c * W_f / S - 0.5 of every grid point inside the map (spec §2.5 step 4).
+        # x_f = x_c * W_f / S - 0.5 of every grid point inside the map (docs/spec/va_model.md §2.5 step 4).
         rng = np.random.default_rng(3)
         box = random_box(rng)
         v = g.view_geometry(box, CFG, P2)

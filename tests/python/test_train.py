@@ -87,7 +87,7 @@ class TestTargets(unittest.TestCase):
         outside = np.array([centre + [0.0, 0.0, 2.6]])       # beyond the box but inside the RoI
         occ = S.occupancy_target(self.gt, self.gt, cfg, np.concatenate([inside, outside]))
         # Voxels are indexed from the grid's own centre: the box centre lands in the middle voxel (the official
-        # code indexed from the crop cuboid's centre, ~8 cells lower, spec §5.3).
+        # code indexed from the crop cuboid's centre, ~8 cells lower, docs/spec/va_model.md §5.3).
         dx, dy, dz = S.spacing(cfg)
         for p in inside:
             loc = (p - centre) @ geo.roi_basis(self.gt["ry"])

@@ -35,7 +35,7 @@ class AnchorTargets(unittest.TestCase):
         h, w, l = cfg.anchor_sizes[0]
         box = dict(x=xs[j], y=cfg.anchor_y[0] + h / 2, z=zs[i], h=h, w=w, l=l, ry=0.0)
         labels, pos, tgt, ctr = anchors.assign([box], 0)
-        k = math.floor(w * l / (0.5 * 0.5) / 4)      # 6 for a standard car (spec §13.2)
+        k = math.floor(w * l / (0.5 * 0.5) / 4)      # 6 for a standard car (docs/spec/main_scale.md §13.2)
         self.assertEqual(k, 6)
         self.assertEqual(len(pos), k)
         self.assertEqual(labels.sum(), k)

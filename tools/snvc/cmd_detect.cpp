@@ -21,7 +21,7 @@ constexpr const char* kUsage =
                    [--refine-policy FILE|none]
 
 Detects 3D boxes in KITTI stereo frames with the main-scale network M (DSGN-style: a plane-sweep volume, a
-depth head, a 3D world volume, a bird's-eye-view hourglass and an anchor head; MAIN_SCALE_SPEC.md). The boxes
+depth head, a 3D world volume, a bird's-eye-view hourglass and an anchor head; docs/spec/main_scale.md). The boxes
 are the proposals `snvc refine` takes.
 
 options:

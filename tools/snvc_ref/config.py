@@ -1,4 +1,4 @@
-"""Hyper-parameters of the SNVC V-A network (spec SNVC_VA_SPEC.md §1, §3, §6.2).
+"""Hyper-parameters of the SNVC V-A network (docs/spec/va_model.md §1, §3, §6.2).
 
 The JSON schema is the one of the C++ header include/snvc/model/config.hpp; a weight file stores it as a JSON
 string under safetensors ``__metadata__["snvc_config"]``. Every key is required in a file; presets fill them in code.

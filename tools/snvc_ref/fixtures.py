@@ -64,7 +64,7 @@ def _project(P, pts):
 
 
 def _crop_affine(uv, out, enlarge=1.1):
-    """Spec §2.4 closed form, aspect ratio 1."""
+    """docs/spec/va_model.md §2.4 closed form, aspect ratio 1."""
     umin, vmin = uv.min(0)
     umax, vmax = uv.max(0)
     cu, cv = (umin + umax) / 2, (vmin + vmax) / 2
@@ -76,8 +76,8 @@ def _crop_affine(uv, out, enlarge=1.1):
 
 
 def make_grids(cfg, rng, n):
-    """Realistic sampling grids (spec §2.2-2.5) for n random proposals; sample 1 uses a tighter crop so that some
-    grid points fall outside [-1, 1]. Returns (left [n, P, 2], right [n, P, 2]) float32."""
+    """Realistic sampling grids (docs/spec/va_model.md §2.2-2.5) for n random proposals; sample 1 uses a tighter crop
+    so that some grid points fall outside [-1, 1]. Returns (left [n, P, 2], right [n, P, 2]) float32."""
     nh, nw, nl = cfg.grid
     xs = np.linspace(cfg.x_range[0], cfg.x_range[1], nw)
     ys = np.linspace(cfg.y_range[0], cfg.y_range[1], nh)

@@ -1,13 +1,15 @@
-"""Hyper-parameters of the SNVC main-scale network M (spec MAIN_SCALE_SPEC.md §1, §12), JSON schema shared with C++.
+"""Hyper-parameters of the SNVC main-scale network M (docs/spec/main_scale.md §1, §12), JSON schema shared with C++.
 
 A weight file stores ``to_json()`` under safetensors ``__metadata__["snvc_config"]`` ("model": "snvc-m"). Every key of
 KEYS is required in a file; presets fill them in code.
 
 Presets
-* "D"    — the DSGN car config (spec §1): 384x1248, 48 coarse planes, 192x20x304 grid, 3 classes (Ped, Car, Cyc).
-* "S"    — the SNVC 60 m range (spec §12.1): bottom 320 rows padded to 1280, 72 planes, 288x20x304 grid, **car only
-           (K = 1)** (the spec's 17.23 M-parameter figure is the car-only head).
-* "tiny" — R-tiny (spec §12.2): image x1/3 padded to 128x416, 16 planes, 64x8x64 grid, car only (K = 1).
+* "D"    — the DSGN car config (docs/spec/main_scale.md §1): 384x1248, 48 coarse planes, 192x20x304 grid, 3 classes
+           (Ped, Car, Cyc).
+* "S"    — the SNVC 60 m range (docs/spec/main_scale.md §12.1): bottom 320 rows padded to 1280, 72 planes, 288x20x304
+           grid, **car only (K = 1)** (the spec's 17.23 M-parameter figure is the car-only head).
+* "tiny" — R-tiny (docs/spec/main_scale.md §12.2): image x1/3 padded to 128x416, 16 planes, 64x8x64 grid, car only
+           (K = 1).
 
 Derived quantities (methods):
 * Kc = depth_planes / disp_downsample (coarse planes); feature stride is fixed at 4 (H4 = H/4, W4 = W/4).

@@ -1,6 +1,6 @@
-"""PyTorch reference of the SNVC main-scale network M (DSGN-style, spec MAIN_SCALE_SPEC.md §3-§8, §16).
+"""PyTorch reference of the SNVC main-scale network M (DSGN-style, docs/spec/main_scale.md §3-§8, §16).
 
-State-dict names are exactly those of DSGN's StereoNet (spec §16). Conventions:
+State-dict names are exactly those of DSGN's StereoNet (docs/spec/main_scale.md §16). Conventions:
 * convbn = Sequential(conv (bias-free), norm) -> keys ``<p>.0.weight``, ``<p>.1.weight``, ``<p>.1.bias`` (+ for
   norm "bn": ``<p>.1.running_mean``, ``<p>.1.running_var``, ``<p>.1.num_batches_tracked``; our weight files drop
   num_batches_tracked). Sequential indices skip ReLUs (``firstconv.{0,2,4}``, ``lastconv.{0,2}``).
@@ -8,7 +8,8 @@ State-dict names are exactly those of DSGN's StereoNet (spec §16). Conventions:
 * Transposed convs (hourglass conv5/conv6) are ConvTranspose (k3, s2, p1, op1, bias-free), weight [C_in, C_out, k..].
 
 forward(left, right, P2, fub) -> OrderedDict of the stages in STAGES (see the shapes in the docstring there).
-world_grid() is the numpy (float64 -> float32) normalised world grid the model samples with (spec §6).
+world_grid() is the numpy (float64 -> float32) normalised world grid the model samples with
+(docs/spec/main_scale.md §6).
 """
 import math
 from collections import OrderedDict
@@ -33,7 +34,8 @@ def _fast_ok(x):
 
 class Conv3d(nn.Conv3d):
     """nn.Conv3d (same parameters/state dict); without autograd on CPU it calls oneDNN directly, because
-    PyTorch 1.13 sends small batch-1 volumes to a ~50x slower path (spec §12.2). Same maths, float rounding only."""
+    PyTorch 1.13 sends small batch-1 volumes to a ~50x slower path (docs/spec/main_scale.md §12.2). Same maths, float
+    rounding only."""
 
     def forward(self, x):
         if _fast_ok(x) and self.padding_mode == "zeros":
@@ -135,7 +137,7 @@ class FeatureExtraction(nn.Module):
 
 
 class Hourglass(nn.Module):
-    """DSGN/PSMNet hourglass (2D or 3D); spec §5. Returns out (no residual; callers add it)."""
+    """DSGN/PSMNet hourglass (2D or 3D); docs/spec/main_scale.md §5. Returns out (no residual; callers add it)."""
 
     def __init__(self, cfg, c, dims):
         super().__init__()
@@ -162,7 +164,7 @@ class Hourglass(nn.Module):
 
 # ------------------------------------------------------------------------------------------------ geometry
 def plane_sweep(cfg: MainConfig, fl, fr, fub):
-    """Concat plane-sweep volume (spec §4). fl, fr [N,C,H,W]; fub [N] (f_u*b of the network camera).
+    """Concat plane-sweep volume (docs/spec/main_scale.md §4). fl, fr [N,C,H,W]; fub [N] (f_u*b of the network camera).
     The shift, x, x0 and the weight x - x0 are computed in float64; the weight is cast to the feature dtype."""
     n, c, h, w = fl.shape
     kc = cfg.coarse_planes()
@@ -188,7 +190,7 @@ def plane_sweep(cfg: MainConfig, fl, fr, fub):
 
 
 def world_grid(cfg: MainConfig, P2):
-    """Normalised world grid of one sample (spec §6). P2: 3x4 network-camera matrix.
+    """Normalised world grid of one sample (docs/spec/main_scale.md §6). P2: 3x4 network-camera matrix.
     Returns (grid float32 [Z*Y*X, 3] as (n_u, n_v, n_d), valid3 bool [Z*Y*X], valid2 bool [Z*Y*X]); point order
     (iz*Y + iy)*X + ix; everything computed in float64, valid from the float64 values, grid cast at the end
     (raw coordinates: invalid points are NOT zeroed)."""
@@ -243,7 +245,8 @@ class MainNet(nn.Module):
         self.init_weights()
 
     def init_weights(self):
-        """Spec §3/§8: conv N(0, sqrt(2/(prod(k)*C_out))) (also for the transposed convs), norms 1/0, heads."""
+        """docs/spec/main_scale.md §3/§8: conv N(0, sqrt(2/(prod(k)*C_out))) (also for the transposed convs),
+        norms 1/0, heads."""
         for m in self.modules():
             if isinstance(m, (nn.Conv2d, nn.Conv3d, nn.ConvTranspose2d, nn.ConvTranspose3d)):
                 n = int(np.prod(m.kernel_size)) * m.out_channels
@@ -279,7 +282,8 @@ class MainNet(nn.Module):
         out = OrderedDict()
         n = left.shape[0]
         fst_l, fsem = self.feature_extraction(left, sem=True)
-        fst_r, _ = self.feature_extraction(right, sem=False)   # the right F_sem is never used (spec §3)
+        # the right F_sem is never used (docs/spec/main_scale.md §3)
+        fst_r, _ = self.feature_extraction(right, sem=False)
         out["feat_stereo_left"] = fst_l
         out["feat_stereo_right"] = fst_r
         out["feat_sem"] = fsem

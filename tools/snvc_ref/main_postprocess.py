@@ -1,4 +1,5 @@
-"""Post-processing reference of M (spec §8, §9), numpy, float64 throughout (inputs are the float32 head outputs).
+"""Post-processing reference of M (docs/spec/main_scale.md §8, §9), numpy, float64 throughout (inputs are the float32
+head outputs).
 
 postprocess(cfg, bbox_cls [A*K, Zb, Xb], bbox_reg [K*(6+A), Zb, Xb], P2_net (3x4), orig_hw=(H0, W0), crop_y0=0)
 -> list of dicts {class (index), name, score, h, w, l, x, y (bottom), z, ry, alpha, box2d (x1, y1, x2, y2)}.
@@ -7,15 +8,15 @@ postprocess(cfg, bbox_cls [A*K, Zb, Xb], bbox_reg [K*(6+A), Zb, Xb], P2_net (3x4
 2. Candidates: score > score_threshold. Order: descending score, ties by the flat index ((i*Xb + j)*A + a)*K + c
    ascending (a stable sort of the flat array by -score); keep the first pre_nms_top. No candidate -> no output
    (the original's forced dummy candidate is dropped again by its own step 5, so it is omitted).
-3. Decode (reg channel c*(6+A) + t): theta = 2*pi*a/A + (pi/A)*tanh(r_a) (= pi/4 for A = 4, spec §8);
-   (h, w, l) = anchor_c * exp(dh, dw, dl); centre = (x_j + dx, y_c + dy, z_i + dz) with x_j = x_min + vx (j + 0.5),
-   z_i = z_max - vz (i + 0.5), y_c = anchor_y[c]; y (KITTI, bottom) = centre_y + h/2; ry = theta wrapped to
-   (-pi, pi]; alpha = ry - atan2(x, z) wrapped to (-pi, pi].
-4. 2D box: the 8 corners (spec §8 order; object (x_o, z_o) = (+-l/2, +-w/2), y_o = +h/2 bottom, -h/2 top, rotated by
-   x = cos*x_o + sin*z_o, z = -sin*x_o + cos*z_o around the geometric centre) projected with the NETWORK camera
-   P2_net to input pixels (u, v) = (u'/w', v'/w'), converted to ORIGINAL image pixels u0 = u / image_scale,
-   v0 = (v + crop_y0) / image_scale (crop_y0 = rows removed from the top of the scaled image, cfg.crop_offset(H0)),
-   min/max, clipped to [0, W0 - 1] x [0, H0 - 1].
+3. Decode (reg channel c*(6+A) + t): theta = 2*pi*a/A + (pi/A)*tanh(r_a) (= pi/4 for A = 4,
+   docs/spec/main_scale.md §8); (h, w, l) = anchor_c * exp(dh, dw, dl); centre = (x_j + dx, y_c + dy, z_i + dz) with
+   x_j = x_min + vx (j + 0.5), z_i = z_max - vz (i + 0.5), y_c = anchor_y[c]; y (KITTI, bottom) = centre_y + h/2;
+   ry = theta wrapped to (-pi, pi]; alpha = ry - atan2(x, z) wrapped to (-pi, pi].
+4. 2D box: the 8 corners (docs/spec/main_scale.md §8 order; object (x_o, z_o) = (+-l/2, +-w/2), y_o = +h/2 bottom,
+   -h/2 top, rotated by x = cos*x_o + sin*z_o, z = -sin*x_o + cos*z_o around the geometric centre) projected with
+   the NETWORK camera P2_net to input pixels (u, v) = (u'/w', v'/w'), converted to ORIGINAL image pixels
+   u0 = u / image_scale, v0 = (v + crop_y0) / image_scale (crop_y0 = rows removed from the top of the scaled image,
+   cfg.crop_offset(H0)), min/max, clipped to [0, W0 - 1] x [0, H0 - 1].
 5. Per class, greedy rotated BEV NMS in candidate order: a box is suppressed when its IoU with an already kept box of
    the same class is > nms_threshold. IoU from the true footprints (x, z)-quads, Sutherland-Hodgman clipping.
 6. Survivors (candidate order, all classes): if more than max_boxes, keep score >= max(score_threshold, the

@@ -1,7 +1,8 @@
-"""PyTorch reference of the SNVC V-A network (vernier_type 'BEV_type3'), written from spec SNVC_VA_SPEC.md §3.
+"""PyTorch reference of the SNVC V-A network (vernier_type 'BEV_type3'), written from docs/spec/va_model.md §3.
 
-Parameter names are exactly the official ones (spec §7, *_keys_{BN,GN}.tsv): at the paper config the official
-state_dict loads with strict=True. Sizes follow the Config (generalised as spec §6.2 / §8.8 say).
+Parameter names are exactly the official ones (docs/spec/va_model.md §7; the lists are
+tests/model/fixtures/official_keys_{BN,GN}.tsv): at the paper config the official state_dict loads with strict=True.
+Sizes follow the Config (generalised as docs/spec/va_model.md §6.2 / §8.8 say).
 """
 
 import torch
@@ -15,7 +16,7 @@ BN_MOMENTUM = 0.1
 
 # ------------------------------------------------------------------------------------------------ building blocks
 def make_norm(cfg: Config, c: int, dims: int) -> nn.Module:
-    """Trunk/hourglass norm: BatchNorm (eps 1e-5) or GroupNorm(gn_groups) with affine (spec §3.1)."""
+    """Trunk/hourglass norm: BatchNorm (eps 1e-5) or GroupNorm(gn_groups) with affine (docs/spec/va_model.md §3.1)."""
     if cfg.norm == "gn":
         return nn.GroupNorm(cfg.gn_groups, c, eps=1e-5, affine=True)
     return nn.BatchNorm3d(c) if dims == 3 else nn.BatchNorm2d(c)
@@ -37,7 +38,8 @@ def deconv_norm(cfg, cin, cout, dims):
 
 
 class Hourglass16(nn.Module):
-    """hourglass_downsample_16 (3D) / hourglass2d_downsample_16 (2D), spec §3.3 step 5 / §3.4 step 12."""
+    """hourglass_downsample_16 (3D) / hourglass2d_downsample_16 (2D), docs/spec/va_model.md §3.3 step 5 /
+    §3.4 step 12."""
 
     def __init__(self, cfg, c, inner, dims):
         super().__init__()
@@ -121,7 +123,7 @@ class HighResolutionModule(nn.Module):
             nn.Sequential(*[BasicBlock(channels[i], channels[i]) for _ in range(num_blocks)])
             for i in range(num_branches))
         fuse = []
-        for i in range(num_branches):   # multi_scale_output=True everywhere (spec §3.2)
+        for i in range(num_branches):   # multi_scale_output=True everywhere (docs/spec/va_model.md §3.2)
             layer = []
             for j in range(num_branches):
                 if j > i:
@@ -162,7 +164,8 @@ class HighResolutionModule(nn.Module):
 
 
 class HRNet(nn.Module):
-    """HRNet with head_type 'default': output = branch-0 output of the last stage-4 module (spec §3.2)."""
+    """HRNet with head_type 'default': output = branch-0 output of the last stage-4 module
+    (docs/spec/va_model.md §3.2)."""
 
     def __init__(self, cfg: Config):
         super().__init__()
@@ -228,8 +231,8 @@ class HRNet(nn.Module):
 
 # ------------------------------------------------------------------------------------------------ the network
 class VernierScale(nn.Module):
-    """BEV_type3. Registration order = official order (spec §7): vimg_feat, conv1..4, hg_conv3d, fg_cls_head,
-    conv5, hm1, hm2, coord_head, feat_net."""
+    """BEV_type3. Registration order = official order (docs/spec/va_model.md §7): vimg_feat, conv1..4, hg_conv3d,
+    fg_cls_head, conv5, hm1, hm2, coord_head, feat_net."""
 
     def __init__(self, cfg: Config):
         super().__init__()
@@ -266,7 +269,7 @@ class VernierScale(nn.Module):
         self.register_buffer("coord_maps", torch.stack([xmap, zmap]).unsqueeze(0).contiguous(), persistent=False)
 
     def sample_voxel(self, feat, grid):
-        """grid [N, P, 2] (x_n, y_n) in (i, j, k) C order -> [N, C, N_h, N_w, N_l] (spec §2.5)."""
+        """grid [N, P, 2] (x_n, y_n) in (i, j, k) C order -> [N, C, N_h, N_w, N_l] (docs/spec/va_model.md §2.5)."""
         n, c = feat.shape[:2]
         nh, nw, nl = self.cfg.grid
         g = grid.reshape(n, nh, nw * nl, 2)
@@ -274,7 +277,8 @@ class VernierScale(nn.Module):
         return out.reshape(n, c, nh, nw, nl)
 
     def forward(self, left_crop, right_crop, left_grid, right_grid, debug=False):
-        """-> dict of stages (spec §3.3-3.4); with debug, also every intermediate named in DEBUG_STAGES."""
+        """-> dict of stages (docs/spec/va_model.md §3.3-3.4); with debug, also every intermediate named in
+        DEBUG_STAGES."""
         if self.sampled:
             raise TypeError("a V-S network (model snvc-vs) takes M's sampled GV: call forward_voxel")
         feat_left = self.feat_net(left_crop)
@@ -286,8 +290,8 @@ class VernierScale(nn.Module):
 
     def forward_voxel(self, voxel, debug=False):
         """The trunk and heads on the input voxel [N, 2*hrnet_width, N_h, N_w, N_l]: V-A's left ++ right features,
-        or V-S's GV samples. V-S has no foreground head (MAIN_SCALE_SPEC.md §14): conv4 takes cat(v, vimg_feat(F))
-        ungated, so every layer it keeps has V-A's name and shape."""
+        or V-S's GV samples. V-S has no foreground head (docs/spec/main_scale.md §14): conv4 takes
+        cat(v, vimg_feat(F)) ungated, so every layer it keeps has V-A's name and shape."""
         cfg = self.cfg
         n = voxel.shape[0]
         dbg = {}

@@ -269,7 +269,7 @@ def load_checkpoint_state_dict(path):
 
 
 def detect_norm(sd):
-    """Spec §7: BN variant iff conv1.0.1.running_mean exists."""
+    """docs/spec/va_model.md §7: BN variant iff conv1.0.1.running_mean exists."""
     if "conv1.0.1.running_mean" in sd:
         return "bn"
     if "conv1.0.1.weight" in sd:

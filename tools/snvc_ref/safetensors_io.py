@@ -4,9 +4,9 @@ File layout: 8-byte little-endian header length n, n bytes of JSON header
 ``{name: {"dtype": "F32", "shape": [...], "data_offsets": [begin, end]}, "__metadata__": {str: str}}``,
 then the raw little-endian tensor bytes; offsets are relative to the first byte after the header.
 
-snvc weight files (``export_weights``): official tensor names and raw shapes (spec §7); BatchNorm layers as
-``weight``, ``bias``, ``running_mean``, ``running_var`` (``num_batches_tracked`` dropped, the C++ loader folds BN);
-all float32; the config as JSON under ``__metadata__["snvc_config"]``.
+snvc weight files (``export_weights``): official tensor names and raw shapes (docs/spec/va_model.md §7); BatchNorm
+layers as ``weight``, ``bias``, ``running_mean``, ``running_var`` (``num_batches_tracked`` dropped, the C++ loader
+folds BN); all float32; the config as JSON under ``__metadata__["snvc_config"]``.
 """
 import json
 import os

@@ -1,11 +1,11 @@
-"""V-S's input voxel: M's geometric volume GV sampled at V's grid points (MAIN_SCALE_SPEC.md §14).
+"""V-S's input voxel: M's geometric volume GV sampled at V's grid points (docs/spec/main_scale.md §14).
 
 GV is [C, Z, Y, X] with voxel centres X = x_min + vx (ix + 0.5), Y = y_max - vy (iy + 0.5), Z = z_max - vz (iz + 0.5)
 (rect camera coordinates, metres; Y index 0 is the lowest layer, Z index 0 the farthest). A V grid point P = (X, Y, Z)
 is read by trilinear interpolation with zero padding outside M's range, i.e. grid_sample (align_corners=False) at
   n_x = 2 (X - x_min) / (x_max - x_min) - 1,  n_y = 2 (y_max - Y) / (y_max - y_min) - 1,
   n_z = 2 (z_max - Z) / (z_max - z_min) - 1.
-The result is laid out as V's voxel [C, N_h, N_w, N_l], point order (i N_w + j) N_l + k (SNVC_VA_SPEC.md §2.2).
+The result is laid out as V's voxel [C, N_h, N_w, N_l], point order (i N_w + j) N_l + k (docs/spec/va_model.md §2.2).
 """
 import numpy as np
 import torch

@@ -1,6 +1,6 @@
 """Reference implementation (NumPy + OpenCV) of the official SNVC V-A pre- and post-processing.
 
-Written from spec SNVC_VA_SPEC.md §0, §2, §4 and Appendix A, following the official code path of
+Written from docs/spec/va_model.md §0, §2, §4 and Appendix A, following the official code path of
 `tools/inference_agnostic.py` (Nicholasli1995/SNVC) step by step: the crop affine is built the repo's way
 (`kpts2cs` + `get_affine_transform(absolute=True)` through `cv2.getAffineTransform` on float32 points; the closed form
 is kept for comparison); the registration is the repo's SVD Kabsch fit with unweighted centroids followed by the registration of

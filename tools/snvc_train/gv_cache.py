@@ -1,5 +1,5 @@
-"""M's geometric volume GV per frame, computed once with the frozen M and cached on disk (V-S training, spec
-MAIN_SCALE_SPEC.md §14: "features pre-computed per frame, GV cached").
+"""M's geometric volume GV per frame, computed once with the frozen M and cached on disk (V-S training,
+docs/spec/main_scale.md §14: "features pre-computed per frame, GV cached").
 
 A cache directory holds <frame id>.npy (GV [C, Z, Y, X] float16: halves the disk; V-S samples it trilinearly, and
 float16's 2^-11 relative rounding is far below the training noise) and m_weights.json (the M weight file's path and

@@ -1,4 +1,4 @@
-"""Training losses of V-A (spec §5.4) and their default weights.
+"""Training losses of V-A (docs/spec/va_model.md §5.4) and their default weights.
 
 total = w_ncf * ncf + w_occ * occupancy + w_coord * coordinates, with
   ncf          per part, 0.5 * (MSE over target > 0 pixels + MSE over target == 0 pixels), mean over parts
@@ -6,7 +6,8 @@ total = w_ncf * ncf + w_occ * occupancy + w_coord * coordinates, with
   occupancy    focal loss on the sigmoid output, gamma 2, alpha 0.25, mean over voxels whose label is not -1;
   coordinates  L1 between predicted and target normalised part coordinates, mean.
 Default weights 1 / 1 / 1: the official combination used w_coord 0.1, but the refined box is decoded from the
-coordinates alone (spec §4.2), and with a CPU's training budget the coordinates are what must converge first.
+coordinates alone (docs/spec/va_model.md §4.2), and with a CPU's training budget the coordinates are what must
+converge first.
 """
 import torch
 

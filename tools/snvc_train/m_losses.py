@@ -1,4 +1,4 @@
-"""Training losses of the main-scale network M (spec MAIN_SCALE_SPEC.md §13.1), all weights 1:
+"""Training losses of the main-scale network M (docs/spec/main_scale.md §13.1), all weights 1:
   depth        smooth-L1 (beta 1), mean over the pixels whose target is known (m_sample.depth_target);
   cls          sigmoid focal loss (gamma 2, alpha 0.25) over every (heading, class, cell) output, summed and divided
                by (number of positives in the batch + 10);

@@ -1,11 +1,11 @@
-"""Training samples of the main-scale network M (spec MAIN_SCALE_SPEC.md §13): a stereo frame as the network sees
+"""Training samples of the main-scale network M (docs/spec/main_scale.md §13): a stereo frame as the network sees
 it (tools/snvc_ref/main_preprocess.py, the engine's arithmetic), its depth target and its anchor targets.
 
 Depth: the left view's depth map (snvc-synth --depth writes depth_2/<id>.png, 16-bit, metres * 256, 0 = none),
 else a sparse one from the LiDAR scan (points in front of the camera, nearest point per pixel), mapped to the
 network input by the nearest source pixel; -1 = ignored (unknown, outside (grid_z[0], grid_z[1]], padding).
 
-Anchors (spec §8, §13.2): one per BEV cell (row i = Z index, far first; column j = X index), heading
+Anchors (docs/spec/main_scale.md §8, §13.2): one per BEV cell (row i = Z index, far first; column j = X index), heading
 a = 0..A-1 (2 pi a / A) and class c, at (x_j, anchor_y[c], z_i) with the class's anchor size. For each ground-truth
 car (types Car and Van, truncation < 0.98; class "Car" of the config), d = the mean BEV distance between the anchor's
 and the box's corresponding bottom corners (clamped at 5 m); the k = floor(w l / (vx vz) / 4) anchors with the

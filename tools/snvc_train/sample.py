@@ -1,10 +1,10 @@
 """Training samples: ESA proposals, the network inputs built exactly as at inference, and the targets.
 
-ESA ("error-statistics-agnostic") proposals, paper §3.3 / spec §5.2: every ground-truth car is perturbed on-line
-by independent Gaussian noise on [h, w, l, x, y_b, z, ry]; the perturbed box is the proposal, and its crops and
-grid come from snvc_ref_geometry, the reference that the C++ geometry is tested against (tests/geometry).
+ESA ("error-statistics-agnostic") proposals, paper §3.3 / docs/spec/va_model.md §5.2: every ground-truth car is
+perturbed on-line by independent Gaussian noise on [h, w, l, x, y_b, z, ry]; the perturbed box is the proposal, and its
+crops and grid come from snvc_ref_geometry, the reference that the C++ geometry is tested against (tests/geometry).
 
-Targets (spec §5.3, with the official label bugs fixed):
+Targets (docs/spec/va_model.md §5.3, with the official label bugs fixed):
   ncf      [K, N_l, N_w] Gaussian part maps, peak 1 at the grid cell *nearest* to the part (the official code floors,
            a bias of up to one cell), sigma in cells, window (6 sigma + 1)^2.
   coords   [K, 2] normalised part coordinates ((x - x_min)/(x_max - x_min), (z - z_min)/(z_max - z_min)) in the
@@ -79,7 +79,8 @@ def network_inputs(box, cfg, left_rgb, right_rgb, calib, affines=None):
     return out[0], out[1], grids[0], grids[1]
 
 
-FEATURE_STRIDE = 4   # HRNet's output: crop pixel x_c lies in feature pixel floor(x_c / 4) (spec §2.5 step 4)
+# HRNet's output: crop pixel x_c lies in feature pixel floor(x_c / 4) (docs/spec/va_model.md §2.5 step 4)
+FEATURE_STRIDE = 4
 
 
 def mask_target(gt, P, M, cfg, lidar_rect):
@@ -163,8 +164,8 @@ def occupancy_target(gt, box, cfg, lidar_rect):
 
 
 class InstanceDB:
-    """Every trainable ground-truth car of a split: type Car (Van too if asked), truncation < 0.8 (spec §5.2),
-    depth within depth_range, crop cuboid in front of both cameras."""
+    """Every trainable ground-truth car of a split: type Car (Van too if asked), truncation < 0.8
+    (docs/spec/va_model.md §5.2), depth within depth_range, crop cuboid in front of both cameras."""
 
     def __init__(self, root, ids, classes=("Car",), depth_range=(2.0, 70.0)):
         self.root = root

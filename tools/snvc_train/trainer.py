@@ -71,7 +71,7 @@ def run_model(model, batch):
 
 
 def kaiming_init(model):
-    """Spec §5.4: Conv2d/Conv3d kaiming-normal (fan_out, relu), norm gamma 1 beta 0."""
+    """docs/spec/va_model.md §5.4: Conv2d/Conv3d kaiming-normal (fan_out, relu), norm gamma 1 beta 0."""
     for m in model.modules():
         if isinstance(m, (torch.nn.Conv2d, torch.nn.Conv3d, torch.nn.ConvTranspose2d, torch.nn.ConvTranspose3d)):
             torch.nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
@@ -170,7 +170,8 @@ def load_init(model, opt, path):
 
 
 def validate(model, loader, cfg, weights, freeze_bn=False):
-    """Mean losses and the BEV centre / rotation error before and after decoding + registration (spec §4)."""
+    """Mean losses and the BEV centre / rotation error before and after decoding + registration
+    (docs/spec/va_model.md §4)."""
     model.eval()
     sums, n = {}, 0
     before_c, after_c, before_r, after_r = [], [], [], []

@@ -1,4 +1,4 @@
-// M's post-processing on the host (spec MAIN_SCALE_SPEC.md §8, §9): scores, anchor decoding, per-class rotated
+// M's post-processing on the host (docs/spec/main_scale.md §8, §9): scores, anchor decoding, per-class rotated
 // bird's-eye-view NMS and the max-boxes cut, from the two head outputs downloaded after a run.
 //   bbox_cls [A*K, Z, X]: channel a*K + c (heading a, class c); score = sigmoid.
 //   bbox_reg [K*(6+A), Z, X]: channel c*(6+A) + t, t = 0..2 (dx, dy, dz) metres, 3..5 (dh, dw, dl) log ratios,

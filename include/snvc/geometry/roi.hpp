@@ -1,4 +1,4 @@
-// Geometry of one proposal's region of interest (spec SNVC_VA_SPEC.md §0, §2.2-§2.5, §4.3), host side, double
+// Geometry of one proposal's region of interest (docs/spec/va_model.md §0, §2.2-§2.5, §4.3), host side, double
 // precision:
 //   the RoI centre and basis, the 9 box points (centre + 8 corners, §4.3 order), the crop cuboid (grid_range
 //   dims, centred on the RoI centre), its projection with a view's 3x4 matrix (P2 left, P3 right), the crop
@@ -39,7 +39,7 @@ double linspace_at(double lo, double hi, int n, int i);
 Eigen::Vector3d grid_point(const Box3d& b, const model::Config& cfg, int i, int j, int k);
 
 // The metric extent of M's geometric volume GV [C, Z, Y, X] (camera coordinates, metres): voxel centres
-// X = x[0] + vx (ix + 0.5), Y = y[1] - vy (iy + 0.5), Z = z[1] - vz (iz + 0.5) (MAIN_SCALE_SPEC.md §14).
+// X = x[0] + vx (ix + 0.5), Y = y[1] - vy (iy + 0.5), Z = z[1] - vz (iz + 0.5) (docs/spec/main_scale.md §14).
 struct VolumeRange {
   std::array<double, 2> x{}, y{}, z{};
 };

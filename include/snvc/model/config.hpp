@@ -1,4 +1,4 @@
-// Hyper-parameters of the Vernier-scale network V-A (spec SNVC_VA_SPEC.md §1, §3, §6.2), as stored in a weight
+// Hyper-parameters of the Vernier-scale network V-A (docs/spec/va_model.md §1, §3, §6.2), as stored in a weight
 // file's safetensors __metadata__ under the key "snvc_config" (a JSON string), and of V-S:
 //   {"model": "snvc-va", "preset": "tiny", "crop": 128, "grid": [16, 32, 48],
 //    "x_range": [-1.905, 1.905], "y_range": [-1.55, 1.55], "z_range": [-2.865, 2.865],
@@ -14,7 +14,7 @@ namespace snvc::model {
 
 struct Config {
   // "snvc-va": V-A, the input voxel sampled from HRNet features of the two crops. "snvc-vs": V-S
-  // (MAIN_SCALE_SPEC.md §14), the same keys and trunk; its input voxel is M's geometric volume GV sampled at the
+  // (docs/spec/main_scale.md §14), the same keys and trunk; its input voxel is M's geometric volume GV sampled at the
   // grid points (2 * hrnet_width = GV's channels; crop, hrnet_* and img_* unused), no foreground head.
   std::string model = "snvc-va";
   std::string preset;  // informational ("paper", "tiny", or "custom")
@@ -36,7 +36,8 @@ struct Config {
   int voxel_channels() const { return 2 * hrnet_width; }  // left ++ right features (V-S: GV's channels)
   bool sampled() const { return model == "snvc-vs"; }     // V-S
   int bev_channels() const { return dim * grid[0] / 4; }  // conv5 input: channel = c * (N_h/4) + h'
-  int coord_blocks() const;                                // stride-2 BasicBlocks after block 0 (spec §3.4 step 16)
+  int coord_blocks() const;                                // stride-2 BasicBlocks after block 0
+                                                           // (docs/spec/va_model.md §3.4 step 16)
 
   // Throws snvc::Error saying which constraint a config breaks.
   void validate() const;

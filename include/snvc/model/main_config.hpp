@@ -1,4 +1,4 @@
-// Hyper-parameters of the main-scale network M (spec MAIN_SCALE_SPEC.md §1, §12), as stored in a weight file's
+// Hyper-parameters of the main-scale network M (docs/spec/main_scale.md §1, §12), as stored in a weight file's
 // safetensors __metadata__ under "snvc_config" (a JSON string; the same keys as tools/snvc_ref/main_config.py):
 //   {"model": "snvc-m", "preset": "tiny", "input_hw": [128, 416], "image_scale": 0.333..., "crop_rows": 0,
 //    "stem": 16, "stage_widths": [16, 32, 64, 64], "stage_blocks": [1, 2, 2, 1], "spp_kernels": [32, 16, 8, 4],
@@ -43,7 +43,7 @@ struct MainConfig {
   int num_headings = 4;
   std::string norm = "gn";  // "gn" (GroupNorm, gcd(C, gn_groups) groups) or "bn" (BatchNorm, folded)
   int gn_groups = 32;
-  bool align_corners = true;  // of the world-grid samplers (spec §6)
+  bool align_corners = true;  // of the world-grid samplers (docs/spec/main_scale.md §6)
   double score_threshold = 0.05;
   int pre_nms_top = 300;
   double nms_threshold = 0.6;

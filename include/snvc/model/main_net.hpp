@@ -1,4 +1,4 @@
-// The main-scale network M (spec MAIN_SCALE_SPEC.md §3-§8) on the device, for a fixed batch of N frames:
+// The main-scale network M (docs/spec/main_scale.md §3-§8) on the device, for a fixed batch of N frames:
 //   backbone on the 2N images (left rows 0..N-1, right N..2N-1; shared weights) -> SPP concat -> F_st (both),
 //   F_sem (left) -> plane-sweep volume -> dres0/dres1/hourglass -> classif1 (cost) -> trilinear upsample +
 //   depth softmax (P) -> world volume GV_raw = [S_psv, S_cost, S_img * p] sampled at the projected voxel centres
@@ -30,7 +30,7 @@ struct MainNetOptions {
   bool keep_gv = false;      // keep the geometric volume "gv" [N, C, Z, Y, X] after run() (V-S samples it)
 };
 
-// The frame-dependent inputs of M besides the images, computed on the host (spec §4, §6):
+// The frame-dependent inputs of M besides the images, computed on the host (docs/spec/main_scale.md §4, §6):
 //   shifts [Kc]: plane k's disparity on the stride-4 feature map, f_u * b / (4 z_k), feature pixels;
 //   grid3 [Z*Y*X, 3]: (n_u, n_v, n_d) of every voxel centre (point order (iz * Y + iy) * X + ix), with the points
 //                     outside the view frustum (any |n| > 1, "valid3" false) moved to -2 so that every sampler

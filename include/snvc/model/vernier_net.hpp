@@ -1,8 +1,8 @@
-// The Vernier-scale network V-A (spec SNVC_VA_SPEC.md §3) on the device, for a fixed batch of N proposals:
+// The Vernier-scale network V-A (docs/spec/va_model.md §3) on the device, for a fixed batch of N proposals:
 //   HRNet on the 2N crops (left crops are rows 0..N-1, right N..2N-1; shared weights) -> grid-sample into the
 //   voxel [N, 2w, Nh, Nw, Nl] (left channels first) -> 3D trunk -> foreground head -> gate -> conv4 -> height pool
 //   -> BEV -> conv5 -> 2D hourglass -> transpose -> part maps ncf [N, 9, Nl, Nw] -> coordinate head [N, 9, 2].
-// V-S (config model "snvc-vs", MAIN_SCALE_SPEC.md §14): no HRNet; the voxel is M's GV sampled trilinearly at the
+// V-S (config model "snvc-vs", docs/spec/main_scale.md §14): no HRNet; the voxel is M's GV sampled trilinearly at the
 // grid points (run_sampled), and conv4 takes cat(v, vimg_feat(voxel)) ungated (no foreground head).
 // The whole batch is one command buffer, recorded once at construction and replayed by run().
 #pragma once

@@ -1,5 +1,5 @@
-// Height pooling of a world volume into bird's-eye-view channels (M's rpn3d_pool + BEV reshape, spec
-// MAIN_SCALE_SPEC.md §7): in [N, C, Z, Y, X] (axes: depth, height, width of the world grid) ->
+// Height pooling of a world volume into bird's-eye-view channels (M's rpn3d_pool + BEV reshape,
+// docs/spec/main_scale.md §7): in [N, C, Z, Y, X] (axes: depth, height, width of the world grid) ->
 //   out[n, c * (Y / k) + y', z, x] = mean over t < k of in[n, c, z, y' * k + t, x]
 // (AvgPool3d((1, k, 1)) then permute to (C, Y', Z, X) and merge C and Y': feature-major, height-minor).
 // Y must be a multiple of k. Large tensors run as several dispatches, each binding under the device's limit.

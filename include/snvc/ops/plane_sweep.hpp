@@ -1,4 +1,4 @@
-// Plane-sweep concatenation volume (DSGN / PSMNet style; MAIN_SCALE_SPEC.md section 4):
+// Plane-sweep concatenation volume (DSGN / PSMNet style; docs/spec/main_scale.md §4):
 //   left, right [N, C, H, W]; shifts [N, D] (a device tensor, in feature pixels, one per sample and plane, so
 //   one recorded command buffer serves frames with different calibrations); out [N, 2C, D, H, W]:
 //     out[n, c, k, h, w]     = left[n, c, h, w]

@@ -1,4 +1,4 @@
-// Post-processing of one proposal (spec SNVC_VA_SPEC.md §4): the filter, part confidences, decoding of the
+// Post-processing of one proposal (docs/spec/va_model.md §4): the filter, part confidences, decoding of the
 // predicted part coordinates into bird's-eye-view points, the confidence-weighted rigid 2D registration
 // (unweighted centroids, closed form of the Kabsch fit) and the refined x, z, ry; alpha recomputed (§4.6).
 #pragma once
