@@ -25,7 +25,6 @@ first lines of --m in the same order (`snvc refine` or tools/refine_reference.py
 --write-budget). Exit status 0, 1 on a data error, 2 on bad usage.
 """
 import argparse
-import hashlib
 import itertools
 import json
 import math
@@ -37,6 +36,7 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from snvc_ref.safetensors_io import file_sha256  # noqa: E402
 from snvc_train.kitti import DataError, read_labels, read_split  # noqa: E402
 
 GRID_SCORE = (0.0, 0.3, 0.4, 0.5, 0.6, 2.0)          # 0: no box uncertain by score; 2: every box
@@ -186,14 +186,6 @@ def fit(frames, ids, a, work, log, grid_score=GRID_SCORE, grid_depth=GRID_DEPTH,
     return best, best_ap
 
 
-def sha256(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--gt", required=True, help="ground-truth label_2 folder")
@@ -272,9 +264,9 @@ def main(argv=None):
                    "calibration": {"frames": len(ids), "split": os.path.basename(a.split),
                                    "table": {name: r for name, r in rows}}}
             if a.m_weights:
-                doc["m_sha256"] = sha256(a.m_weights)
+                doc["m_sha256"] = file_sha256(a.m_weights)
             if a.v_weights:
-                doc["v_sha256"] = sha256(a.v_weights)
+                doc["v_sha256"] = file_sha256(a.v_weights)
             tmp = a.out + ".tmp"
             with open(tmp, "w") as f:
                 json.dump(doc, f, indent=1, sort_keys=True)

@@ -8,6 +8,7 @@ snvc weight files (``export_weights``): official tensor names and raw shapes (do
 layers as ``weight``, ``bias``, ``running_mean``, ``running_var`` (``num_batches_tracked`` dropped, the C++ loader
 folds BN); all float32; the config as JSON under ``__metadata__["snvc_config"]``.
 """
+import hashlib
 import json
 import os
 import struct
@@ -27,6 +28,15 @@ CONFIG_KEY = "snvc_config"
 
 class SafetensorsError(ValueError):
     pass
+
+
+def file_sha256(path):
+    """SHA-256 of a file's bytes (hex), read in 1 MiB chunks: the identity of a weight file in manifests."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def _to_numpy(t):

@@ -5,7 +5,6 @@ A cache directory holds <frame id>.npy (GV [C, Z, Y, X] float16: halves the disk
 float16's 2^-11 relative rounding is far below the training noise) and m_weights.json (the M weight file's path and
 SHA-256): a cache made with other M weights is refused rather than silently mixed.
 """
-import hashlib
 import json
 import os
 import time
@@ -15,18 +14,11 @@ import numpy as np
 import torch
 
 from snvc_ref import safetensors_io as st
+from snvc_ref.safetensors_io import file_sha256
 from snvc_ref.main_model import load_main_weights, read_main_config
 from snvc_ref.main_preprocess import network_camera, preprocess_bgr
 
 from .kitti import Frame, read_calib
-
-
-def file_sha256(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def m_inputs(cfg, root, fid):

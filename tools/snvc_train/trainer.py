@@ -16,9 +16,10 @@ import snvc_ref_geometry as geo
 from snvc_ref import safetensors_io as st
 from snvc_ref.config import Config
 from snvc_ref.model import VernierScale
+from snvc_ref.safetensors_io import file_sha256
 
+from .gv_cache import GVCache
 from .losses import mask_loss, total_loss
-from .gv_cache import GVCache, file_sha256
 from .sample import SampleBuilder, part_targets
 
 VERSION = "snvc-train 1"
