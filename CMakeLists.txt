@@ -25,6 +25,7 @@ find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 # Debian's interpreter (python3-torch, python3-numpy) for the Python tools and tests, not a python3 earlier on PATH.
 find_program(SNVC_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 
+include(GNUInstallDirs)
 include(cmake/EmbedShaders.cmake)
 
 # Shaders: every shaders/*.comp becomes an embedded SPIR-V blob (engine/vk/shader_registry).
@@ -35,8 +36,9 @@ snvc_embed_shaders(SNVC_SHADER_SOURCES "${SNVC_SHADERS}" "${SNVC_SHADER_INCLUDES
 # The library: every engine/**/*.cpp.
 file(GLOB_RECURSE SNVC_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.cpp)
 add_library(snvc_engine STATIC ${SNVC_ENGINE_SOURCES} ${SNVC_SHADER_SOURCES})
-target_include_directories(snvc_engine PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/engine
-                           ${CMAKE_BINARY_DIR}/shaders_gen)
+target_include_directories(snvc_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                           PRIVATE ${CMAKE_SOURCE_DIR}/engine ${CMAKE_BINARY_DIR}/shaders_gen)
 target_link_libraries(snvc_engine PUBLIC Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
 target_compile_options(snvc_engine PRIVATE ${SNVC_WARNINGS})
 
@@ -45,14 +47,9 @@ file(GLOB SNVC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/snvc/*.cp
 add_executable(snvc ${SNVC_CLI_SOURCES})
 target_link_libraries(snvc PRIVATE snvc_engine)
 target_compile_options(snvc PRIVATE ${SNVC_WARNINGS})
-# The shipped V-A weights (weights/README.md): snvc refine's default when neither --weights nor SNVC_WEIGHTS is given.
-target_compile_definitions(snvc PRIVATE
-  SNVC_DEFAULT_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-va-tiny-synthetic.safetensors"
-  SNVC_DEFAULT_M_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-m-tiny-synthetic.safetensors"
-  SNVC_DEFAULT_VS_WEIGHTS="${CMAKE_SOURCE_DIR}/weights/snvc-vs-tiny-synthetic.safetensors"
-  SNVC_DEFAULT_VA_POLICY="${CMAKE_SOURCE_DIR}/weights/cascade-policy-va-tiny.json"
-  # snvc bench model's inputs: real crops and grids from the bundled sample's Car labels
-  SNVC_DEFAULT_SAMPLE_DATA="${CMAKE_SOURCE_DIR}/tests/data/sample/training")
+# The shipped files (weights, the cascade policy, the bench sample): found in the installed share/snvc/ or, for a
+# program in the build tree, in this source tree (tools/snvc/shipped_files.hpp).
+target_compile_definitions(snvc PRIVATE SNVC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 enable_testing()
 
@@ -63,12 +60,34 @@ foreach(tool_cmake ${SNVC_TOOL_DIRS})
   add_subdirectory(${tool_dir})
 endforeach()
 
+# Install (cmake --install build --prefix P): headers, the library as the CMake package snvc (snvc::snvc) and a
+# pkg-config file, the programs, and the shipped files under P/share/snvc (weights with their manifests and the
+# cascade policy; the bundled sample for snvc bench model).
+set_target_properties(snvc_engine PROPERTIES EXPORT_NAME snvc)
+install(TARGETS snvc_engine EXPORT snvcTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/snvc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS snvc snvc-synth RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/weights/ DESTINATION ${CMAKE_INSTALL_DATADIR}/snvc/weights
+        FILES_MATCHING PATTERN "*.safetensors" PATTERN "*.json" PATTERN "README.md" PATTERN "validation" EXCLUDE)
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/tests/data/sample/ DESTINATION ${CMAKE_INSTALL_DATADIR}/snvc/sample)
+install(EXPORT snvcTargets NAMESPACE snvc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/snvc)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/snvcConfig.cmake.in ${CMAKE_BINARY_DIR}/snvcConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/snvc PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/snvcConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/snvcConfig.cmake ${CMAKE_BINARY_DIR}/snvcConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/snvc)
+file(RELATIVE_PATH SNVC_PC_TO_PREFIX "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
+configure_file(${CMAKE_SOURCE_DIR}/cmake/snvc.pc.in ${CMAKE_BINARY_DIR}/snvc.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/snvc.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
 # Tests: one GoogleTest executable per tests/<area>/ folder.
 include(GoogleTest)
 file(GLOB SNVC_TEST_AREAS LIST_DIRECTORIES true ${CMAKE_SOURCE_DIR}/tests/*)
 foreach(area_dir ${SNVC_TEST_AREAS})
   get_filename_component(area_name ${area_dir} NAME)
-  if(IS_DIRECTORY ${area_dir} AND NOT area_name STREQUAL "common")
+  # tests/consumer is a separate project built against an installed snvc (tools/setup/consumer_test.sh)
+  if(IS_DIRECTORY ${area_dir} AND NOT area_name STREQUAL "common" AND NOT area_name STREQUAL "consumer")
     get_filename_component(area ${area_dir} NAME)
     file(GLOB area_sources CONFIGURE_DEPENDS ${area_dir}/*.cpp)
     if(area_sources)
@@ -126,3 +145,7 @@ foreach(py ${SNVC_PY_TESTS})
 endforeach()
 # test_fixtures reads the fixture step's files (build/fixtures) instead of generating them a second time.
 set_tests_properties(python.test_fixtures PROPERTIES FIXTURES_REQUIRED parity_fixtures)
+
+# The install and the CMake package: cmake --install into a fresh prefix, tests/consumer built against it and run.
+add_test(NAME install.consumer COMMAND bash ${CMAKE_SOURCE_DIR}/tools/setup/consumer_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install.consumer PROPERTIES LABELS install TIMEOUT 900)

@@ -28,8 +28,9 @@ struct CliRun {
   std::string output;
 };
 
-CliRun run(const std::string& args, const fs::path& log) {
-  const int st = std::system((snvc_binary() + " detect " + args + " >'" + log.string() + "' 2>&1").c_str());
+// env: variable assignments put before the command ("NAME='value' ").
+CliRun run(const std::string& args, const fs::path& log, const std::string& env = "") {
+  const int st = std::system((env + snvc_binary() + " detect " + args + " >'" + log.string() + "' 2>&1").c_str());
   std::ifstream f(log);
   std::stringstream ss;
   ss << f.rdbuf();
@@ -105,6 +106,13 @@ TEST(DetectCli, UsageErrorsExitTwo) {
   const CliRun h = run("--help", d / "log.txt");
   EXPECT_EQ(h.code, 0);
   EXPECT_NE(h.output.find("--depth-out"), std::string::npos);
+  // SNVC_WEIGHTS_DIR moves the shipped files (tools/snvc/shipped_files.hpp): a folder without them is named.
+  const CliRun moved = run("--data '" + kSample + "' --out '" + (d / "out").string() + "'", d / "log2.txt",
+                           "SNVC_WEIGHTS_DIR='" + d.string() + "' ");
+  EXPECT_EQ(moved.code, 2);
+  EXPECT_NE(moved.output.find((d / "snvc-m-tiny-synthetic.safetensors").string() + " does not exist"),
+            std::string::npos)
+      << moved.output;
 }
 
 TEST(DetectCli, BadInputFailsCleanly) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "shipped_files.hpp"
 #include "snvc/error.hpp"
 #include "snvc/model/config.hpp"
 #include "snvc/model/main_config.hpp"
@@ -311,7 +312,7 @@ int bench_model(const std::vector<std::string>& args) {
   std::string batches = "1";
   int reps = 3;
   bool per_layer = false;
-  std::string json_path, device, model = "va", sample_data = SNVC_DEFAULT_SAMPLE_DATA, save_inputs;
+  std::string json_path, device, model = "va", sample_data = snvc::cli::shipped_sample_data(), save_inputs;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw UsageError("bench model: " + args[i] + " needs a value");
@@ -342,7 +343,7 @@ int bench_model(const std::vector<std::string>& args) {
   if (weights.empty() == preset.empty()) throw UsageError("bench model: give exactly one of --weights FILE or --preset NAME");
   if (model == "main") {
     if (batches != "1") throw UsageError("bench model: --model main runs one frame per run (no --batch)");
-    if (sample_data != SNVC_DEFAULT_SAMPLE_DATA) throw UsageError("bench model: --inputs is for V-A (--model va)");
+    if (sample_data != snvc::cli::shipped_sample_data()) throw UsageError("bench model: --inputs is for V-A (--model va)");
     return bench_main(weights, preset, reps, per_layer, json_path, device);
   }
   std::unique_ptr<snvc::model::SafeTensors> st;

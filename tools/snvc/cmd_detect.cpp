@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "shipped_files.hpp"
 #include "snvc/detect/pipeline.hpp"
 #include "snvc/error.hpp"
 
@@ -71,7 +72,15 @@ options:
 
 Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
 Progress goes to standard error when it is a terminal; a one-line summary to standard output. Exit codes:
-0 success, 2 usage error, 1 any other error (the message names the file and line, or the tensor).)";
+0 success, 2 usage error, 1 any other error (the message names the file and line, or the tensor).
+
+The shipped files named above are looked up in SNVC_WEIGHTS_DIR when it is set, else in share/snvc/weights/ of an
+installed snvc (cmake --install), else in weights/ of the source tree this program was built from.)";
+
+constexpr const char* kShippedM = "snvc-m-tiny-synthetic.safetensors";
+constexpr const char* kShippedVA = "snvc-va-tiny-synthetic.safetensors";
+constexpr const char* kShippedVS = "snvc-vs-tiny-synthetic.safetensors";
+constexpr const char* kShippedPolicy = "cascade-policy-va-tiny.json";
 
 int usage_error(const std::string& m) {
   std::fprintf(stderr, "snvc detect: %s (snvc detect --help)\n", m.c_str());
@@ -156,7 +165,7 @@ int run_detect(const std::vector<std::string>& args) {
     return usage_error("give one of --weights FILE and --random-weights SEED, not both");
   if (o.weights.empty() && !o.random_weights) {
     const char* env = std::getenv("SNVC_M_WEIGHTS");
-    o.weights = env && *env ? env : SNVC_DEFAULT_M_WEIGHTS;
+    o.weights = env && *env ? env : snvc::cli::shipped_weights(kShippedM);
     if (!std::filesystem::exists(o.weights))
       return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
                          (env && *env ? " (from SNVC_M_WEIGHTS)" : "") + " does not exist");
@@ -164,7 +173,7 @@ int run_detect(const std::vector<std::string>& args) {
   if (o.refine != "none" && o.refine_weights.empty()) {
     const char* var = o.refine == "va" ? "SNVC_WEIGHTS" : "SNVC_VS_WEIGHTS";
     const char* env = std::getenv(var);
-    o.refine_weights = env && *env ? env : o.refine == "va" ? SNVC_DEFAULT_WEIGHTS : SNVC_DEFAULT_VS_WEIGHTS;
+    o.refine_weights = env && *env ? env : snvc::cli::shipped_weights(o.refine == "va" ? kShippedVA : kShippedVS);
     if (!std::filesystem::exists(o.refine_weights))
       return usage_error("no --refine-weights given and the default weight file " + o.refine_weights +
                          (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
@@ -173,9 +182,10 @@ int run_detect(const std::vector<std::string>& args) {
   if (!policy_arg.empty() && policy_arg != "none" && budget_given)
     return usage_error("give --refine-budget or --refine-policy, not both (a policy has its own budget)");
   // The shipped policy belongs to the shipped M and V-A: it is the default only when both are the defaults.
-  if (policy_arg.empty() && o.refine == "va" && !budget_given && o.weights == SNVC_DEFAULT_M_WEIGHTS &&
-      o.refine_weights == SNVC_DEFAULT_WEIGHTS && std::filesystem::exists(SNVC_DEFAULT_VA_POLICY))
-    policy_arg = SNVC_DEFAULT_VA_POLICY;
+  const std::string shipped_policy = snvc::cli::shipped_weights(kShippedPolicy);
+  if (policy_arg.empty() && o.refine == "va" && !budget_given && o.weights == snvc::cli::shipped_weights(kShippedM) &&
+      o.refine_weights == snvc::cli::shipped_weights(kShippedVA) && std::filesystem::exists(shipped_policy))
+    policy_arg = shipped_policy;
   if (policy_arg != "none") o.refine_policy = policy_arg;
   if (preset_given && !o.random_weights) return usage_error("--preset goes with --random-weights (a weight file has its own config)");
 

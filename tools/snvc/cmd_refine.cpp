@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "shipped_files.hpp"
 #include "snvc/error.hpp"
 #include "snvc/refine/pipeline.hpp"
 
@@ -51,7 +52,10 @@ filter (a raw value outside [-1, 2]), are copied through unchanged (the first tw
 standard error). Output files are written under a temporary name and renamed; on any error the files this
 run wrote are removed. Progress goes to standard error when it is a terminal; a one-line summary goes to
 standard output. Exit codes: 0 success, 2 usage error, 1 any other error (the message names the file and
-line, or the tensor).)";
+line, or the tensor).
+
+The shipped files named above are looked up in SNVC_WEIGHTS_DIR when it is set, else in share/snvc/weights/ of an
+installed snvc (cmake --install), else in weights/ of the source tree this program was built from.)";
 
 bool parse_double(const std::string& s, double& v) {
   char* end = nullptr;
@@ -136,7 +140,7 @@ int run_refine(const std::vector<std::string>& args) {
     return usage_error("--data, --proposals and --out are required");
   if (o.weights.empty()) {
     const char* env = std::getenv("SNVC_WEIGHTS");
-    o.weights = env && *env ? env : SNVC_DEFAULT_WEIGHTS;
+    o.weights = env && *env ? env : snvc::cli::shipped_weights("snvc-va-tiny-synthetic.safetensors");
     if (!std::filesystem::exists(o.weights))
       return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
                          (env && *env ? " (from SNVC_WEIGHTS)" : "") + " does not exist");
