@@ -16,6 +16,14 @@ if(SNVC_WERROR)
   list(APPEND SNVC_WARNINGS -Werror)
 endif()
 
+# Sanitizers for everything built here (tools/setup/sanitize.sh): e.g. -DSNVC_SANITIZE=address,undefined. Any
+# finding aborts the process (no recovery), so a test that triggers one fails.
+set(SNVC_SANITIZE "" CACHE STRING "comma-separated -fsanitize= list for snvc's code and tests (empty: none)")
+if(SNVC_SANITIZE)
+  add_compile_options(-fsanitize=${SNVC_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${SNVC_SANITIZE})
+endif()
+
 find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
