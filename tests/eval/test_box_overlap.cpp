@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "common/seed.hpp"
 #include "snvc/eval/box_overlap.hpp"
 
 using namespace snvc::eval;
@@ -173,8 +174,8 @@ TEST(Box3dOverlap, BottomCentreYDown) {
 }
 
 TEST(BevOverlap, MatchesIndependentIntersectionsOnRandomBoxes) {
-  const unsigned seed = std::random_device{}();
-  SCOPED_TRACE("seed " + std::to_string(seed));
+  const unsigned seed = test::fresh_seed();
+  SCOPED_TRACE("seed " + std::to_string(seed) + " (rerun with SNVC_TEST_SEED)");
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> pos(-4, 4), dim(0.3, 5), ang(-M_PI, M_PI), u(0, 1);
   int overlapping = 0;
@@ -186,7 +187,10 @@ TEST(BevOverlap, MatchesIndependentIntersectionsOnRandomBoxes) {
     const Quad a = bev_corners(x, z, l, w, ry), b = bev_corners(x2, z2, l2, w2, ry2);
     const double mine = convex_quad_intersection_area(a, b);
     EXPECT_NEAR(mine, vertex_collection_area(a, b), 1e-9 * (1 + l * w)) << "box " << k;
-    EXPECT_NEAR(mine, opencv_area(x, z, l, w, ry, x2, z2, l2, w2, ry2), 2e-3 * (1 + l * w)) << "box " << k;
+    // OpenCV's rotatedRectangleIntersection works in float and merges nearby vertices: a rough cross-check only
+    // (seed 2779943618, box 548: 1.2934897 against 1.2998168, 0.5% off, where the exact vertex collection above
+    // agrees to 1e-9), hence 1% of the box area.
+    EXPECT_NEAR(mine, opencv_area(x, z, l, w, ry, x2, z2, l2, w2, ry2), 1e-2 * (1 + l * w)) << "box " << k;
     EXPECT_NEAR(mine, convex_quad_intersection_area(b, a), 1e-9 * (1 + l * w)) << "box " << k;  // symmetric
     EXPECT_LE(mine, std::min(l * w, l2 * w2) * (1 + 1e-12));
     if (mine > 0) ++overlapping;

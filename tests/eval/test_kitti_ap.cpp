@@ -11,6 +11,7 @@
 #include <random>
 
 #include "eval/devkit_reference.hpp"
+#include "common/seed.hpp"
 #include "snvc/error.hpp"
 #include "snvc/eval/kitti_eval.hpp"
 
@@ -398,8 +399,8 @@ TEST(KittiAp, MatchesNaiveDevkitRestatementOnRandomSets) {
   // Random frames with every ingredient: all classes and neighbours, DontCare areas, small / truncated /
   // occluded objects, class confusions, detections in DontCare areas, duplicates, tied scores, 2-decimal
   // rounding. The engine's curves must equal the naive restatement bitwise.
-  const unsigned seed = std::random_device{}();
-  SCOPED_TRACE("seed " + std::to_string(seed));
+  const unsigned seed = test::fresh_seed();
+  SCOPED_TRACE("seed " + std::to_string(seed) + " (rerun with SNVC_TEST_SEED)");
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   auto r2 = [](double v) { return std::round(v * 100) / 100; };

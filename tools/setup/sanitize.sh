@@ -17,6 +17,8 @@ cmake --build build-asan -j"$(nproc)" --target snvc snvc_tests_kitti snvc_tests_
 # not create a device, but the refine/detect CLI tests start the snvc program, which may.
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-# -FS parity_fixtures: none of the selected tests reads the generated fixtures (their generation is Python).
+# -FS parity_fixtures: none of the selected tests reads the generated fixtures (their generation is Python); -E: the
+# two RefineErrors tests that do (their errors come from a network run on the fixture's weights).
 ctest --test-dir build-asan --output-on-failure -j1 -FS parity_fixtures \
+  -E '^RefineErrors\.(BrokenWeights|ImageThatFailsToDecodeMidRunRemovesTheOutputsAlreadyWritten)$' \
   -R '^((ApConventions|BevCorners|BevOverlap|Box3dOverlap|DevkitFixture|ImageOverlap|KittiAp|RecallThresholds|Report|LoadFrames|KittiCalib|KittiLabel|KittiText|SplitFile|Velodyne|Geometry|ImageIo|SafeTensorsFile|ModelConfig|MainConfig|WeightLoading|CascadePolicy|DetectDecode|DetectNms|DetectPostprocess|Postprocess|RefineErrors)\.|DetectCli\.(UsageErrorsExitTwo|BadInputFailsCleanly)$|fuzz\.replay_)' "$@"
