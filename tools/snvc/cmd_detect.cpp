@@ -58,16 +58,17 @@ options:
                       weights/snvc-vs-tiny-synthetic.safetensors (trained on the shipped M's volume). Both are
                       synthetic-domain models
   --refine-budget POLICY
-                      which detections are refined, highest score first: all (default), beyond:M (depth z > M
-                      metres), top:K (the K best), time:MS (batches while the frame's V time stays under MS
-                      milliseconds; the first batch always runs)
+                      which detections are refined, highest score first: all (the default without a policy),
+                      beyond:M (depth z > M metres), top:K (the K best), time:MS (batches while the frame's V time
+                      stays under MS milliseconds; the first batch always runs)
   --refine-batch N    proposals per V run (default 4)
   --refine-policy FILE|none
                       a cascade policy calibrated on held-out frames (tools/cascade_policy.py; docs/cascade.md):
                       its budget, which share of V's move each box takes (by M's score and depth) and how V's
                       disagreement with M lowers the box's score. Default with --refine va and both default
-                      weight files: the shipped weights/cascade-policy-va-tiny.json; otherwise none (every box the
-                      budget selects takes V's box, scores unchanged). Not with --refine-budget
+                      weight files and no --refine-budget: the shipped weights/cascade-policy-va-tiny.json;
+                      otherwise none (every box the budget selects takes V's box, scores unchanged). A policy
+                      file and --refine-budget exclude each other
   -h, --help          this text
 
 Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
