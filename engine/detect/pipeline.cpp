@@ -1,24 +1,20 @@
 #include "snvc/detect/pipeline.hpp"
 
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <memory>
 
 #include "snvc/detect/cascade_policy.hpp"
-#include "snvc/detect/postprocess.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/split.hpp"
 #include "snvc/kitti/velodyne.hpp"
-#include "snvc/model/main_net.hpp"
-#include "snvc/model/safetensors.hpp"
-#include "snvc/refine/box_refiner.hpp"
+#include "snvc/model/weight_file.hpp"
+#include "snvc/snvc.hpp"
 #include "snvc/util/file_io.hpp"
 #include "snvc/util/image_io.hpp"
 #include "snvc/viz/box_pictures.hpp"
@@ -111,6 +107,17 @@ RefineBudget RefineBudget::parse(const std::string& text) {
   return b;
 }
 
+std::string RefineBudget::spec() const {
+  char buf[64];
+  switch (kind) {
+    case Kind::kAll: return "all";
+    case Kind::kBeyond: std::snprintf(buf, sizeof buf, "beyond:%.17g", value); return buf;
+    case Kind::kTop: std::snprintf(buf, sizeof buf, "top:%.17g", value); return buf;
+    case Kind::kTime: std::snprintf(buf, sizeof buf, "time:%.17g", value); return buf;
+  }
+  return "?";
+}
+
 std::string RefineBudget::str() const {
   char buf[64];
   switch (kind) {
@@ -121,96 +128,6 @@ std::string RefineBudget::str() const {
   }
   return "?";
 }
-
-namespace {
-
-// The depth map at the original image size, KITTI depth convention: uint16 = round(metres * 256), 0 = none.
-cv::Mat depth_png(const std::vector<float>& depth, const model::MainConfig& cfg, const FrameInput& f) {
-  const int W = cfg.input_hw[1];
-  cv::Mat used(f.used_h, f.used_w, CV_32F);
-  for (int y = 0; y < f.used_h; ++y)
-    for (int x = 0; x < f.used_w; ++x) used.at<float>(y, x) = depth[static_cast<size_t>(y) * W + x];
-  const int top = static_cast<int>(std::lround(f.crop_y0 / cfg.image_scale));
-  cv::Mat resized;
-  cv::resize(used, resized, cv::Size(f.width, f.height - top), 0, 0, cv::INTER_NEAREST);
-  cv::Mat out(f.height, f.width, CV_16U, cv::Scalar(0));
-  for (int y = 0; y < resized.rows; ++y)
-    for (int x = 0; x < f.width; ++x) {
-      const double v = std::round(resized.at<float>(y, x) * 256.0);
-      out.at<uint16_t>(y + top, x) = static_cast<uint16_t>(std::clamp(v, 0.0, 65535.0));
-    }
-  return out;
-}
-
-cv::Mat to_rgb(const cv::Mat& bgr) {
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  return rgb;
-}
-
-// The cascade on one frame: the boxes (descending score) the policy's budget selects go through V; x, z, ry, alpha
-// (and with a rescoring policy the score) of the refined ones become what the policy makes of M's and V's box (M's
-// 2D box is kept, as snvc refine keeps a proposal's); then the boxes are put back in descending score order.
-void refine_boxes(refine::BoxRefiner& refiner, const CascadePolicy& policy, const cv::Mat& left_bgr,
-                  const cv::Mat& right_bgr, const kitti::Calib& calib, std::vector<kitti::Object>& boxes,
-                  Summary& sum) {
-  const RefineBudget& budget = policy.budget;
-  std::vector<size_t> chosen;
-  size_t in_budget = 0;
-  const size_t kept_before = sum.policy_kept;
-  for (size_t b = 0; b < boxes.size(); ++b) {
-    if (budget.kind == RefineBudget::Kind::kBeyond && !(boxes[b].z > budget.value)) continue;
-    if (budget.kind == RefineBudget::Kind::kTop && ++in_budget > static_cast<size_t>(budget.value)) continue;
-    if (!policy.needs_v(boxes[b])) {  // V's result would be discarded
-      ++sum.policy_kept;
-      continue;
-    }
-    chosen.push_back(b);
-  }
-  sum.refine_skipped += boxes.size() - chosen.size() - (sum.policy_kept - kept_before);
-  if (chosen.empty()) return;
-  const bool vs = refiner.config().sampled();  // V-S samples M's volume, not the images
-  const cv::Mat left = vs ? cv::Mat() : to_rgb(left_bgr), right = vs ? cv::Mat() : to_rgb(right_bgr);
-  const size_t step = budget.kind == RefineBudget::Kind::kTime ? static_cast<size_t>(refiner.batch()) : chosen.size();
-  double spent_ms = 0, last_ms = 0;
-  for (size_t c0 = 0; c0 < chosen.size(); c0 += step) {
-    if (budget.kind == RefineBudget::Kind::kTime && c0 > 0 && spent_ms + last_ms > budget.value) {
-      sum.refine_skipped += chosen.size() - c0;
-      break;
-    }
-    std::vector<geometry::Box3d> in;
-    const size_t c1 = std::min(chosen.size(), c0 + step);
-    for (size_t c = c0; c < c1; ++c) {
-      const auto& o = boxes[chosen[c]];
-      in.push_back({o.h, o.w, o.l, o.x, o.y, o.z, o.ry});
-    }
-    const double before = refiner.network_seconds();
-    const auto res = refiner.refine(left, right, calib, in);
-    last_ms = (refiner.network_seconds() - before) * 1e3;
-    spent_ms += last_ms;
-    for (size_t c = c0; c < c1; ++c) {
-      const auto& r = res[c - c0];
-      kitti::Object& o = boxes[chosen[c]];
-      switch (r.kind) {
-        case refine::BoxRefiner::Result::Kind::kRefined: {
-          kitti::Object v = o;
-          v.x = r.x, v.z = r.z, v.ry = r.ry;
-          o = policy.apply(o, v);
-          ++sum.refined;
-          break;
-        }
-        case refine::BoxRefiner::Result::Kind::kFiltered: ++sum.refine_filtered; break;
-        case refine::BoxRefiner::Result::Kind::kPassedThrough: ++sum.refine_passed; break;
-      }
-    }
-  }
-  sum.refine_seconds = refiner.network_seconds();
-  std::stable_sort(boxes.begin(), boxes.end(), [](const kitti::Object& a, const kitti::Object& b) {
-    return a.score.value_or(0) > b.score.value_or(0);
-  });
-}
-
-}  // namespace
 
 Summary run(const Options& opt, const std::function<void(const Progress&)>& progress) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -243,66 +160,41 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   }
   if (opt.score && !(*opt.score >= 0 && *opt.score < 1)) throw Error("--score must be in [0, 1)");
   if (opt.max_boxes && *opt.max_boxes < 1) throw Error("--max-boxes must be at least 1");
-  const CascadePolicy policy =
-      opt.refine_policy.empty() ? CascadePolicy::take_v(opt.budget) : CascadePolicy::read(opt.refine_policy);
-  if (!opt.refine_policy.empty()) sum.policy = policy.str();
+  if (!opt.refine_policy.empty()) CascadePolicy::read(opt.refine_policy);  // its errors before the network build
   // The output folders, before the network build: <id>.txt, <id>.png (depth), <id>_bev.png.
   size_t longest_id = 0;
   for (const auto& id : ids) longest_id = std::max(longest_id, id.size());
   for (const auto& d : {opt.out, opt.depth_out, opt.bev_out})
     if (!d.empty()) util::prepare_output_dir(d, longest_id + 8);
 
-  // ---- 2. the network
-  model::MainConfig cfg;
-  std::unique_ptr<model::SafeTensors> weights;
-  if (opt.random_weights) {
-    cfg = model::MainConfig::preset_named(opt.preset);
-  } else {
-    if (opt.weights.empty()) throw Error("no weight file given (--weights FILE, or --random-weights SEED)");
-    weights = std::make_unique<model::SafeTensors>(model::SafeTensors::read(opt.weights));
-    const auto meta = weights->metadata().find("snvc_config");
-    if (meta == weights->metadata().end())
-      throw Error(opt.weights + ": not an snvc weight file (no \"snvc_config\" in the safetensors metadata)");
-    if (model::model_kind(meta->second, opt.weights) != "snvc-m")
-      throw Error(opt.weights + ": holds a Vernier network (V-A or V-S), not the main-scale network M");
-    cfg = model::MainConfig::from_json(meta->second, opt.weights);
-  }
-  if (opt.score) cfg.score_threshold = *opt.score;
-  if (opt.max_boxes) cfg.max_boxes = *opt.max_boxes;
-  sum.preset = cfg.preset;
-  vk::ContextOptions copt;
-  copt.device = opt.device;
-  vk::Context ctx(copt);
-  sum.device = ctx.info().name;
-  model::MainNetOptions mo;
-  mo.depth_map = !opt.depth_out.empty();
-  mo.keep_gv = opt.refine == "vs";
-  std::unique_ptr<model::MainNet> net;
-  try {
-    net = weights ? std::make_unique<model::MainNet>(ctx, cfg, *weights, 1, mo)
-                  : std::make_unique<model::MainNet>(ctx, cfg, *opt.random_weights, 1, mo);
-  } catch (const Error& e) {
-    throw Error(std::string(e.what()) + (weights ? " (weights " + opt.weights + " do not fit their config)" : ""));
-  }
-  sum.activation_bytes = net->arena_bytes();
-  std::unique_ptr<refine::BoxRefiner> refiner;
+  // ---- 2. the networks (snvc::Detector: M, and V with --refine va|vs)
+  DetectorOptions dopt;
+  dopt.device = opt.device;
+  dopt.score = opt.score;
+  dopt.max_boxes = opt.max_boxes;
+  dopt.depth_map = !opt.depth_out.empty();
   if (opt.refine == "va" || opt.refine == "vs") {
-    const std::string want = "snvc-" + opt.refine, name = opt.refine == "va" ? "V-A" : "V-S";
+    const bool va = opt.refine == "va";
     if (opt.refine_weights.empty())
-      throw Error("--refine " + opt.refine + " needs " + name + " weights (--refine-weights FILE)");
-    const auto vw = model::SafeTensors::read(opt.refine_weights);
-    const auto meta = vw.metadata().find("snvc_config");
-    if (meta != vw.metadata().end()) {
-      const std::string kind = model::model_kind(meta->second, opt.refine_weights);
-      if (kind != want)
-        throw Error(opt.refine_weights + ": holds " + (kind == "snvc-m" ? std::string("the main-scale network M") :
-                    kind == "snvc-va" ? std::string("V-A") : std::string("V-S")) + ", not " + name +
-                    " (--refine " + opt.refine + ")");
-    }
-    refiner = std::make_unique<refine::BoxRefiner>(ctx, vw, opt.refine_batch, net.get());
+      throw Error("--refine " + opt.refine + " needs " + (va ? "V-A" : "V-S") + " weights (--refine-weights FILE)");
+    // The kind first (a small read), so that a wrong file fails before M is built.
+    model::require_kind(model::open_weights(opt.refine_weights),
+                        va ? model::WeightKind::kVernierA : model::WeightKind::kVernierS, "--refine " + opt.refine);
+    dopt.refine_weights = opt.refine_weights;
+    dopt.refine_batch = opt.refine_batch;
+    dopt.refine_budget = opt.budget.spec();
+    dopt.refine_policy = opt.refine_policy;
   } else if (opt.refine != "none") {
     throw Error("--refine '" + opt.refine + "' is not none, va or vs");
   }
+  if (!opt.random_weights && opt.weights.empty())
+    throw Error("no weight file given (--weights FILE, or --random-weights SEED)");
+  Detector det = opt.random_weights ? Detector::random(opt.preset, *opt.random_weights, dopt)
+                                    : Detector(opt.weights, dopt);
+  const model::MainConfig& cfg = det.config();
+  sum.preset = cfg.preset;
+  sum.device = det.device();
+  sum.activation_bytes = det.activation_bytes();
 
   // ---- 3. frames
   std::vector<std::string> written;
@@ -314,19 +206,18 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       const std::string lp = (root / "image_2" / (id + ".png")).string();
       // Each image is read once: M's input and, with --refine va, V-A's crops.
       const cv::Mat left_bgr = util::read_bgr(lp), right_bgr = util::read_bgr((root / "image_3" / (id + ".png")).string());
-      const FrameInput f = prepare_frame(cfg, left_bgr, right_bgr, calibs[i], lp);
-      const auto tn = std::chrono::steady_clock::now();
-      net->run(f.left, f.right, {model::main_geometry(cfg, f.P2, f.fub)});
-      const auto cls = net->read("bbox_cls"), reg = net->read("bbox_reg");
-      sum.network_seconds += since(tn);
-      auto boxes = postprocess(cfg, cls.data(), reg.data(), calibs[i].P[2], f.width, f.height);
-      if (refiner) refine_boxes(*refiner, policy, left_bgr, right_bgr, calibs[i], boxes, sum);
+      std::vector<kitti::Object> boxes;
+      try {
+        boxes = det.detect(left_bgr, right_bgr, calibs[i]);
+      } catch (const Error& e) {
+        throw Error(lp + ": " + e.what());
+      }
       const std::string lab = (fs::path(opt.out) / (id + ".txt")).string();
       kitti::write_label_file(lab, boxes);
       written.push_back(lab);
       if (!opt.depth_out.empty()) {
         const std::string p = (fs::path(opt.depth_out) / (id + ".png")).string();
-        viz::write_png(p, depth_png(net->read("depth"), cfg, f));
+        viz::write_png(p, det.last_depth_map());
         written.push_back(p);
       }
       if (!opt.bev_out.empty()) {
@@ -355,6 +246,12 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     for (const auto& p : written) std::remove(p.c_str());
     throw;
   }
+  const DetectorStats& st = det.stats();
+  sum.network_seconds = st.network_seconds;
+  sum.refined = st.refined, sum.refine_filtered = st.filtered, sum.refine_passed = st.not_seen;
+  sum.refine_skipped = st.outside_budget, sum.policy_kept = st.kept_by_policy;
+  sum.refine_seconds = st.refine_seconds;
+  sum.policy = det.policy();
   sum.frames = ids.size();
   sum.seconds = since(t0);
   return sum;

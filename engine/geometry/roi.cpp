@@ -9,6 +9,9 @@
 
 namespace snvc::geometry {
 
+Box3d box_of(const kitti::Object& o) { return {o.h, o.w, o.l, o.x, o.y, o.z, o.ry}; }
+
+
 Eigen::Vector3d roi_centre(const Box3d& b) { return {b.x, b.y - b.h / 2, b.z}; }
 
 Eigen::Matrix3d roi_basis(double ry) {

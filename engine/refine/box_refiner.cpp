@@ -2,23 +2,27 @@
 
 #include <chrono>
 
+#include "refine/va_input.hpp"
 #include "snvc/error.hpp"
 #include "snvc/model/main_net.hpp"
 #include "snvc/model/vernier_net.hpp"
-#include "refine/va_input.hpp"
 
 namespace snvc::refine {
 
-BoxRefiner::BoxRefiner(vk::Context& ctx, const model::SafeTensors& weights, int batch, const model::MainNet* m)
-    : ctx_(ctx), batch_(batch) {
-  const auto meta = weights.metadata().find("snvc_config");
-  if (meta == weights.metadata().end())
-    throw Error(weights.path() + ": not an snvc weight file (no \"snvc_config\" in the safetensors metadata)");
-  cfg_ = model::Config::from_json(meta->second, weights.path());
-  if (cfg_.num_parts != 9)
-    throw Error(weights.path() + ": the refinement registers 9 parts; this model predicts " +
-                std::to_string(cfg_.num_parts));
-  if (batch_ < 1) throw Error("BoxRefiner: batch must be >= 1");
+struct BoxRefiner::Slot {
+  geometry::Box3d box;
+  geometry::ViewGeometry view[2];
+  cv::Mat crop[2];
+  Done done;
+};
+
+BoxRefiner::BoxRefiner(vk::Context& ctx, const model::WeightFile& weights, int batch, const model::MainNet* m,
+                       PartsMode mode)
+    : ctx_(ctx), batch_(batch), mode_(mode) {
+  if (weights.kind == model::WeightKind::kMain)
+    throw Error(weights.path() + ": holds the main-scale network M, not a Vernier network (V-A or V-S)");
+  cfg_ = weights.vernier;
+  if (batch_ < 1) throw Error("the refinement batch must be at least 1 proposal, got " + std::to_string(batch_));
   model::NetOptions opt;
   if (cfg_.sampled()) {
     if (!m) throw Error(weights.path() + ": V-S weights refine from M's geometric volume (the cascade, --refine vs)");
@@ -29,67 +33,82 @@ BoxRefiner::BoxRefiner(vk::Context& ctx, const model::SafeTensors& weights, int 
       throw Error(weights.path() + ": V-S takes a " + std::to_string(cfg_.voxel_channels()) +
                   "-channel geometric volume, this M's has " + std::to_string(opt.gv->shape()[1]) + " channels");
   }
-  net_ = std::make_unique<model::VernierNet>(ctx, cfg_, weights, batch_, opt);
+  try {
+    net_ = std::make_unique<model::VernierNet>(ctx, cfg_, weights.tensors, batch_, opt);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) + " (weights " + weights.path() + " do not fit their config)");
+  }
+  const size_t S = static_cast<size_t>(cfg_.crop), B = static_cast<size_t>(batch_);
+  map_n_ = 9 * static_cast<size_t>(cfg_.grid[1]) * cfg_.grid[2];
+  if (cfg_.sampled()) {
+    gv_n_ = 3 * static_cast<size_t>(net_->points());
+    gv_grids_.assign(B * gv_n_, 0.0f);
+  } else {
+    crop_n_ = 3 * S * S, grid_n_ = 2 * static_cast<size_t>(net_->points());
+    for (int v = 0; v < 2; ++v) crops_[v].assign(B * crop_n_, 0.0f), grids_[v].assign(B * grid_n_, 0.0f);
+  }
 }
 
 BoxRefiner::~BoxRefiner() = default;
 
+size_t BoxRefiner::queued() const { return slots_.size(); }
+
+std::string BoxRefiner::submit(const cv::Mat* const rgb[2], const kitti::Calib& calib, const geometry::Box3d& b,
+                               Done done, bool keep_crops) {
+  Slot sl;
+  sl.box = b;
+  sl.done = std::move(done);
+  const size_t s = slots_.size();
+  if (cfg_.sampled()) {
+    // GV is zero outside M's range: a box whose centre lies there has nothing to refine from.
+    const auto inside = [](double v, const std::array<double, 2>& r) { return v > r[0] && v < r[1]; };
+    const double yc = b.y - b.h / 2;
+    if (!inside(b.x, gv_range_.x) || !inside(yc, gv_range_.y) || !inside(b.z, gv_range_.z))
+      return "centre outside M's volume";
+    geometry::gv_grid(b, cfg_, gv_range_, gv_grids_.data() + s * gv_n_);
+  } else {
+    float* const c[2] = {crops_[0].data() + s * crop_n_, crops_[1].data() + s * crop_n_};
+    float* const g[2] = {grids_[0].data() + s * grid_n_, grids_[1].data() + s * grid_n_};
+    const std::string why = detail::va_input(b, cfg_, rgb, calib, sl.view, c, g, keep_crops ? sl.crop : nullptr);
+    if (!why.empty()) return why;
+  }
+  slots_.push_back(std::move(sl));
+  if (static_cast<int>(slots_.size()) == batch_) flush();
+  return "";
+}
+
+void BoxRefiner::flush() {
+  if (slots_.empty()) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (cfg_.sampled())
+    net_->run_sampled(gv_grids_);
+  else
+    net_->run(crops_[0], crops_[1], grids_[0], grids_[1]);
+  const auto ncf = net_->read("ncf"), coords = net_->read("coordinates");
+  network_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Callbacks may submit again (a new batch): take the slots out first.
+  std::vector<Slot> run;
+  run.swap(slots_);
+  for (size_t s = 0; s < run.size(); ++s) {
+    const Slot& sl = run[s];
+    Result res;
+    res.detail = refine_box(sl.box, cfg_, ncf.data() + s * map_n_, coords.data() + s * 18, mode_);
+    res.kind = res.detail.kept ? Result::Kind::kRefined : Result::Kind::kFiltered;
+    res.x = res.detail.x, res.z = res.detail.z, res.ry = mode_ == PartsMode::kAll ? res.detail.ry : sl.box.ry;
+    const Trace tr{ncf.data() + s * map_n_, coords.data() + s * 18, sl.view, sl.crop};
+    if (sl.done) sl.done(res, tr);
+  }
+}
+
 std::vector<BoxRefiner::Result> BoxRefiner::refine(const cv::Mat& left_rgb, const cv::Mat& right_rgb,
                                                    const kitti::Calib& calib,
-                                                   const std::vector<geometry::Box3d>& boxes, PartsMode mode) {
+                                                   const std::vector<geometry::Box3d>& boxes) {
+  flush();  // nothing of an earlier stream mixes into this frame's results
   std::vector<Result> out(boxes.size());
-  const int S = cfg_.crop;
-  const size_t crop_n = 3 * static_cast<size_t>(S) * S, grid_n = 2 * static_cast<size_t>(net_->points());
-  const size_t map_n = 9 * static_cast<size_t>(cfg_.grid[1]) * cfg_.grid[2];
-  std::vector<float> crops[2] = {std::vector<float>(batch_ * crop_n, 0.0f), std::vector<float>(batch_ * crop_n, 0.0f)};
-  std::vector<float> grids[2] = {std::vector<float>(batch_ * grid_n, 0.0f), std::vector<float>(batch_ * grid_n, 0.0f)};
-  const bool vs = cfg_.sampled();
-  const size_t gv_n = 3 * static_cast<size_t>(net_->points());
-  std::vector<float> gv_grids(vs ? batch_ * gv_n : 0, 0.0f);
   const cv::Mat* rgb[2] = {&left_rgb, &right_rgb};
-  std::vector<size_t> slots;
-  auto flush = [&] {
-    if (slots.empty()) return;
-    const auto t0 = std::chrono::steady_clock::now();
-    if (vs)
-      net_->run_sampled(gv_grids);
-    else
-      net_->run(crops[0], crops[1], grids[0], grids[1]);
-    const auto ncf = net_->read("ncf"), coords = net_->read("coordinates");
-    network_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    for (size_t s = 0; s < slots.size(); ++s) {
-      const auto r = refine_box(boxes[slots[s]], cfg_, ncf.data() + s * map_n, coords.data() + s * 18, mode);
-      Result& res = out[slots[s]];
-      res.kind = r.kept ? Result::Kind::kRefined : Result::Kind::kFiltered;
-      res.x = r.x, res.z = r.z, res.ry = mode == PartsMode::kAll ? r.ry : boxes[slots[s]].ry;
-    }
-    slots.clear();
-  };
   for (size_t i = 0; i < boxes.size(); ++i) {
-    const auto& b = boxes[i];
-    out[i].x = b.x, out[i].z = b.z, out[i].ry = b.ry;
-    if (vs) {
-      // GV is zero outside M's range: a box whose centre lies there has nothing to refine from.
-      const auto inside = [](double v, const std::array<double, 2>& r) { return v > r[0] && v < r[1]; };
-      const double yc = b.y - b.h / 2;
-      if (!inside(b.x, gv_range_.x) || !inside(yc, gv_range_.y) || !inside(b.z, gv_range_.z)) {
-        out[i].why = "centre outside M's volume";
-        continue;
-      }
-      const size_t s = slots.size();
-      geometry::gv_grid(b, cfg_, gv_range_, gv_grids.data() + s * gv_n);
-      slots.push_back(i);
-      if (static_cast<int>(slots.size()) == batch_) flush();
-      continue;
-    }
-    geometry::ViewGeometry view[2];
-    const size_t s = slots.size();
-    float* const c[2] = {crops[0].data() + s * crop_n, crops[1].data() + s * crop_n};
-    float* const gr[2] = {grids[0].data() + s * grid_n, grids[1].data() + s * grid_n};
-    out[i].why = detail::va_input(b, cfg_, rgb, calib, view, c, gr);
-    if (!out[i].why.empty()) continue;
-    slots.push_back(i);
-    if (static_cast<int>(slots.size()) == batch_) flush();
+    out[i].x = boxes[i].x, out[i].z = boxes[i].z, out[i].ry = boxes[i].ry;
+    out[i].why = submit(rgb, calib, boxes[i], [&out, i](const Result& r, const Trace&) { out[i] = r; });
   }
   flush();
   return out;

@@ -11,16 +11,16 @@
 
 #include "kitti/text.hpp"
 #include "refine/dump.hpp"
-#include "refine/va_input.hpp"
 #include "snvc/error.hpp"
 #include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
-#include "snvc/model/safetensors.hpp"
-#include "snvc/model/vernier_net.hpp"
+#include "snvc/model/weight_file.hpp"
+#include "snvc/refine/box_refiner.hpp"
 #include "snvc/vk/context.hpp"
 #include "snvc/kitti/split.hpp"
 #include "snvc/util/file_io.hpp"
+#include "snvc/util/image_io.hpp"
 
 namespace fs = std::filesystem;
 
@@ -71,13 +71,6 @@ struct Frame {
   size_t pending = 0;   // lines waiting for a network result
   bool queued = false;  // every line handled or in a batch
   bool written = false;
-};
-
-struct Slot {
-  size_t frame = 0, line = 0;
-  geometry::Box3d box;
-  geometry::ViewGeometry view[2];
-  cv::Mat crop[2];  // kept for --dump only
 };
 
 std::string trim_right(std::string s) {
@@ -187,40 +180,20 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
 
   // ---- 2. the network
   if (opt.weights.empty()) throw Error("no weight file given (--weights FILE)");
-  const auto weights = model::SafeTensors::read(opt.weights);
-  const auto meta = weights.metadata().find("snvc_config");
-  if (meta == weights.metadata().end())
-    throw Error(opt.weights + ": not an snvc weight file (no \"snvc_config\" in the safetensors metadata)");
-  const model::Config cfg = model::Config::from_json(meta->second, opt.weights);
-  try {
-    cfg.validate();
-  } catch (const Error& e) {
-    throw Error(opt.weights + ": " + e.what());
-  }
-  if (cfg.num_parts != 9)
-    throw Error(opt.weights + ": the model predicts " + std::to_string(cfg.num_parts) +
-                " parts; refine registers the centre and the 8 bird's-eye-view corners and needs num_parts = 9");
+  const model::WeightFile weights = model::open_weights(opt.weights);
+  if (weights.kind == model::WeightKind::kVernierS)
+    throw Error(opt.weights + ": V-S weights refine from M's geometric volume, not from images: use them in the "
+                "cascade (snvc detect --refine vs)");
+  model::require_kind(weights, model::WeightKind::kVernierA, "snvc refine --weights");
   vk::ContextOptions copt;
   copt.device = opt.device;
   vk::Context ctx(copt);
   sum.device = ctx.info().name;
   const int batch = static_cast<int>(std::min<size_t>(opt.batch, std::max<size_t>(1, candidates)));
-  std::unique_ptr<model::VernierNet> net;
-  try {
-    net = std::make_unique<model::VernierNet>(ctx, cfg, weights, batch);
-  } catch (const Error& e) {
-    throw Error(std::string(e.what()) + " (weights " + opt.weights + " do not fit their config)");
-  }
+  BoxRefiner refiner(ctx, weights, batch, nullptr, opt.parts);
+  const model::Config& cfg = refiner.config();
 
-  // ---- 3. frames
-  const int S = cfg.crop;
-  const size_t crop_n = 3 * static_cast<size_t>(S) * S, grid_n = 2 * static_cast<size_t>(net->points());
-  const size_t map_n = 9 * static_cast<size_t>(cfg.grid[1]) * cfg.grid[2];
-  std::vector<float> crops[2] = {std::vector<float>(batch * crop_n, 0.0f),
-                                 std::vector<float>(batch * crop_n, 0.0f)};
-  std::vector<float> grids[2] = {std::vector<float>(batch * grid_n, 0.0f),
-                                 std::vector<float>(batch * grid_n, 0.0f)};
-  std::vector<Slot> slots;
+  // ---- 3. frames: proposals stream into the refiner, batches fill across frames
   std::vector<std::string> written;
   Progress prog;
   prog.frames_total = frames.size();
@@ -239,43 +212,29 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
     prog.elapsed_s = seconds_since(t0);
     if (progress) progress(prog);
   };
-  auto flush = [&] {
-    if (slots.empty()) return;
-    const auto tn = std::chrono::steady_clock::now();
-    net->run(crops[0], crops[1], grids[0], grids[1]);
-    const auto ncf = net->read("ncf");
-    const auto coords = net->read("coordinates");
-    sum.network_seconds += seconds_since(tn);
-    for (size_t s = 0; s < slots.size(); ++s) {
-      const Slot& sl = slots[s];
-      Frame& f = frames[sl.frame];
-      Line& ln = f.lines[sl.line];
-      const auto r = refine_box(sl.box, cfg, ncf.data() + s * map_n, coords.data() + s * 18, opt.parts);
-      if (r.kept) {
+  // One proposal's network result: its output line, the dump, and the frame's file once all its lines are done.
+  auto done = [&](size_t fi, size_t li, const geometry::Box3d& box) {
+    return [&, fi, li, box](const BoxRefiner::Result& r, const BoxRefiner::Trace& tr) {
+      Frame& f = frames[fi];
+      Line& ln = f.lines[li];
+      if (r.kind == BoxRefiner::Result::Kind::kRefined) {
         // --parts center keeps ry: its token stays as it was (alpha from the input's ry).
         const bool all = opt.parts == PartsMode::kAll;
-        ln.out = refined_line(ln.tokens, alpha_of(r.x, r.z, all ? r.ry : sl.box.ry), r.x, r.z, r.ry, all);
+        ln.out = refined_line(ln.tokens, alpha_of(r.x, r.z, r.ry), r.x, r.z, r.ry, all);
         ++sum.refined;
       } else {
         ++sum.filtered;
       }
       if (!opt.dump.empty()) {
-        DumpInput d{cfg,
-                    sl.box,
-                    r,
-                    {sl.view[0], sl.view[1]},
-                    {sl.crop[0], sl.crop[1]},
-                    ncf.data() + s * map_n,
-                    coords.data() + s * 18,
+        DumpInput d{cfg, box, r.detail, {tr.view[0], tr.view[1]}, {tr.crop[0], tr.crop[1]}, tr.ncf, tr.coords,
                     {f.calib.P[2], f.calib.P[3]}};
         dump_proposal((fs::path(opt.dump) / (f.id + "_" + std::to_string(ln.lineno))).string(), d);
       }
       ++sum.network_proposals;
       ++prog.proposals_done;
       if (--f.pending == 0 && f.queued) write_frame(f);
-    }
-    slots.clear();
-    report();
+      if (prog.proposals_done % static_cast<size_t>(batch) == 0) report();
+    };
   };
 
   try {
@@ -293,35 +252,29 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
           if (rgb[0].size() != rgb[1].size())
             throw InputError(f.right_path, 0, "left and right images differ in size");
         }
-        Slot sl;
-        sl.frame = fi, sl.line = li;
-        sl.box = {ln.obj.h, ln.obj.w, ln.obj.l, ln.obj.x, ln.obj.y, ln.obj.z, ln.obj.ry};
-        const size_t s = slots.size();
+        const geometry::Box3d box = geometry::box_of(ln.obj);
         const cv::Mat* const views[2] = {&rgb[0], &rgb[1]};
-        float* const c[2] = {crops[0].data() + s * crop_n, crops[1].data() + s * crop_n};
-        float* const gr[2] = {grids[0].data() + s * grid_n, grids[1].data() + s * grid_n};
-        const std::string why =
-            detail::va_input(sl.box, cfg, views, f.calib, sl.view, c, gr, opt.dump.empty() ? nullptr : sl.crop);
+        ++f.pending;  // before submit: a full batch runs inside it
+        const std::string why = refiner.submit(views, f.calib, box, done(fi, li, box), !opt.dump.empty());
         if (!why.empty()) {
+          --f.pending;
           say(f.proposal_path + ":" + std::to_string(ln.lineno) + ": " + ln.obj.type + " proposal " + why +
               ": copied through unchanged");
           ++sum.passed_through;
           --prog.proposals_total;
-          continue;
         }
-        ++f.pending;
-        slots.push_back(std::move(sl));
-        if (static_cast<int>(slots.size()) == batch) flush();
       }
       f.queued = true;
       if (f.pending == 0) write_frame(f);
       report();
     }
-    flush();
+    refiner.flush();
+    report();
   } catch (...) {
     for (const auto& p : written) std::remove(p.c_str());
     throw;
   }
+  sum.network_seconds = refiner.network_seconds();
   sum.frames = frames.size();
   sum.seconds = seconds_since(t0);
   return sum;

@@ -31,7 +31,7 @@ SampleInputs sample_inputs(const model::Config& cfg, const std::string& training
       float* const c[2] = {out.crops[0].data() + s * crop_n, out.crops[1].data() + s * crop_n};
       float* const g[2] = {out.grids[0].data() + s * grid_n, out.grids[1].data() + s * grid_n};
       geometry::ViewGeometry view[2];
-      if (!detail::va_input({o.h, o.w, o.l, o.x, o.y, o.z, o.ry}, cfg, rgb, calib, view, c, g).empty()) continue;
+      if (!detail::va_input(geometry::box_of(o), cfg, rgb, calib, view, c, g).empty()) continue;
       ++out.distinct;
       used = true;
     }

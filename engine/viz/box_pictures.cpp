@@ -13,7 +13,6 @@ namespace snvc::viz {
 
 namespace {
 
-geometry::Box3d box_of(const kitti::Object& o) { return {o.h, o.w, o.l, o.x, o.y, o.z, o.ry}; }
 
 // Box points 1..8 of geometry::box_points (docs/spec/va_model.md §4.3): 1 FLT 2 FLB 3 FRT 4 FRB
 // 5 RLT 6 RLB 7 RRT 8 RRB.
@@ -43,7 +42,7 @@ cv::Mat draw_bev(const std::vector<BoxSet>& sets,
   cv::circle(img, px(0, 0), 4, cv::Scalar(255, 255, 255), -1);
   for (const auto& set : sets)
     for (const auto& o : set.boxes) {
-      const auto pts = geometry::box_points(box_of(o));
+      const auto pts = geometry::box_points(geometry::box_of(o));
       std::vector<cv::Point> quad;
       for (int k : {2, 4, 8, 6}) quad.emplace_back(px(pts[static_cast<size_t>(k)].x(), pts[static_cast<size_t>(k)].z()));
       cv::polylines(img, quad, true, set.colour, 1, cv::LINE_AA);
@@ -67,7 +66,7 @@ void draw_left(cv::Mat& img, const std::vector<BoxSet>& sets,
                const Eigen::Matrix<double, 3, 4>& P2) {
   for (const auto& set : sets)
     for (const auto& o : set.boxes) {
-      const auto pts = geometry::box_points(box_of(o));
+      const auto pts = geometry::box_points(geometry::box_of(o));
       std::vector<cv::Point2d> uv(9);
       bool front = true;
       for (size_t k = 0; k < 9; ++k) {

@@ -45,7 +45,8 @@ struct RefineBudget {
   double value = 0;
   // "all", "beyond:30", "top:5", "time:2000"; snvc::Error naming the text otherwise.
   static RefineBudget parse(const std::string& text);
-  std::string str() const;
+  std::string str() const;   // in words: "top 6", "beyond 30 m"
+  std::string spec() const;  // the text parse() reads back
 };
 
 struct Options {

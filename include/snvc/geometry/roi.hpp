@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "snvc/kitti/label.hpp"
 #include "snvc/model/config.hpp"
 
 namespace snvc::geometry {
@@ -23,6 +24,8 @@ struct Box3d {
   double x = 0, y = 0, z = 0;  // y is the bottom of the box (KITTI)
   double ry = 0;
 };
+// A KITTI label's 3D box (h, w, l, x, y, z, ry).
+Box3d box_of(const kitti::Object& o);
 
 // Geometric centre c = (x, y - h/2, z).
 Eigen::Vector3d roi_centre(const Box3d& b);
