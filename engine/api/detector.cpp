@@ -213,8 +213,9 @@ std::vector<Box> Detector::detect(const cv::Mat& left_bgr, const cv::Mat& right_
 }
 
 std::vector<Box> Detector::detect(const ImageView& left, const ImageView& right, const Calibration& calib) {
-  return detect(api::to_mat(left, ImageView::Order::kBGR, "left image"),
-                api::to_mat(right, ImageView::Order::kBGR, "right image"), calib);
+  const cv::Mat l = api::to_mat(left, ImageView::Order::kBGR, "left image");  // left first: its error first
+  const cv::Mat r = api::to_mat(right, ImageView::Order::kBGR, "right image");
+  return detect(l, r, calib);
 }
 
 const cv::Mat& Detector::last_depth_map() const {

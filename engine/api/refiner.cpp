@@ -85,8 +85,9 @@ std::vector<RefinedBox> Refiner::refine(const cv::Mat& left_bgr, const cv::Mat& 
 
 std::vector<RefinedBox> Refiner::refine(const ImageView& left, const ImageView& right, const Calibration& calib,
                                         const std::vector<Box>& boxes) {
-  return refine(api::to_mat(left, ImageView::Order::kBGR, "left image"),
-                api::to_mat(right, ImageView::Order::kBGR, "right image"), calib, boxes);
+  const cv::Mat l = api::to_mat(left, ImageView::Order::kBGR, "left image");  // left first: its error first
+  const cv::Mat r = api::to_mat(right, ImageView::Order::kBGR, "right image");
+  return refine(l, r, calib, boxes);
 }
 
 const model::Config& Refiner::config() const { return impl_->refiner->config(); }

@@ -146,6 +146,6 @@ class Detector {
 // split_file (empty: every ground-truth file), for the given classes. Returns the JSON document of
 // `snvc eval --json` (docs/cli.md).
 std::string evaluate_json(const std::string& gt_dir, const std::string& det_dir, const std::string& split_file = "",
-                          const std::vector<std::string>& classes = {"Car"});
+                          const std::vector<std::string>& classes = {"Car", "Pedestrian", "Cyclist"});
 
 }  // namespace snvc
