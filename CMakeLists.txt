@@ -28,7 +28,16 @@ find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(GTest REQUIRED)
+# Tests, tools and the folder program are left out of a Python wheel build (pip install .: SKBUILD).
+option(SNVC_BUILD_TESTS "Build the tests (GoogleTest), the C++ tools and the install rules of the C++ package" ON)
+if(SKBUILD)
+  set(SNVC_BUILD_TESTS OFF)
+endif()
+if(SNVC_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+# The Python module (python/): with Debian's interpreter and pybind11 (pybind11-dev), or skipped with a message.
+option(SNVC_PYTHON_MODULE "Build the Python module snvc (pybind11)" ON)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 # Debian's interpreter (python3-torch, python3-numpy) for the Python tools and tests, not a python3 earlier on PATH.
 find_program(SNVC_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
@@ -49,6 +58,24 @@ target_include_directories(snvc_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_D
                            PRIVATE ${CMAKE_SOURCE_DIR}/engine ${CMAKE_BINARY_DIR}/shaders_gen)
 target_link_libraries(snvc_engine PUBLIC Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
 target_compile_options(snvc_engine PRIVATE ${SNVC_WARNINGS})
+# Position-independent: the Python extension links it into a shared object.
+set_target_properties(snvc_engine PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+if(SNVC_PYTHON_MODULE)
+  if(NOT SKBUILD)
+    set(Python_EXECUTABLE ${SNVC_PYTHON})
+  endif()
+  find_package(Python COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG)
+  if(pybind11_FOUND AND Python_FOUND)
+    add_subdirectory(python)
+  else()
+    message(WARNING "snvc: no pybind11 (apt-get install pybind11-dev python3-dev): the Python module is not built")
+  endif()
+endif()
+if(NOT SNVC_BUILD_TESTS)
+  return()
+endif()
 
 # The command-line program: tools/snvc/*.cpp; each cmd_*.cpp registers one subcommand.
 file(GLOB SNVC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/snvc/*.cpp)
