@@ -50,16 +50,71 @@ file(GLOB SNVC_SHADERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.comp)
 file(GLOB SNVC_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.glsl)
 snvc_embed_shaders(SNVC_SHADER_SOURCES "${SNVC_SHADERS}" "${SNVC_SHADER_INCLUDES}")
 
-# The library: every engine/**/*.cpp.
+# The library, in layers, one static library each; a layer links only the layers below it, so code that reaches
+# past its layer fails to link (docs/architecture.md, "Layers"). Host-only layers have no Vulkan in their link.
+#   host:   snvc_util <- snvc_kitti <- snvc_config (weight files, configs) <- snvc_geometry <- snvc_viz
+#                        snvc_kitti <- snvc_eval;  snvc_geometry + snvc_eval <- snvc_postprocess
+#   device: snvc_vk (+ embedded shaders) <- snvc_ops <- snvc_model (networks; + snvc_config)
+#   top:    snvc_engine (exported as snvc::snvc): the pipelines (refine, detect), the public API (snvc/snvc.hpp)
+function(snvc_layer name)
+  cmake_parse_arguments(L "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(${name} STATIC ${L_SOURCES})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                             PRIVATE ${CMAKE_SOURCE_DIR}/engine)
+  target_link_libraries(${name} PUBLIC ${L_DEPS})
+  target_compile_options(${name} PRIVATE ${SNVC_WARNINGS})
+  # Position-independent: the Python extension links them into a shared object.
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  set(SNVC_LAYERS ${SNVC_LAYERS} ${name} PARENT_SCOPE)
+endfunction()
+macro(snvc_sources var)
+  set(${var})
+  foreach(f ${ARGN})
+    list(APPEND ${var} ${CMAKE_SOURCE_DIR}/engine/${f})
+  endforeach()
+endmacro()
+file(GLOB SNVC_UTIL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/util/*.cpp)
+file(GLOB SNVC_KITTI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/kitti/*.cpp)
+file(GLOB SNVC_GEOMETRY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/geometry/*.cpp)
+file(GLOB SNVC_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/eval/*.cpp)
+file(GLOB SNVC_VIZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/viz/*.cpp)
+file(GLOB SNVC_VK_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/vk/*.cpp)
+file(GLOB SNVC_OPS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/ops/*.cpp)
+# The pipelines' host-side arithmetic (V's registration, M's decoding and NMS, the cascade policy): host-only.
+snvc_sources(SNVC_POSTPROCESS_SOURCES refine/postprocess.cpp detect/postprocess.cpp detect/cascade_policy.cpp)
+file(GLOB SNVC_TOP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/refine/*.cpp
+     ${CMAKE_SOURCE_DIR}/engine/detect/*.cpp ${CMAKE_SOURCE_DIR}/engine/api/*.cpp)
+list(REMOVE_ITEM SNVC_TOP_SOURCES ${SNVC_POSTPROCESS_SOURCES})
+# engine/model holds both the host-only weight-file readers and the device networks.
+snvc_sources(SNVC_CONFIG_SOURCES model/config.cpp model/main_config.cpp model/safetensors.cpp model/weight_file.cpp)
+snvc_sources(SNVC_MODEL_SOURCES model/graph.cpp model/main_net.cpp model/vernier_net.cpp model/weights.cpp)
+snvc_layer(snvc_util SOURCES ${SNVC_UTIL_SOURCES} DEPS ${OpenCV_LIBS})
+snvc_layer(snvc_kitti SOURCES ${SNVC_KITTI_SOURCES} DEPS snvc_util Eigen3::Eigen)
+snvc_layer(snvc_config SOURCES ${SNVC_CONFIG_SOURCES} DEPS snvc_util nlohmann_json::nlohmann_json)
+snvc_layer(snvc_geometry SOURCES ${SNVC_GEOMETRY_SOURCES} DEPS snvc_kitti snvc_config)
+snvc_layer(snvc_eval SOURCES ${SNVC_EVAL_SOURCES} DEPS snvc_kitti)
+snvc_layer(snvc_viz SOURCES ${SNVC_VIZ_SOURCES} DEPS snvc_geometry)
+snvc_layer(snvc_postprocess SOURCES ${SNVC_POSTPROCESS_SOURCES} DEPS snvc_geometry snvc_eval)
+snvc_layer(snvc_vk SOURCES ${SNVC_VK_SOURCES} ${SNVC_SHADER_SOURCES} DEPS Vulkan::Vulkan snvc_util)
+target_include_directories(snvc_vk PRIVATE ${CMAKE_BINARY_DIR}/shaders_gen)
+snvc_layer(snvc_ops SOURCES ${SNVC_OPS_SOURCES} DEPS snvc_vk Eigen3::Eigen)
+snvc_layer(snvc_model SOURCES ${SNVC_MODEL_SOURCES} DEPS snvc_ops snvc_config)
+snvc_layer(snvc_engine SOURCES ${SNVC_TOP_SOURCES} DEPS snvc_model snvc_postprocess snvc_viz)
+# Every engine source in exactly one layer: a new folder must be given one.
 file(GLOB_RECURSE SNVC_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.cpp)
-add_library(snvc_engine STATIC ${SNVC_ENGINE_SOURCES} ${SNVC_SHADER_SOURCES})
-target_include_directories(snvc_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
-                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-                           PRIVATE ${CMAKE_SOURCE_DIR}/engine ${CMAKE_BINARY_DIR}/shaders_gen)
-target_link_libraries(snvc_engine PUBLIC Vulkan::Vulkan Eigen3::Eigen ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
-target_compile_options(snvc_engine PRIVATE ${SNVC_WARNINGS})
-# Position-independent: the Python extension links it into a shared object.
-set_target_properties(snvc_engine PROPERTIES POSITION_INDEPENDENT_CODE ON)
+foreach(f ${SNVC_ENGINE_SOURCES})
+  set(hits 0)
+  foreach(layer ${SNVC_LAYERS})
+    get_target_property(srcs ${layer} SOURCES)
+    if(f IN_LIST srcs)
+      math(EXPR hits "${hits} + 1")
+    endif()
+  endforeach()
+  if(NOT hits EQUAL 1)
+    message(FATAL_ERROR "${f} is in ${hits} library layers (CMakeLists.txt, snvc_layer): give it exactly one")
+  endif()
+endforeach()
 
 if(SNVC_PYTHON_MODULE)
   if(NOT SKBUILD)
@@ -99,7 +154,7 @@ endforeach()
 # pkg-config file, the programs, and the shipped files under P/share/snvc (weights with their manifests and the
 # cascade policy; the bundled sample for snvc bench model).
 set_target_properties(snvc_engine PROPERTIES EXPORT_NAME snvc)
-install(TARGETS snvc_engine EXPORT snvcTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS ${SNVC_LAYERS} EXPORT snvcTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/snvc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS snvc snvc-synth RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/weights/ DESTINATION ${CMAKE_INSTALL_DATADIR}/snvc/weights
@@ -127,7 +182,15 @@ foreach(area_dir ${SNVC_TEST_AREAS})
     file(GLOB area_sources CONFIGURE_DEPENDS ${area_dir}/*.cpp)
     if(area_sources)
       add_executable(snvc_tests_${area} ${area_sources} ${CMAKE_SOURCE_DIR}/tests/common/test_main.cpp)
-      target_link_libraries(snvc_tests_${area} PRIVATE snvc_engine GTest::gtest)
+      # Host-only areas link only their layer (no Vulkan): a test that needs more is in the wrong area. The
+      # geometry tests check the crops and grids with the registration that maps back (snvc_postprocess).
+      if(area STREQUAL "util" OR area STREQUAL "kitti" OR area STREQUAL "eval")
+        target_link_libraries(snvc_tests_${area} PRIVATE snvc_${area} GTest::gtest)
+      elseif(area STREQUAL "geometry")
+        target_link_libraries(snvc_tests_${area} PRIVATE snvc_postprocess GTest::gtest)
+      else()
+        target_link_libraries(snvc_tests_${area} PRIVATE snvc_engine GTest::gtest)
+      endif()
       target_include_directories(snvc_tests_${area} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/engine)
       target_compile_options(snvc_tests_${area} PRIVATE ${SNVC_WARNINGS})
       target_compile_definitions(snvc_tests_${area} PRIVATE SNVC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

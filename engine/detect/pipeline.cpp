@@ -87,48 +87,6 @@ FrameInput prepare_frame(const model::MainConfig& cfg, const cv::Mat& left_bgr, 
   return f;
 }
 
-RefineBudget RefineBudget::parse(const std::string& text) {
-  RefineBudget b;
-  if (text == "all") return b;
-  const size_t colon = text.find(':');
-  const std::string kind = text.substr(0, colon);
-  char* end = nullptr;
-  const std::string num = colon == std::string::npos ? "" : text.substr(colon + 1);
-  b.value = std::strtod(num.c_str(), &end);
-  const bool number = !num.empty() && end == num.c_str() + num.size() && std::isfinite(b.value) && b.value >= 0;
-  if (kind == "beyond" && number)
-    b.kind = Kind::kBeyond;
-  else if (kind == "top" && number && b.value >= 1 && b.value == std::floor(b.value))
-    b.kind = Kind::kTop;
-  else if (kind == "time" && number && b.value > 0)
-    b.kind = Kind::kTime;
-  else
-    throw Error("refine budget '" + text + "' is not all, beyond:METRES, top:K or time:MILLISECONDS");
-  return b;
-}
-
-std::string RefineBudget::spec() const {
-  char buf[64];
-  switch (kind) {
-    case Kind::kAll: return "all";
-    case Kind::kBeyond: std::snprintf(buf, sizeof buf, "beyond:%.17g", value); return buf;
-    case Kind::kTop: std::snprintf(buf, sizeof buf, "top:%.17g", value); return buf;
-    case Kind::kTime: std::snprintf(buf, sizeof buf, "time:%.17g", value); return buf;
-  }
-  return "?";
-}
-
-std::string RefineBudget::str() const {
-  char buf[64];
-  switch (kind) {
-    case Kind::kAll: return "all";
-    case Kind::kBeyond: std::snprintf(buf, sizeof buf, "beyond %g m", value); return buf;
-    case Kind::kTop: std::snprintf(buf, sizeof buf, "top %g", value); return buf;
-    case Kind::kTime: std::snprintf(buf, sizeof buf, "%g ms per frame", value); return buf;
-  }
-  return "?";
-}
-
 Summary run(const Options& opt, const std::function<void(const Progress&)>& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   auto since = [](auto t) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(); };

@@ -9,6 +9,7 @@ build_pkgs=(
   glslang-tools
   libeigen3-dev libopencv-dev
   libgtest-dev nlohmann-json3-dev
+  pybind11-dev python3-dev
 )
 python_pkgs=(python3 python3-numpy python3-opencv python3-torch)
 

@@ -11,10 +11,23 @@
 #pragma once
 #include <string>
 
-#include "snvc/detect/pipeline.hpp"
 #include "snvc/kitti/label.hpp"
 
 namespace snvc::detect {
+
+// Which of a frame's detections V refines (the cascade, `--refine va|vs`), by the paper's "which objects benefit"
+// analysis: all; those beyond a depth (z > value metres); the top-K by score; or, in score order, batches while the
+// frame's refinement time stays under a budget (value milliseconds; the first batch always runs, later ones only
+// if the time so far plus the last batch's fits).
+struct RefineBudget {
+  enum class Kind { kAll, kBeyond, kTop, kTime } kind = Kind::kAll;
+  double value = 0;
+  // "all", "beyond:30", "top:5", "time:2000"; snvc::Error naming the text otherwise.
+  static RefineBudget parse(const std::string& text);
+  std::string str() const;   // in words: "top 6", "beyond 30 m"
+  std::string spec() const;  // the text parse() reads back
+};
+
 
 struct CascadePolicy {
   RefineBudget budget;

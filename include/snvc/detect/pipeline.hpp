@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "snvc/detect/cascade_policy.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/model/main_config.hpp"
 
@@ -35,19 +36,6 @@ struct FrameInput {
 // tools/snvc_ref/main_fixtures.py. Throws snvc::Error if the scaled, cropped image does not fit cfg.input_hw.
 FrameInput prepare_frame(const model::MainConfig& cfg, const cv::Mat& left_bgr, const cv::Mat& right_bgr,
                          const kitti::Calib& calib, const std::string& what);
-
-// Which of a frame's detections V refines (the cascade, `--refine va|vs`), by the paper's "which objects benefit"
-// analysis: all; those beyond a depth (z > value metres); the top-K by score; or, in score order, batches while the
-// frame's refinement time stays under a budget (value milliseconds; the first batch always runs, later ones only
-// if the time so far plus the last batch's fits).
-struct RefineBudget {
-  enum class Kind { kAll, kBeyond, kTop, kTime } kind = Kind::kAll;
-  double value = 0;
-  // "all", "beyond:30", "top:5", "time:2000"; snvc::Error naming the text otherwise.
-  static RefineBudget parse(const std::string& text);
-  std::string str() const;   // in words: "top 6", "beyond 30 m"
-  std::string spec() const;  // the text parse() reads back
-};
 
 struct Options {
   std::string data;     // KITTI split folder: image_2/, image_3/, calib/ (label_2/ and velodyne/ drawn if there)
