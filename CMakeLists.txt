@@ -55,7 +55,7 @@ snvc_embed_shaders(SNVC_SHADER_SOURCES "${SNVC_SHADERS}" "${SNVC_SHADER_INCLUDES
 #   host:   snvc_util <- snvc_kitti <- snvc_config (weight files, configs) <- snvc_geometry <- snvc_viz
 #                        snvc_kitti <- snvc_eval;  snvc_geometry + snvc_eval <- snvc_postprocess
 #   device: snvc_vk (+ embedded shaders) <- snvc_ops <- snvc_model (networks; + snvc_config)
-#   top:    snvc_engine (exported as snvc::snvc): the pipelines (refine, detect), the public API (snvc/snvc.hpp)
+#   top:    snvc_engine (exported as snvc::snvc): V's batcher and the public API (snvc/snvc.hpp: Refiner, Detector)
 function(snvc_layer name)
   cmake_parse_arguments(L "" "" "SOURCES;DEPS" ${ARGN})
   add_library(${name} STATIC ${L_SOURCES})
@@ -132,10 +132,17 @@ if(NOT SNVC_BUILD_TESTS)
   return()
 endif()
 
-# The command-line program: tools/snvc/*.cpp; each cmd_*.cpp registers one subcommand.
+# The command-line program: tools/snvc/*.cpp; each cmd_*.cpp registers one subcommand. The folder pipelines it runs
+# (KITTI-layout folders in, label files and pictures out: tools/snvc/folders/) are users of the library, not part
+# of it; a static library of their own so that the refine and detect tests can call them.
+file(GLOB SNVC_FOLDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/snvc/folders/*.cpp)
+add_library(snvc_folders STATIC ${SNVC_FOLDER_SOURCES})
+target_include_directories(snvc_folders PUBLIC ${CMAKE_SOURCE_DIR}/tools/snvc PRIVATE ${CMAKE_SOURCE_DIR}/engine)
+target_link_libraries(snvc_folders PUBLIC snvc_engine)
+target_compile_options(snvc_folders PRIVATE ${SNVC_WARNINGS})
 file(GLOB SNVC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tools/snvc/*.cpp)
 add_executable(snvc ${SNVC_CLI_SOURCES})
-target_link_libraries(snvc PRIVATE snvc_engine)
+target_link_libraries(snvc PRIVATE snvc_folders)
 target_compile_options(snvc PRIVATE ${SNVC_WARNINGS})
 # The shipped files (weights, the cascade policy, the bench sample): found in the installed share/snvc/ or, for a
 # program in the build tree, in this source tree (tools/snvc/shipped_files.hpp).

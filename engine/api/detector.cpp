@@ -7,7 +7,7 @@
 
 #include "api/image_view.hpp"
 #include "snvc/detect/cascade_policy.hpp"
-#include "snvc/detect/pipeline.hpp"
+#include "snvc/detect/frame_input.hpp"
 #include "snvc/detect/postprocess.hpp"
 #include "snvc/eval/kitti_eval.hpp"
 #include "snvc/eval/report.hpp"

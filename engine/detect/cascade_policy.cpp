@@ -7,7 +7,7 @@
 #include "model/config_json.hpp"
 #include "snvc/error.hpp"
 #include "kitti/text.hpp"
-#include "snvc/refine/postprocess.hpp"
+#include "snvc/geometry/angles.hpp"
 
 namespace snvc::detect {
 
@@ -119,8 +119,8 @@ kitti::Object CascadePolicy::apply(const kitti::Object& m, const kitti::Object& 
   const double w = uncertain(*this, m) ? blend_uncertain : blend_certain;
   o.x = m.x + w * (v.x - m.x);
   o.z = m.z + w * (v.z - m.z);
-  o.ry = refine::wrap_pi(m.ry + w * refine::wrap_pi(v.ry - m.ry));
-  o.alpha = refine::wrap_pi(o.ry - std::atan2(o.x, o.z));
+  o.ry = geometry::wrap_pi(m.ry + w * geometry::wrap_pi(v.ry - m.ry));
+  o.alpha = geometry::alpha_of(o.x, o.z, o.ry);
   if (rescore_tau > 0 && m.score) {
     const double d = std::hypot(v.x - m.x, v.z - m.z) / rescore_tau;
     o.score = *m.score * std::exp(-d * d);

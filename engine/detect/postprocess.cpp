@@ -1,5 +1,7 @@
 #include "snvc/detect/postprocess.hpp"
 
+#include "snvc/geometry/angles.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -9,14 +11,6 @@
 namespace snvc::detect {
 
 namespace {
-
-double wrap_pi(double a) {  // to (-pi, pi]; see refine::wrap_pi for the exact reduction of large angles
-  if (!std::isfinite(a)) return a;
-  if (std::abs(a) > 8 * M_PI) a = std::remainder(a, 2 * M_PI);
-  while (a > M_PI) a -= 2 * M_PI;
-  while (a <= -M_PI) a += 2 * M_PI;
-  return a;
-}
 
 kitti::Object to_object(const Candidate& c) {
   kitti::Object o;
@@ -63,7 +57,7 @@ std::vector<Candidate> decode_candidates(const model::MainConfig& cfg, const flo
     cd.x = cfg.voxel_x(static_cast<int>(j)) + reg(0);
     cd.z = cfg.voxel_z(static_cast<int>(i)) + reg(2);
     cd.y = cfg.anchor_y[static_cast<size_t>(c)] + reg(1) + cd.h / 2;
-    cd.ry = wrap_pi(2 * M_PI * static_cast<double>(a) / static_cast<double>(A) +
+    cd.ry = geometry::wrap_pi(2 * M_PI * static_cast<double>(a) / static_cast<double>(A) +
                     M_PI / static_cast<double>(A) * std::tanh(reg(6 + a)));
     out.push_back(cd);
   }
@@ -106,7 +100,7 @@ std::vector<kitti::Object> postprocess(const model::MainConfig& cfg, const float
     kitti::Object o = to_object(c);
     o.type = cfg.class_names[static_cast<size_t>(c.cls)];
     o.truncated = -1, o.occluded = -1;
-    o.alpha = wrap_pi(c.ry - std::atan2(c.x, c.z));
+    o.alpha = geometry::alpha_of(c.x, c.z, c.ry);
     const double cr = std::cos(c.ry), sr = std::sin(c.ry);
     double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
     for (int k = 0; k < 8; ++k) {

@@ -31,10 +31,11 @@ Calib parse_calib_text(const std::string& text, const std::string& path) {
   bool seen[4] = {false, false, false, false};
   bool seen_r0 = false;
   std::map<std::string, int> first_line;  // per matrix (aliases share one), the line that gave it
-  for (size_t i = 0; i < lines.size(); ++i) {
+  detail::Problems problems(path);
+  for (size_t i = 0; i < lines.size(); ++i) problems.check([&] {
     const int ln = static_cast<int>(i + 1);
     const auto t = detail::split_ws(lines[i]);
-    if (t.empty()) continue;
+    if (t.empty()) return;
     std::string key = t[0];
     if (key.empty() || key.back() != ':') throw InputError(path, ln, "expected 'KEY: numbers', found '" + key + "'");
     key.pop_back();
@@ -59,10 +60,12 @@ Calib parse_calib_text(const std::string& text, const std::string& path) {
     } else {
       throw InputError(path, ln, "unknown calibration key '" + key + "'");
     }
-  }
+  });
   for (int k = 0; k < 4; ++k)
-    if (!seen[k]) throw InputError(path, 0, "missing P" + std::to_string(k));
-  if (!seen_r0) throw InputError(path, 0, "missing R0_rect");
+    if (!seen[k] && !first_line.count("P" + std::to_string(k)))  // a malformed P2 line is its own problem
+      problems.add(InputError(path, 0, "missing P" + std::to_string(k)));
+  if (!seen_r0 && !first_line.count("R0_rect")) problems.add(InputError(path, 0, "missing R0_rect"));
+  problems.finish();
   if (c.P[2](0, 0) <= 0) throw InputError(path, 0, "P2 has a non-positive focal length");
   return c;
 }

@@ -47,10 +47,12 @@ Object parse_label_line(const std::string& text, const std::string& file, int li
 std::vector<Object> read_label_file(const std::string& path) {
   const auto lines = detail::read_lines(path);
   std::vector<Object> out;
+  detail::Problems problems(path);
   for (size_t i = 0; i < lines.size(); ++i) {
     if (detail::split_ws(lines[i]).empty()) continue;
-    out.push_back(parse_label_line(lines[i], path, static_cast<int>(i + 1)));
+    problems.check([&] { out.push_back(parse_label_line(lines[i], path, static_cast<int>(i + 1))); });
   }
+  problems.finish();
   return out;
 }
 

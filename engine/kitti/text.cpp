@@ -93,4 +93,13 @@ std::vector<std::string> split_lines(const std::string& text) {
   return lines;
 }
 
+void Problems::finish() const {
+  if (messages_.empty()) return;
+  if (messages_.size() == 1) throw Error(messages_[0]);
+  std::string text;
+  for (size_t i = 0; i < messages_.size() && i < kMaxListed; ++i) text += messages_[i] + "\n";
+  if (messages_.size() > kMaxListed) text += "... and " + std::to_string(messages_.size() - kMaxListed) + " more\n";
+  throw Error(text + "(" + std::to_string(messages_.size()) + " problems in " + path_ + ")");
+}
+
 }  // namespace snvc::kitti::detail

@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "snvc/error.hpp"
+
 namespace snvc::kitti::detail {
 
 // Whitespace-separated tokens of one line (spaces, tabs, a trailing '\r').
@@ -17,5 +19,32 @@ std::vector<std::string> read_lines(const std::string& path);
 // A file's whole text (the same errors), and a text's lines as read_lines splits them.
 std::string read_text(const std::string& path);
 std::vector<std::string> split_lines(const std::string& text);
+
+// The problems of one input file, so that a reader reports all of them at once: check() runs a step and records
+// its InputError instead of stopping; finish() throws one snvc::Error with every message, one per line (the first
+// kMaxListed, then how many more), and a count: "FILE:3: ...\nFILE:7: ...\n(2 problems in FILE)". A single
+// problem is thrown as it was.
+class Problems {
+ public:
+  static constexpr size_t kMaxListed = 20;
+  explicit Problems(std::string path) : path_(std::move(path)) {}
+  template <class F>
+  bool check(F&& step) {
+    try {
+      step();
+      return true;
+    } catch (const InputError& e) {
+      messages_.emplace_back(e.what());
+      return false;
+    }
+  }
+  void add(const InputError& e) { messages_.emplace_back(e.what()); }
+  bool empty() const { return messages_.empty(); }
+  void finish() const;
+
+ private:
+  std::string path_;
+  std::vector<std::string> messages_;
+};
 
 }  // namespace snvc::kitti::detail

@@ -24,6 +24,17 @@ cv::Mat read_bgr(const std::string& path) {
   return m;
 }
 
+cv::Mat decode_bgr(const std::vector<uint8_t>& bytes, const std::string& what) {
+  cv::Mat m;
+  try {
+    if (!bytes.empty()) m = cv::imdecode(bytes, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+  } catch (const cv::Exception& e) {
+    throw InputError(what, 0, "cannot decode the image: " + e.err);
+  }
+  if (m.empty()) throw InputError(what, 0, "cannot read the image (not a PNG/JPEG/PPM OpenCV can decode, or truncated)");
+  return m;
+}
+
 cv::Mat read_rgb(const std::string& path) {
   cv::Mat rgb;
   cv::cvtColor(read_bgr(path), rgb, cv::COLOR_BGR2RGB);

@@ -149,7 +149,7 @@ TEST(DetectPostprocess, KittiFieldsByHand) {
   EXPECT_NEAR(o.box2d[3], 700 * y / zn + 180, 1e-6);
 }
 
-#include "snvc/detect/pipeline.hpp"
+#include "snvc/detect/cascade_policy.hpp"
 #include "snvc/error.hpp"
 
 TEST(DetectBudget, ParsesThePolicies) {
@@ -160,6 +160,10 @@ TEST(DetectBudget, ParsesThePolicies) {
   EXPECT_EQ(b.value, 30);
   EXPECT_EQ(detect::RefineBudget::parse("top:5").str(), "top 5");
   EXPECT_EQ(detect::RefineBudget::parse("time:2000").str(), "2000 ms per frame");
+  for (const char* text : {"all", "beyond:30", "beyond:12.345678901234567", "top:5", "time:2000"})
+    EXPECT_EQ(detect::RefineBudget::parse(detect::RefineBudget::parse(text).spec()).spec(),
+              detect::RefineBudget::parse(text).spec());  // spec() reads back
+  EXPECT_EQ(detect::RefineBudget::parse("beyond:12.345678901234567").spec(), "beyond:12.345678901234567");
   for (const char* bad : {"", "top", "top:0", "top:1.5", "time:0", "beyond:-1", "beyond:x", "some:3"})
     EXPECT_THROW(detect::RefineBudget::parse(bad), Error) << bad;
 }

@@ -173,3 +173,40 @@ TEST(KittiCalib, MissingKeyAndShortLineAreErrors) {
   fs::remove(p);
   fs::remove(q);
 }
+
+// Every problem of a file in one error, each with its line, and a count (the first 20 listed).
+TEST(KittiProblems, ALabelFileReportsAllItsBadLinesAtOnce) {
+  const std::string good = "Car 0.00 0 -1.57 100 150 200 250 1.50 1.60 3.90 1.00 1.60 20.00 0.10\n";
+  auto p = temp_file("many_bad.txt", good + "Car 0 0 0 1 2 3\n" + good + "Car 0.00 0 x 100 150 200 250 1.5 1.6 3.9 1 1.6 20 0.1\n" +
+                                         "\n" + "Car 0.00 0 0 100 150 200 250 1.5 1.6 3.9 1 1.6 nan 0.1\n");
+  const std::string msg = error_of([&] { read_label_file(p.string()); });
+  for (const char* where : {":2: ", ":4: ", ":6: "}) EXPECT_NE(msg.find(p.string() + where), std::string::npos) << msg;
+  EXPECT_EQ(msg.find(":1: "), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(3 problems in " + p.string() + ")"), std::string::npos) << msg;
+  std::string many;
+  for (int i = 0; i < 25; ++i) many += "Car 1 2\n";
+  auto q = temp_file("very_many_bad.txt", many);
+  const std::string m2 = error_of([&] { read_label_file(q.string()); });
+  EXPECT_NE(m2.find(":20: "), std::string::npos);
+  EXPECT_EQ(m2.find(":21: "), std::string::npos);
+  EXPECT_NE(m2.find("... and 5 more"), std::string::npos) << m2;
+  EXPECT_NE(m2.find("(25 problems in "), std::string::npos) << m2;
+  // One problem: the message as it always was, no count.
+  auto r = temp_file("one_bad.txt", good + "Car 0 0 0 1 2 3\n");
+  EXPECT_EQ(error_of([&] { read_label_file(r.string()); }).find("problems in"), std::string::npos);
+  for (const auto& f : {p, q, r}) fs::remove(f);
+}
+
+TEST(KittiProblems, ACalibrationReportsAllItsProblemsAtOnce) {
+  auto p = temp_file("calib_bad.txt", "P0: 1 2 3\nP1: 700 0 600 -380 0 700 170 0 0 0 1 0\nPX: 1 2\n"
+                                      "P2: 700 0 600 45 0 700 170 0 0 0 1 0\nP2: 700 0 600 45 0 700 170 0 0 0 1 0\n");
+  const std::string msg = error_of([&] { read_calib_file(p.string()); });
+  EXPECT_NE(msg.find(":1: P0 needs 12 numbers, found 3"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(":3: unknown calibration key 'PX'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(":5: P2 given twice (also on line 4)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("missing P3"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("missing R0_rect"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find("missing P0"), std::string::npos) << msg;  // P0's own line is the problem
+  EXPECT_NE(msg.find("(5 problems in "), std::string::npos) << msg;
+  fs::remove(p);
+}

@@ -11,7 +11,7 @@
 #include "common/vk_test.hpp"
 #include <opencv2/imgcodecs.hpp>
 
-#include "snvc/detect/pipeline.hpp"
+#include "snvc/detect/frame_input.hpp"
 #include "snvc/detect/postprocess.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/model/main_config.hpp"

@@ -21,7 +21,6 @@
 #include "kitti/text.hpp"
 #include "snvc/kitti/label.hpp"
 #include "snvc/model/safetensors.hpp"
-#include "snvc/refine/pipeline.hpp"
 #include "snvc/refine/postprocess.hpp"
 
 namespace fs = std::filesystem;
@@ -272,6 +271,14 @@ TEST(RefineErrors, MalformedProposalsNameFileAndLine) {
     expect_error(s, s.run("", "/nonexistent/weights.safetensors"), "000001.txt:2: ");
     expect_error(s, s.run("", "/nonexistent/weights.safetensors"), c.needle);
   }
+  // All bad lines of a file in one error, each named, before the weights are read.
+  std::string all = good;
+  for (const auto& c : cases) all += c.line + "\n";
+  s.proposals("000001", all);
+  for (const auto& c : cases) expect_error(s, s.run("", "/nonexistent/weights.safetensors"), c.needle);
+  for (int ln = 2; ln <= 7; ++ln)
+    expect_error(s, s.run("", "/nonexistent/weights.safetensors"), "000001.txt:" + std::to_string(ln) + ": ");
+  expect_error(s, s.run("", "/nonexistent/weights.safetensors"), "(6 problems in ");
   // A DontCare line carries -1 dimensions and must be accepted (it is copied through, not refined).
   s.proposals("000001", "DontCare -1 -1 -10 579.44 175.79 595.04 188.10 -1 -1 -1 -1000 -1000 -1000 -10\n");
   expect_error(s, s.run("", "/nonexistent/weights.safetensors"), "/nonexistent/weights.safetensors");

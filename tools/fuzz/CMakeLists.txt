@@ -1,7 +1,7 @@
 # Fuzz targets (libFuzzer entry points, one file each) and their replay over the committed corpus: a ctest step
 # per target (label fuzz) built with the normal compiler, so CI replays every corpus file in seconds.
 # Fuzzing itself: tools/fuzz/run.sh TARGET SECONDS (clang, -fsanitize=fuzzer,address,undefined).
-foreach(target safetensors label calib)
+foreach(target safetensors label calib image_crop)
   add_executable(snvc-fuzz-replay-${target} fuzz_${target}.cpp replay_main.cpp)
   target_link_libraries(snvc-fuzz-replay-${target} PRIVATE snvc_engine)
   target_include_directories(snvc-fuzz-replay-${target} PRIVATE ${CMAKE_SOURCE_DIR}/engine)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes one target with libFuzzer under AddressSanitizer and UndefinedBehaviorSanitizer:
-#   bash tools/fuzz/run.sh TARGET SECONDS [JOBS]      TARGET: safetensors | label | calib
+#   bash tools/fuzz/run.sh TARGET SECONDS [JOBS]      TARGET: safetensors | label | calib | image_crop
 # Builds build-fuzz/TARGET/fuzz_TARGET with clang (Debian clang-14 and its libclang-rt-14-dev, or clang-15 with
 # libfuzzer-15-dev), starts from the committed corpus tools/fuzz/corpus/TARGET (new inputs go to
 # build-fuzz/TARGET/corpus, never into the repository), 1 s timeout per input, and stops after SECONDS. Prints
@@ -15,7 +15,9 @@ case "$target" in
   safetensors) src=(engine/model/safetensors.cpp engine/model/config.cpp engine/model/main_config.cpp) ;;
   label) src=(engine/kitti/label.cpp) ;;
   calib) src=(engine/kitti/calib.cpp) ;;
-  *) echo "run.sh: unknown target '$target' (safetensors, label, calib)" >&2; exit 2 ;;
+  image_crop) src=(engine/util/image_io.cpp engine/geometry/roi.cpp engine/geometry/angles.cpp engine/model/config.cpp
+                   engine/kitti/label.cpp engine/kitti/calib.cpp) ;;
+  *) echo "run.sh: unknown target '$target' (safetensors, label, calib, image_crop)" >&2; exit 2 ;;
 esac
 src+=(engine/kitti/text.cpp engine/util/file_io.cpp)
 cxx=""
@@ -27,7 +29,8 @@ work=build-fuzz/$target
 mkdir -p "$work"/corpus
 bin=$work/fuzz_$target
 "$cxx" -std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-  -Iinclude -Iengine -I/usr/include/eigen3 tools/fuzz/fuzz_"$target".cpp "${src[@]}" -o "$bin"
+  -Iinclude -Iengine -I/usr/include/eigen3 $(pkg-config --cflags opencv4) tools/fuzz/fuzz_"$target".cpp "${src[@]}" \
+  $(pkg-config --libs opencv4) -o "$bin"
 echo "run.sh: $bin built with $cxx; fuzzing for $seconds s ($jobs job(s))"
 cd "$work"
 log=fuzz.log

@@ -1,18 +1,18 @@
 #!/usr/bin/env bash
 # The host-only suites under AddressSanitizer + UndefinedBehaviorSanitizer: configures build-asan/ with
 # -DSNVC_SANITIZE=address,undefined, builds the test programs they need, and runs the KITTI readers and writers,
-# the evaluator, the geometry, image reading, the weight and config loading, M's decoding and NMS, the cascade
+# the evaluator, the geometry, image decoding and V-A's crops (fuzz corpus), the weight and config loading, M's decoding and NMS, the cascade
 # policy, the commands' input-error tests (they fail before any network is built) and the fuzz corpus replay.
 # Any sanitizer finding aborts its test. ~15 min on 2 cores, most of it the build.
 # usage: bash tools/setup/sanitize.sh [extra ctest arguments]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bash tools/setup/install-deps.sh --python
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSNVC_SANITIZE=address,undefined \
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSNVC_SANITIZE=address,undefined -DSNVC_PYTHON_MODULE=OFF \
   > build-asan.cmake.log 2>&1 || { cat build-asan.cmake.log; exit 1; }
 cmake --build build-asan -j"$(nproc)" --target snvc snvc_tests_kitti snvc_tests_eval snvc_tests_geometry \
   snvc_tests_util snvc_tests_model snvc_tests_detect snvc_tests_refine snvc-fuzz-replay-safetensors \
-  snvc-fuzz-replay-label snvc-fuzz-replay-calib
+  snvc-fuzz-replay-label snvc-fuzz-replay-calib snvc-fuzz-replay-image_crop
 # detect_leaks=0: the Vulkan loader and Mesa keep allocations until exit by design; the host-only tests below do
 # not create a device, but the refine/detect CLI tests start the snvc program, which may.
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1"
@@ -21,4 +21,4 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # two RefineErrors tests that do (their errors come from a network run on the fixture's weights).
 ctest --test-dir build-asan --output-on-failure -j1 -FS parity_fixtures \
   -E '^RefineErrors\.(BrokenWeights|ImageThatFailsToDecodeMidRunRemovesTheOutputsAlreadyWritten)$' \
-  -R '^((ApConventions|BevCorners|BevOverlap|Box3dOverlap|DevkitFixture|ImageOverlap|KittiAp|RecallThresholds|Report|LoadFrames|KittiCalib|KittiLabel|KittiText|SplitFile|Velodyne|Geometry|ImageIo|SafeTensorsFile|ModelConfig|MainConfig|WeightLoading|CascadePolicy|DetectDecode|DetectNms|DetectPostprocess|Postprocess|RefineErrors)\.|DetectCli\.(UsageErrorsExitTwo|BadInputFailsCleanly)$|fuzz\.replay_)' "$@"
+  -R '^((ApConventions|BevCorners|BevOverlap|Box3dOverlap|DevkitFixture|ImageOverlap|KittiAp|RecallThresholds|Report|LoadFrames|KittiCalib|KittiLabel|KittiProblems|KittiText|SplitFile|Velodyne|Geometry|ImageIo|SafeTensorsFile|ModelConfig|MainConfig|WeightLoading|CascadePolicy|DetectDecode|DetectNms|DetectPostprocess|Postprocess|RefineErrors)\.|DetectCli\.(UsageErrorsExitTwo|BadInputFailsCleanly)$|fuzz\.replay_)' "$@"

@@ -10,6 +10,7 @@
 #include <random>
 #include <span>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "command.hpp"
@@ -19,6 +20,7 @@
 #include "snvc/model/main_config.hpp"
 #include "snvc/model/main_net.hpp"
 #include "snvc/model/safetensors.hpp"
+#include "snvc/model/weight_file.hpp"
 #include "snvc/model/vernier_net.hpp"
 #include "snvc/ops/conv.hpp"
 #include "snvc/refine/sample_inputs.hpp"
@@ -162,7 +164,8 @@ std::vector<int> parse_batches(const std::string& s) {
   return out;
 }
 
-// The weights (or none) and the config of a benchmark: from the file's metadata, or the named preset.
+// The weights (or none) and the config of a benchmark: from the file (model::open_weights, which checks its kind
+// against the network benchmarked), or the named preset.
 template <class Cfg>
 Cfg load_config(const std::string& weights, const std::string& preset, std::unique_ptr<snvc::model::SafeTensors>& st) {
   if (weights.empty()) {
@@ -172,10 +175,16 @@ Cfg load_config(const std::string& weights, const std::string& preset, std::uniq
       throw UsageError(e.what());
     }
   }
-  st = std::make_unique<snvc::model::SafeTensors>(snvc::model::SafeTensors::read(weights));
-  auto it = st->metadata().find("snvc_config");
-  if (it == st->metadata().end()) throw snvc::Error(weights + ": no snvc_config in __metadata__");
-  return Cfg::from_json(it->second, weights);
+  snvc::model::WeightFile w = snvc::model::open_weights(weights);
+  constexpr bool main = std::is_same_v<Cfg, snvc::model::MainConfig>;
+  if (main) snvc::model::require_kind(w, snvc::model::WeightKind::kMain, "bench model --model main");
+  if (!main && w.kind == snvc::model::WeightKind::kMain)
+    throw snvc::Error(weights + ": holds the main-scale network M, not V-A or V-S (bench model --model main times M)");
+  st = std::make_unique<snvc::model::SafeTensors>(std::move(w.tensors));
+  if constexpr (main)
+    return w.main;
+  else
+    return w.vernier;
 }
 
 snvc::vk::ContextOptions context_options(bool timestamps, const std::string& device) {

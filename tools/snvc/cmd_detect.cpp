@@ -10,7 +10,7 @@
 
 #include "command.hpp"
 #include "shipped_files.hpp"
-#include "snvc/detect/pipeline.hpp"
+#include "folders/detect_pipeline.hpp"
 #include "snvc/error.hpp"
 
 namespace {

@@ -11,7 +11,7 @@
 #include "command.hpp"
 #include "shipped_files.hpp"
 #include "snvc/error.hpp"
-#include "snvc/refine/pipeline.hpp"
+#include "folders/refine_pipeline.hpp"
 
 namespace {
 

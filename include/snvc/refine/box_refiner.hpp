@@ -48,7 +48,7 @@ class BoxRefiner {
     std::string why;              // for kPassedThrough: which view and why
     Refinement detail;            // the filter's part confidences, the registration (not for kPassedThrough)
   };
-  // What a network run saw for one box, valid only during its callback (for pictures: refine/dump.hpp).
+  // What a network run saw for one box, valid only during its callback (for pictures: snvc refine --dump, tools/snvc/folders/refine_dump.hpp).
   struct Trace {
     const float* ncf = nullptr;     // raw part maps [9, N_l, N_w]
     const float* coords = nullptr;  // [9, 2]

@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 
+#include "snvc/geometry/angles.hpp"
 #include "snvc/geometry/roi.hpp"
 #include "snvc/model/config.hpp"
 
@@ -24,10 +25,8 @@ struct Refinement {
 Refinement refine_box(const geometry::Box3d& b, const model::Config& cfg, const float* ncf,
                       const float* coords, PartsMode mode = PartsMode::kAll);
 
-// Wraps into [-pi, pi] by adding/subtracting 2 pi (the repo's loops); angles beyond 8 pi are first reduced exactly
-// (std::remainder), so any finite angle takes constant time. Non-finite angles come back unchanged.
-double wrap_pi(double a);
-// alpha = ry - atan2(-z, x) - pi/2, wrapped (§4.6).
-double alpha_of(double x, double z, double ry);
+// The angle helpers (snvc/geometry/angles.hpp), also under refine:: for its callers.
+using geometry::alpha_of;
+using geometry::wrap_pi;
 
 }  // namespace snvc::refine

@@ -1,4 +1,4 @@
-#include "snvc/refine/pipeline.hpp"
+#include "folders/refine_pipeline.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "kitti/text.hpp"
-#include "refine/dump.hpp"
+#include "folders/refine_dump.hpp"
 #include "snvc/error.hpp"
 #include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
@@ -93,28 +93,33 @@ bool png_size(const std::string& path, int& w, int& h) {
 
 void read_proposals(Frame& f, const Options& opt) {
   const auto lines = kitti::detail::read_lines(f.proposal_path);
+  kitti::detail::Problems problems(f.proposal_path);  // every bad line of the file in one error
   for (size_t i = 0; i < lines.size(); ++i) {
     Line ln;
     ln.lineno = static_cast<int>(i + 1);
     ln.raw = trim_right(lines[i]);
     ln.tokens = kitti::detail::split_ws(ln.raw);
     if (ln.tokens.empty()) continue;  // blank lines are dropped
-    ln.obj = kitti::parse_label_line(ln.raw, f.proposal_path, ln.lineno);
-    const bool selected = std::find(opt.classes.begin(), opt.classes.end(), ln.obj.type) != opt.classes.end();
-    const bool low = opt.min_score && ln.obj.score && *ln.obj.score < *opt.min_score;
-    if (selected) {
-      // Only refined lines need a real box (DontCare lines carry -1 dimensions).
-      const char* names[3] = {"height", "width", "length"};
-      const double dims[3] = {ln.obj.h, ln.obj.w, ln.obj.l};
-      for (int d = 0; d < 3; ++d)
-        if (!(dims[d] > 0))
-          throw InputError(f.proposal_path, ln.lineno,
-                           std::string(names[d]) + " must be positive, found " + ln.tokens[8 + d]);
-    }
-    ln.kind = selected && !low ? LineKind::kNetwork : LineKind::kCopy;
+    const bool ok = problems.check([&] {
+      ln.obj = kitti::parse_label_line(ln.raw, f.proposal_path, ln.lineno);
+      const bool selected = std::find(opt.classes.begin(), opt.classes.end(), ln.obj.type) != opt.classes.end();
+      const bool low = opt.min_score && ln.obj.score && *ln.obj.score < *opt.min_score;
+      if (selected) {
+        // Only refined lines need a real box (DontCare lines carry -1 dimensions).
+        const char* names[3] = {"height", "width", "length"};
+        const double dims[3] = {ln.obj.h, ln.obj.w, ln.obj.l};
+        for (int d = 0; d < 3; ++d)
+          if (!(dims[d] > 0))
+            throw InputError(f.proposal_path, ln.lineno,
+                             std::string(names[d]) + " must be positive, found " + ln.tokens[8 + d]);
+      }
+      ln.kind = selected && !low ? LineKind::kNetwork : LineKind::kCopy;
+    });
+    if (!ok) continue;
     ln.out = ln.raw;
     f.lines.push_back(std::move(ln));
   }
+  problems.finish();
 }
 
 }  // namespace

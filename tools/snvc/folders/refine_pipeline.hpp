@@ -1,4 +1,4 @@
-// The `snvc refine` pipeline: KITTI-layout frames + proposal files in, refined KITTI label files out.
+// The `snvc refine` folder pipeline (part of the snvc program, not of the library; it streams into refine::BoxRefiner): KITTI-layout frames + proposal files in, refined KITTI label files out.
 //   1. check and read every text input first (split, proposal files, calibrations; image files present,
 //      PNG sizes of the left and right image equal), so malformed input fails before any output is written;
 //   2. read the weights (config from the file's metadata) and build the network for a fixed batch;

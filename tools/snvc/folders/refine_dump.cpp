@@ -1,4 +1,4 @@
-#include "refine/dump.hpp"
+#include "folders/refine_dump.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The `snvc detect` pipeline: KITTI-layout stereo frames in, coarse 3D boxes from the main-scale network M out.
+// The `snvc detect` folder pipeline (part of the snvc program, not of the library; it runs snvc::Detector per frame): KITTI-layout stereo frames in, coarse 3D boxes from the main-scale network M out.
 //   1. check every input first (split, images present, calibrations readable), so malformed input fails before
 //      any output is written;
 //   2. read the weights (config from the file's metadata, model "snvc-m") and build M for one frame;
@@ -16,26 +16,11 @@
 #include <vector>
 
 #include "snvc/detect/cascade_policy.hpp"
+#include "snvc/detect/frame_input.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/model/main_config.hpp"
 
 namespace snvc::detect {
-
-// One frame as the network sees it.
-struct FrameInput {
-  std::vector<float> left, right;     // [3, H, W] normalised RGB, zero-padded (H, W = cfg.input_hw)
-  Eigen::Matrix<double, 3, 4> P2;     // projection of the network input: diag(s, s, 1) * P2, minus the crop rows
-  double fub = 0;                     // f_u * baseline of the network input (pixels * metres)
-  int width = 0, height = 0;          // original image size
-  int used_w = 0, used_h = 0;         // the scaled, cropped image inside the padded input
-  int crop_y0 = 0;                    // rows of the scaled image removed at the top
-};
-
-// left_bgr, right_bgr: 8-bit BGR images as OpenCV reads them (equal sizes). The resize is bilinear with source
-// pixel = destination pixel / s (border clamped), so that P2's rows 0-1 scale exactly by s; the same arithmetic as
-// tools/snvc_ref/main_fixtures.py. Throws snvc::Error if the scaled, cropped image does not fit cfg.input_hw.
-FrameInput prepare_frame(const model::MainConfig& cfg, const cv::Mat& left_bgr, const cv::Mat& right_bgr,
-                         const kitti::Calib& calib, const std::string& what);
 
 struct Options {
   std::string data;     // KITTI split folder: image_2/, image_3/, calib/ (label_2/ and velodyne/ drawn if there)
