@@ -162,8 +162,7 @@ std::unique_ptr<model::WeightFile> open_refine_weights(const DetectorOptions& o)
     return nullptr;
   }
   auto v = std::make_unique<model::WeightFile>(model::open_weights(o.refine_weights));
-  if (v->kind == model::WeightKind::kMain)
-    throw Error(o.refine_weights + ": holds the main-scale network M, not a Vernier network (V-A or V-S)");
+  model::require_vernier(*v, "the cascade's refine_weights");
   return v;
 }
 

@@ -28,9 +28,6 @@ struct Refiner::Impl {
 
 Refiner::Refiner(const std::string& weights, const RefinerOptions& options) {
   const model::WeightFile w = model::open_weights(weights);
-  if (w.kind == model::WeightKind::kVernierS)
-    throw Error(weights + ": V-S weights refine from M's geometric volume, not from images: use them through "
-                "snvc::Detector (DetectorOptions::refine_weights)");
   model::require_kind(w, model::WeightKind::kVernierA, "snvc::Refiner");
   vk::ContextOptions copt;
   copt.device = options.device;

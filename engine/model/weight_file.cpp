@@ -32,9 +32,18 @@ WeightFile open_weights(const std::string& path) {
 }
 
 void require_kind(const WeightFile& w, WeightKind wanted, const std::string& what_for) {
-  if (w.kind != wanted)
-    throw Error(w.path() + ": holds " + weight_kind_name(w.kind) + ", not " + weight_kind_name(wanted) + " (" +
-                what_for + ")");
+  if (w.kind == wanted) return;
+  std::string why = w.path() + ": holds " + weight_kind_name(w.kind) + ", not " + weight_kind_name(wanted) + " (" +
+                    what_for + ")";
+  if (w.kind == WeightKind::kVernierS && wanted == WeightKind::kVernierA)
+    why += ": V-S weights refine from M's geometric volume, not from images; they run in the cascade (snvc detect "
+           "--refine vs, DetectorOptions::refine_weights)";
+  throw Error(why);
+}
+
+void require_vernier(const WeightFile& w, const std::string& what_for) {
+  if (w.kind == WeightKind::kMain)
+    throw Error(w.path() + ": holds the main-scale network M, not a Vernier network (V-A or V-S) (" + what_for + ")");
 }
 
 }  // namespace snvc::model

@@ -19,8 +19,7 @@ struct BoxRefiner::Slot {
 BoxRefiner::BoxRefiner(vk::Context& ctx, const model::WeightFile& weights, int batch, const model::MainNet* m,
                        PartsMode mode)
     : ctx_(ctx), batch_(batch), mode_(mode) {
-  if (weights.kind == model::WeightKind::kMain)
-    throw Error(weights.path() + ": holds the main-scale network M, not a Vernier network (V-A or V-S)");
+  model::require_vernier(weights, "refine::BoxRefiner");
   cfg_ = weights.vernier;
   if (batch_ < 1) throw Error("the refinement batch must be at least 1 proposal, got " + std::to_string(batch_));
   model::NetOptions opt;

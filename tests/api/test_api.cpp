@@ -169,7 +169,7 @@ TEST(ApiRefiner, ImageViewsOfEitherOrderAndAnyStrideGiveTheSameBoxes) {
 TEST(ApiRefiner, ErrorsNameTheirCause) {
   const Frame& f = frame();
   EXPECT_NE(message_of([] { snvc::Refiner r(kM); }).find("holds the main-scale network M, not V-A"), std::string::npos);
-  EXPECT_NE(message_of([] { snvc::Refiner r(kVs); }).find("V-S weights refine from M's geometric volume"),
+  EXPECT_NE(message_of([] { snvc::Refiner r(kVs); }).find("holds V-S, not V-A (snvc::Refiner): V-S weights refine from M's geometric volume"),
             std::string::npos);
   EXPECT_NE(message_of([] { snvc::Refiner r("/nonexistent/va.safetensors"); }).find("/nonexistent/va.safetensors"),
             std::string::npos);

@@ -6,7 +6,9 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <iterator>
 #include <string>
+#include <vector>
 
 #include "common/error_of.hpp"
 #include "snvc/util/image_io.hpp"
@@ -64,5 +66,39 @@ TEST(ImageIo, ErrorsNameTheFile) {
   ASSERT_EQ(rgb.size(), cv::Size(6, 4));
   EXPECT_EQ(rgb.at<cv::Vec3b>(2, 3), cv::Vec3b(30, 20, 10));
   EXPECT_EQ(snvc::util::read_bgr(ok).at<cv::Vec3b>(0, 0), cv::Vec3b(10, 20, 30));
+  fs::remove_all(dir);
+}
+
+// The checks before any work: PNG header sizes (no decode), a pair of different sizes, a hostile header; and
+// decoding from memory as from a file.
+TEST(ImageIo, PngHeadersAreCheckedWithoutDecoding) {
+  const fs::path dir = fs::temp_directory_path() / ("snvc_image_png_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string a = (dir / "a.png").string(), b = (dir / "b.png").string(), huge = (dir / "huge.png").string();
+  ASSERT_TRUE(cv::imwrite(a, cv::Mat(4, 6, CV_8UC3, cv::Scalar(1, 2, 3))));
+  ASSERT_TRUE(cv::imwrite(b, cv::Mat(5, 6, CV_8UC3, cv::Scalar(1, 2, 3))));
+  std::ofstream(huge, std::ios::binary) << png_header(100000, 100000);
+  int w = 0, h = 0;
+  ASSERT_TRUE(snvc::util::png_size(a, w, h));
+  EXPECT_EQ(w, 6);
+  EXPECT_EQ(h, 4);
+  ASSERT_TRUE(snvc::util::png_size(huge, w, h));
+  EXPECT_EQ(w, 100000);
+  EXPECT_NO_THROW(snvc::util::check_png_pair(a, a));
+  EXPECT_NE(error_of([&] { snvc::util::check_png_pair(a, b); }).find(b + ": left and right images differ in size (6x4 vs 6x5)"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { snvc::util::check_png_pair(huge, huge); }).find(huge + ": the PNG header claims 100000x100000"),
+            std::string::npos);
+  const std::string text = (dir / "t.png").string();
+  std::ofstream(text) << "not a png";
+  EXPECT_FALSE(snvc::util::png_size(text, w, h));
+  EXPECT_NO_THROW(snvc::util::check_png_pair(text, a));  // not a PNG: left to the decoder
+  std::ifstream in(a, std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const cv::Mat m = snvc::util::decode_bgr(bytes, "mem.png");
+  EXPECT_EQ(m.at<cv::Vec3b>(1, 1), cv::Vec3b(1, 2, 3));
+  EXPECT_NE(error_of([] { snvc::util::decode_bgr({1, 2, 3}, "mem.png"); }).find("mem.png: cannot read the image"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { snvc::util::decode_bgr({}, "empty.png"); }).find("empty.png: cannot read"), std::string::npos);
   fs::remove_all(dir);
 }

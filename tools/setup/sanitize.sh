@@ -4,12 +4,25 @@
 # the evaluator, the geometry, image decoding and V-A's crops (fuzz corpus), the weight and config loading, M's decoding and NMS, the cascade
 # policy, the commands' input-error tests (they fail before any network is built) and the fuzz corpus replay.
 # Any sanitizer finding aborts its test. ~15 min on 2 cores, most of it the build.
-# usage: bash tools/setup/sanitize.sh [extra ctest arguments]
+# usage: bash tools/setup/sanitize.sh [--all] [extra ctest arguments]
+#   --all: the whole default suite under the sanitizers, lavapipe included (the snvc program and every test
+#          program instrumented; Mesa and the Vulkan loader are not). Hours on 2 cores. Leak checking stays off:
+#          the loader and Mesa keep allocations until exit by design. python.test_python_api is left out (the
+#          module is not built here: an instrumented extension would need the ASan runtime preloaded into Python).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+all=0
+if [[ "${1:-}" == "--all" ]]; then all=1; shift; fi
 bash tools/setup/install-deps.sh --python
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSNVC_SANITIZE=address,undefined -DSNVC_PYTHON_MODULE=OFF \
   > build-asan.cmake.log 2>&1 || { cat build-asan.cmake.log; exit 1; }
+if [[ $all -eq 1 ]]; then
+  cmake --build build-asan -j"$(nproc)"
+  export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  ctest --test-dir build-asan --output-on-failure -j1 -LE slow -E '^python\.test_python_api$' --timeout 7200 "$@"
+  exit
+fi
 cmake --build build-asan -j"$(nproc)" --target snvc snvc_tests_kitti snvc_tests_eval snvc_tests_geometry \
   snvc_tests_util snvc_tests_model snvc_tests_detect snvc_tests_refine snvc-fuzz-replay-safetensors \
   snvc-fuzz-replay-label snvc-fuzz-replay-calib snvc-fuzz-replay-image_crop

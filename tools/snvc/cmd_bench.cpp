@@ -178,8 +178,7 @@ Cfg load_config(const std::string& weights, const std::string& preset, std::uniq
   snvc::model::WeightFile w = snvc::model::open_weights(weights);
   constexpr bool main = std::is_same_v<Cfg, snvc::model::MainConfig>;
   if (main) snvc::model::require_kind(w, snvc::model::WeightKind::kMain, "bench model --model main");
-  if (!main && w.kind == snvc::model::WeightKind::kMain)
-    throw snvc::Error(weights + ": holds the main-scale network M, not V-A or V-S (bench model --model main times M)");
+  if (!main) snvc::model::require_vernier(w, "bench model --model va; --model main times M");
   st = std::make_unique<snvc::model::SafeTensors>(std::move(w.tensors));
   if constexpr (main)
     return w.main;

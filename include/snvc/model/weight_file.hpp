@@ -26,7 +26,10 @@ struct WeightFile {
 // without "snvc_config" metadata, an unknown model, or a config that breaks a constraint.
 WeightFile open_weights(const std::string& path);
 
-// Throws snvc::Error "<path>: holds <kind>, not <wanted> (<what_for>)" unless w.kind == wanted.
+// Throws snvc::Error "<path>: holds <kind>, not <wanted> (<what_for>)" unless w.kind == wanted; V-S where V-A is
+// wanted also says that V-S refines from M's volume, so only in the cascade.
 void require_kind(const WeightFile& w, WeightKind wanted, const std::string& what_for);
+// The same for "V-A or V-S" (a Vernier network, as the cascade takes either).
+void require_vernier(const WeightFile& w, const std::string& what_for);
 
 }  // namespace snvc::model

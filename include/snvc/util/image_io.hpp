@@ -12,6 +12,12 @@ namespace snvc::util {
 cv::Mat read_bgr(const std::string& path);
 // The same as 8-bit RGB.
 cv::Mat read_rgb(const std::string& path);
+// Width and height from a PNG file's header (IHDR), without decoding; false when the file is not a PNG.
+bool png_size(const std::string& path, int& width, int& height);
+// The cheap checks of a stereo pair before any work: where both files are PNGs, their header sizes are equal and at
+// most kMaxImagePixels; InputError naming the file otherwise. (Other formats are checked when decoded.)
+constexpr int64_t kMaxImagePixels = int64_t{1} << 26;  // 67 Mpixel; KITTI's are 0.47
+void check_png_pair(const std::string& left, const std::string& right);
 // An image file's bytes decoded as read_bgr decodes a file; `what` names it in errors.
 cv::Mat decode_bgr(const std::vector<uint8_t>& bytes, const std::string& what);
 

@@ -48,6 +48,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       const fs::path p = root / sub / (id + ".png");
       if (!fs::is_regular_file(p)) throw InputError(p.string(), 0, "image not found (frame " + id + ")");
     }
+    util::check_png_pair((root / "image_2" / (id + ".png")).string(), (root / "image_3" / (id + ".png")).string());
     const fs::path c = root / "calib" / (id + ".txt");
     if (!fs::is_regular_file(c)) throw InputError(c.string(), 0, "calibration not found (frame " + id + ")");
     calibs.push_back(kitti::read_calib_file(c.string()));

@@ -79,18 +79,6 @@ std::string trim_right(std::string s) {
   return s;
 }
 
-// Width and height from a PNG's IHDR chunk; false when the file is not a PNG.
-bool png_size(const std::string& path, int& w, int& h) {
-  std::ifstream in(path, std::ios::binary);
-  unsigned char b[24];
-  if (!in.read(reinterpret_cast<char*>(b), 24)) return false;
-  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (!std::equal(sig, sig + 8, b) || std::string(reinterpret_cast<char*>(b + 12), 4) != "IHDR") return false;
-  auto be = [&](int o) { return (b[o] << 24) | (b[o + 1] << 16) | (b[o + 2] << 8) | b[o + 3]; };
-  w = be(16), h = be(20);
-  return true;
-}
-
 void read_proposals(Frame& f, const Options& opt) {
   const auto lines = kitti::detail::read_lines(f.proposal_path);
   kitti::detail::Problems problems(f.proposal_path);  // every bad line of the file in one error
@@ -170,11 +158,7 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
     if (!fs::is_regular_file(f.calib_path))
       throw InputError(f.calib_path, 0, "calibration not found (frame " + f.id + ")");
     f.calib = kitti::read_calib_file(f.calib_path);
-    int lw, lh, rw, rh;
-    if (png_size(f.left_path, lw, lh) && png_size(f.right_path, rw, rh) && (lw != rw || lh != rh))
-      throw InputError(f.right_path, 0,
-                       "left and right images differ in size (" + std::to_string(lw) + "x" +
-                           std::to_string(lh) + " vs " + std::to_string(rw) + "x" + std::to_string(rh) + ")");
+    util::check_png_pair(f.left_path, f.right_path);
     for (const auto& ln : f.lines) candidates += ln.kind == LineKind::kNetwork;
   }
   // The output folders too, before the network build: <id>.txt, and the dump's <id>_<line>_parts.png.
@@ -186,9 +170,6 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
   // ---- 2. the network
   if (opt.weights.empty()) throw Error("no weight file given (--weights FILE)");
   const model::WeightFile weights = model::open_weights(opt.weights);
-  if (weights.kind == model::WeightKind::kVernierS)
-    throw Error(opt.weights + ": V-S weights refine from M's geometric volume, not from images: use them in the "
-                "cascade (snvc detect --refine vs)");
   model::require_kind(weights, model::WeightKind::kVernierA, "snvc refine --weights");
   vk::ContextOptions copt;
   copt.device = opt.device;
