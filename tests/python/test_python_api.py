@@ -188,5 +188,22 @@ class EvaluateTest(unittest.TestCase):
             snvc.evaluate(gt, "/nonexistent/det")
 
 
+class ReadmeTest(unittest.TestCase):
+    def test_the_readme_example_runs(self):
+        # The README's Python block, run as it stands from the repository root.
+        with open(os.path.join(REPO, "README.md")) as f:
+            text = f.read()
+        code = text.split("```python\n", 1)[1].split("```", 1)[0]
+        cwd = os.getcwd()
+        os.chdir(REPO)
+        try:
+            scope = {}
+            exec(compile(code, "README.md", "exec"), scope)
+        finally:
+            os.chdir(cwd)
+        self.assertIsInstance(scope["boxes"], list)
+        self.assertIn("Car", scope["metrics"]["classes"])
+
+
 if __name__ == "__main__":
     unittest.main()
