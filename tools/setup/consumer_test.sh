@@ -10,7 +10,7 @@ WORK="$(mktemp -d "${TMPDIR:-/tmp}/snvc_consumer.XXXXXX")"
 trap 'rm -rf "$WORK"' EXIT
 P="$WORK/prefix"
 cmake --install "$BUILD" --prefix "$P" >"$WORK/install.log"
-for f in bin/snvc bin/snvc-synth include/snvc/refine/box_refiner.hpp share/snvc/weights/snvc-va-tiny-synthetic.safetensors \
+for f in bin/snvc bin/snvc-synth include/snvc/snvc.hpp include/snvc/refine/box_refiner.hpp share/snvc/weights/snvc-va-tiny-synthetic.safetensors \
          share/snvc/weights/cascade-policy-va-tiny.json share/snvc/sample/training/calib/000000.txt; do
   [[ -e "$P/$f" ]] || { echo "consumer_test: $P/$f was not installed" >&2; exit 1; }
 done
@@ -37,4 +37,11 @@ inc="$(pkg-config --variable=includedir snvc)"
 lib="$(pkg-config --variable=libdir snvc)"
 [[ -f "$inc/snvc/refine/box_refiner.hpp" && -f "$lib/libsnvc_engine.a" ]] ||
   { echo "consumer_test: pkg-config snvc points to $inc and $lib, not into the prefix" >&2; exit 1; }
-echo "consumer_test: installed to a fresh prefix, tests/consumer built and ran against it, pkg-config ok"
+# The same consumer built with pkg-config alone (its Libs: every layer in link order, then the dependencies).
+# shellcheck disable=SC2046
+g++ -O1 -DSNVC_WEIGHTS_DIR="\"$(pkg-config --variable=weightsdir snvc)\"" "$SRC/tests/consumer/refine_one.cpp" \
+  -o "$WORK/refine_one_pc" $(pkg-config --cflags --libs snvc) 2>"$WORK/pc_build.log" ||
+  { cat "$WORK/pc_build.log" >&2; echo "consumer_test: building with pkg-config snvc failed" >&2; exit 1; }
+out="$("$WORK/refine_one_pc" "$P/share/snvc/sample/training" 000000)"
+[[ "$out" == *"(refined)"* ]] || { echo "consumer_test: the pkg-config build did not refine the car" >&2; exit 1; }
+echo "consumer_test: installed to a fresh prefix, tests/consumer built (CMake package and pkg-config) and ran against it"
