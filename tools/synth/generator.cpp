@@ -13,7 +13,7 @@
 #include "rng.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/calib.hpp"
-#include "snvc/refine/postprocess.hpp"
+#include "snvc/geometry/angles.hpp"
 
 namespace snvc::synth {
 
@@ -138,7 +138,7 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
         o.type = "Car";
         o.truncated = std::round(v.truncation * 100) / 100;
         o.occluded = occlusion_level(v.visible_fraction);
-        o.alpha = refine::wrap_pi(car.ry - std::atan2(car.x, car.z));
+        o.alpha = geometry::alpha_of(car.x, car.z, car.ry);
         o.h = car.h, o.w = car.w, o.l = car.l;
         o.x = car.x, o.y = car.y, o.z = car.z;
         o.ry = car.ry;

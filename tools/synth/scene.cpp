@@ -7,7 +7,7 @@
 //   Facade, Roof      (u along the face, height above ground, face index 0..5), metres
 //   Backdrop          (u along the skyline, height above ground, 0)
 //   others            object-local position
-#include "snvc/refine/postprocess.hpp"
+#include "snvc/geometry/angles.hpp"
 #include "scene.hpp"
 
 #include <Eigen/Geometry>
@@ -642,8 +642,8 @@ class SceneSampler {
     car.x = round2(c.x());
     car.y = s_.ground_y;
     car.z = round2(c.y());
-    car.ry = round2(refine::wrap_pi(road_ry() + rel));
-    if (car.ry > kPi || car.ry < -kPi) car.ry = round2(refine::wrap_pi(car.ry));
+    car.ry = round2(geometry::wrap_pi(road_ry() + rel));
+    if (car.ry > kPi || car.ry < -kPi) car.ry = round2(geometry::wrap_pi(car.ry));
     if (car.z < 3.0 || car.z > 70.0) return;
     // Roughly in view (label-less cars far outside the image only cost time).
     if (std::fabs(car.x) > car.z * 0.95 + 4.0) return;
