@@ -6,6 +6,7 @@
 
 #include "snvc/error.hpp"
 #include "snvc/snvc.hpp"
+#include "snvc/util/image_io.hpp"
 
 namespace snvc::api {
 
@@ -29,6 +30,9 @@ inline cv::Mat to_mat(const ImageView& v, ImageView::Order want, const std::stri
 // Checks an OpenCV image the API takes: 8-bit, 3 channels, not empty.
 inline void check_mat(const cv::Mat& m, const std::string& what) {
   if (m.empty()) throw Error(what + ": empty image");
+  if (m.cols > util::kMaxImageSide || m.rows > util::kMaxImageSide)
+    throw Error(what + ": " + std::to_string(m.cols) + "x" + std::to_string(m.rows) + " pixels; snvc takes at most " +
+                std::to_string(util::kMaxImageSide) + " per side");
   if (m.type() != CV_8UC3)
     throw Error(what + ": needs an 8-bit 3-channel image (CV_8UC3), got type " + std::to_string(m.type()) + " with " +
                 std::to_string(m.channels()) + " channel(s)");

@@ -1,5 +1,7 @@
 #include "snvc/geometry/roi.hpp"
 
+#include "snvc/util/image_io.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -201,6 +203,12 @@ void grid_coordinates(const Box3d& b, const model::Config& cfg, const Mat34& P, 
 }
 
 cv::Mat crop_image(const cv::Mat& rgb, const CropAffine& M, int size) {
+  // OpenCV's warpAffine asserts sides below SHRT_MAX inside a parallel region, where the exception cannot be caught:
+  // it terminates the process (found by tools/fuzz image_crop). Refuse such an image here instead.
+  if (rgb.cols > util::kMaxImageSide || rgb.rows > util::kMaxImageSide)
+    throw Error("the image is " + std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) +
+                " pixels: the crop (OpenCV's warpAffine) takes at most " + std::to_string(util::kMaxImageSide) +
+                " per side");
   cv::Mat out;
   cv::warpAffine(rgb, out, M.matrix(), cv::Size(size, size), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
                  cv::Scalar());

@@ -11,6 +11,16 @@
 
 namespace snvc::util {
 
+namespace {
+
+void check_sides(const cv::Mat& m, const std::string& what) {
+  if (m.cols > kMaxImageSide || m.rows > kMaxImageSide)
+    throw InputError(what, 0, "the image is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                                  " pixels; snvc takes at most " + std::to_string(kMaxImageSide) + " per side");
+}
+
+}  // namespace
+
 cv::Mat read_bgr(const std::string& path) {
   std::error_code ec;
   const auto st = std::filesystem::status(path, ec);
@@ -24,6 +34,7 @@ cv::Mat read_bgr(const std::string& path) {
     throw InputError(path, 0, "cannot decode the image: " + e.err);
   }
   if (m.empty()) throw InputError(path, 0, "cannot read the image (not a PNG/JPEG/PPM OpenCV can decode, or truncated)");
+  check_sides(m, path);
   return m;
 }
 
@@ -53,6 +64,9 @@ void check_png_pair(const std::string& left, const std::string& right) {
                                         std::to_string(kMaxImagePixels) + " (a broken or hostile file?)");
     if (png[v] && (size[v][0] < 1 || size[v][1] < 1))
       throw InputError(*path[v], 0, "the PNG header claims an empty image");
+    if (png[v] && (size[v][0] > kMaxImageSide || size[v][1] > kMaxImageSide))
+      throw InputError(*path[v], 0, "the image is " + std::to_string(size[v][0]) + "x" + std::to_string(size[v][1]) +
+                                        " pixels; snvc takes at most " + std::to_string(kMaxImageSide) + " per side");
   }
   if (png[0] && png[1] && (size[0][0] != size[1][0] || size[0][1] != size[1][1]))
     throw InputError(right, 0,
@@ -69,6 +83,7 @@ cv::Mat decode_bgr(const std::vector<uint8_t>& bytes, const std::string& what) {
     throw InputError(what, 0, "cannot decode the image: " + e.err);
   }
   if (m.empty()) throw InputError(what, 0, "cannot read the image (not a PNG/JPEG/PPM OpenCV can decode, or truncated)");
+  check_sides(m, what);
   return m;
 }
 

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "snvc/error.hpp"
 #include "snvc/geometry/roi.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
@@ -346,4 +347,20 @@ TEST(GeometryRealFrames, LabelledCarsSitInsideBothCrops) {
     }
   }
   EXPECT_EQ(cars, 8);
+}
+
+// Regression: an image with a side of 32767 pixels or more made OpenCV's warpAffine terminate the process (its
+// assertion fires inside a parallel region); crop_image refuses it with an snvc::Error instead.
+TEST(Geometry, CropOfAnImageTooTallForOpenCvIsAnError) {
+  const cv::Mat tall(40000, 2, CV_8UC3, cv::Scalar(1, 2, 3));
+  geometry::CropAffine M;
+  M.m = {1, 0, 0, 0, 1, 0};
+  try {
+    geometry::crop_image(tall, M, 16);
+    ADD_FAILURE() << "no error";
+  } catch (const snvc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("2x40000 pixels"), std::string::npos) << e.what();
+  }
+  const cv::Mat ok(32766, 2, CV_8UC3, cv::Scalar(1, 2, 3));
+  EXPECT_EQ(geometry::crop_image(ok, M, 16).size(), cv::Size(16, 16));
 }

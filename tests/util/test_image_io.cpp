@@ -102,3 +102,21 @@ TEST(ImageIo, PngHeadersAreCheckedWithoutDecoding) {
   EXPECT_NE(error_of([] { snvc::util::decode_bgr({}, "empty.png"); }).find("empty.png: cannot read"), std::string::npos);
   fs::remove_all(dir);
 }
+
+// Regression (tools/fuzz image_crop): a JPEG of 1242x44407 pixels reached V-A's crop, where OpenCV's warpAffine
+// asserts sides below SHRT_MAX inside a parallel region and the process terminated. Such images are refused when
+// decoded or, for PNG, from the header.
+TEST(ImageIo, ImagesWithASideOver32766PixelsAreRefused) {
+  const fs::path dir = fs::temp_directory_path() / ("snvc_image_tall_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string tall = (dir / "tall.png").string();
+  ASSERT_TRUE(cv::imwrite(tall, cv::Mat(40000, 1, CV_8UC3, cv::Scalar(1, 2, 3))));
+  EXPECT_NE(error_of([&] { snvc::util::read_bgr(tall); }).find(tall + ": the image is 1x40000 pixels; snvc takes at most 32766"),
+            std::string::npos)
+      << error_of([&] { snvc::util::read_bgr(tall); });
+  EXPECT_NE(error_of([&] { snvc::util::check_png_pair(tall, tall); }).find("1x40000 pixels"), std::string::npos);
+  const std::string edge = (dir / "edge.png").string();
+  ASSERT_TRUE(cv::imwrite(edge, cv::Mat(32766, 1, CV_8UC3, cv::Scalar(1, 2, 3))));
+  EXPECT_EQ(snvc::util::read_bgr(edge).rows, 32766);
+  fs::remove_all(dir);
+}
