@@ -192,12 +192,15 @@ PYBIND11_MODULE(_snvc, m) {
         py::arg("classes") = std::vector<std::string>{"Car", "Pedestrian", "Cyclist"});
 
   py::class_<PyRefiner>(m, "Refiner")
-      .def(py::init([](const std::string& weights, int batch, const std::string& device, bool center_only) {
+      .def(py::init([](const std::string& weights, int batch, const std::string& device, bool center_only,
+                       const std::string& main_weights) {
              py::gil_scoped_release nogil;
-             return std::make_unique<PyRefiner>(weights,
-                                                snvc::RefinerOptions{.device = device, .batch = batch, .center_only = center_only});
+             return std::make_unique<PyRefiner>(weights, snvc::RefinerOptions{.device = device, .batch = batch,
+                                                                              .center_only = center_only,
+                                                                              .main_weights = main_weights});
            }),
-           py::arg("weights"), py::arg("batch") = 4, py::arg("device") = "", py::arg("center_only") = false)
+           py::arg("weights"), py::arg("batch") = 4, py::arg("device") = "", py::arg("center_only") = false,
+           py::arg("main_weights") = "")
       .def("refine",
            [](PyRefiner& self, const py::handle& left, const py::handle& right, const py::handle& calib,
               const py::iterable& boxes, const std::string& channels) {

@@ -3,7 +3,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "api/image_view.hpp"
+#include "snvc/detect/frame_input.hpp"
 #include "snvc/geometry/roi.hpp"
+#include "snvc/model/main_net.hpp"
 #include "snvc/refine/box_refiner.hpp"
 #include "snvc/refine/postprocess.hpp"
 #include "snvc/snvc.hpp"
@@ -22,18 +24,41 @@ const char* status_name(RefinedBox::Status s) {
 
 struct Refiner::Impl {
   vk::Context ctx;
+  std::unique_ptr<model::MainNet> m;  // V-S: the M whose volume it samples
+  model::MainConfig m_cfg;
   std::unique_ptr<refine::BoxRefiner> refiner;
   explicit Impl(const vk::ContextOptions& o) : ctx(o) {}
 };
 
 Refiner::Refiner(const std::string& weights, const RefinerOptions& options) {
   const model::WeightFile w = model::open_weights(weights);
-  model::require_kind(w, model::WeightKind::kVernierA, "snvc::Refiner");
+  model::require_vernier(w, "snvc::Refiner");
+  const bool vs = w.kind == model::WeightKind::kVernierS;
+  std::unique_ptr<model::WeightFile> m;
+  if (vs) {
+    if (options.main_weights.empty())
+      throw Error(weights + ": V-S weights sample M's geometric volume: give M's weights (RefinerOptions::main_weights)");
+    m = std::make_unique<model::WeightFile>(model::open_weights(options.main_weights));
+    model::require_kind(*m, model::WeightKind::kMain, "RefinerOptions::main_weights");
+  } else if (!options.main_weights.empty()) {
+    throw Error("RefinerOptions::main_weights is for V-S weights; " + weights + " holds V-A");
+  }
   vk::ContextOptions copt;
   copt.device = options.device;
   impl_ = std::make_unique<Impl>(copt);
+  if (m) {
+    impl_->m_cfg = m->main;
+    model::MainNetOptions mo;
+    mo.keep_gv = true;
+    try {
+      impl_->m = std::make_unique<model::MainNet>(impl_->ctx, impl_->m_cfg, m->tensors, 1, mo);
+    } catch (const Error& e) {
+      throw Error(std::string(e.what()) + " (weights " + options.main_weights + " do not fit their config)");
+    }
+  }
   impl_->refiner = std::make_unique<refine::BoxRefiner>(
-      impl_->ctx, w, options.batch, nullptr, options.center_only ? refine::PartsMode::kCenter : refine::PartsMode::kAll);
+      impl_->ctx, w, options.batch, impl_->m.get(),
+      options.center_only ? refine::PartsMode::kCenter : refine::PartsMode::kAll);
 }
 
 Refiner::~Refiner() = default;
@@ -55,8 +80,13 @@ std::vector<RefinedBox> Refiner::refine(const cv::Mat& left_bgr, const cv::Mat& 
     in.push_back(geometry::box_of(b));
   }
   cv::Mat rgb[2];
-  cv::cvtColor(left_bgr, rgb[0], cv::COLOR_BGR2RGB);
-  cv::cvtColor(right_bgr, rgb[1], cv::COLOR_BGR2RGB);
+  if (impl_->m) {  // V-S: M's volume of this frame first (V-S reads it, not the images)
+    const detect::FrameInput f = detect::prepare_frame(impl_->m_cfg, left_bgr, right_bgr, calib, "stereo frame");
+    impl_->m->run(f.left, f.right, {model::main_geometry(impl_->m_cfg, f.P2, f.fub)});
+  } else {
+    cv::cvtColor(left_bgr, rgb[0], cv::COLOR_BGR2RGB);
+    cv::cvtColor(right_bgr, rgb[1], cv::COLOR_BGR2RGB);
+  }
   const auto res = impl_->refiner->refine(rgb[0], rgb[1], calib, in);
   std::vector<RefinedBox> out(boxes.size());
   for (size_t i = 0; i < boxes.size(); ++i) {

@@ -52,6 +52,9 @@ struct RefinerOptions {
   std::string device;     // Vulkan device: index or name substring; empty: $SNVC_DEVICE, else the first device
   int batch = 4;          // proposals per network run (the network is built for this batch)
   bool center_only = false;  // the paper's centre-only ablation: x and z refined, ry kept
+  // V-S only: the main-scale network M (weights of model "snvc-m") whose geometric volume V-S samples; each
+  // refine() call then runs M on the frame first.
+  std::string main_weights;
 };
 
 // The outcome for one input box, in input order.
@@ -70,8 +73,9 @@ struct RefinedBox {
 
 const char* status_name(RefinedBox::Status s);  // "refined", "filtered", "not seen"
 
-// V-A (weights of model "snvc-va"): refines given 3D boxes from the stereo images. (V-S refines from M's volume:
-// use it through Detector.)
+// V-A or V-S: refines given 3D boxes. V-A (model "snvc-va") samples features of crops of both images; V-S (model
+// "snvc-vs") samples M's geometric volume, so it needs RefinerOptions::main_weights and runs M on each frame (boxes
+// whose centre lies outside M's volume come back kNotSeen).
 class Refiner {
  public:
   explicit Refiner(const std::string& weights, const RefinerOptions& options = {});

@@ -168,8 +168,12 @@ TEST(ApiRefiner, ImageViewsOfEitherOrderAndAnyStrideGiveTheSameBoxes) {
 
 TEST(ApiRefiner, ErrorsNameTheirCause) {
   const Frame& f = frame();
-  EXPECT_NE(message_of([] { snvc::Refiner r(kM); }).find("holds the main-scale network M, not V-A"), std::string::npos);
-  EXPECT_NE(message_of([] { snvc::Refiner r(kVs); }).find("holds V-S, not V-A (snvc::Refiner): V-S weights refine from M's geometric volume"),
+  EXPECT_NE(message_of([] { snvc::Refiner r(kM); }).find("holds the main-scale network M, not a Vernier network"), std::string::npos);
+  EXPECT_NE(message_of([] { snvc::Refiner r(kVs); }).find("V-S weights sample M's geometric volume: give M's weights"),
+            std::string::npos);
+  EXPECT_NE(message_of([] { snvc::Refiner r(kVa, {.main_weights = kM}); }).find("main_weights is for V-S weights"),
+            std::string::npos);
+  EXPECT_NE(message_of([] { snvc::Refiner r(kVs, {.main_weights = kVa}); }).find("holds V-A, not the main-scale network M"),
             std::string::npos);
   EXPECT_NE(message_of([] { snvc::Refiner r("/nonexistent/va.safetensors"); }).find("/nonexistent/va.safetensors"),
             std::string::npos);
@@ -218,6 +222,32 @@ TEST(ApiRefiner, SeparateRefinersRunConcurrently) {
     EXPECT_EQ(err[k], "");
     expect_same(out[k], refined_with_mat());
   }
+}
+
+// V-S through the Refiner: M's volume of the frame, then V-S on the given boxes; the same boxes as the cascade
+// M -> V-S gives for M's own detections (the Detector with V-S and budget "all").
+TEST(ApiRefiner, V_SRefinesGivenBoxesFromM_sVolume) {
+  const Frame& f = frame();
+  snvc::DetectorOptions o;
+  o.max_boxes = 3;
+  snvc::Detector m_only(kM, o);
+  const auto m_boxes = m_only.detect(f.left, f.right, f.calib);
+  ASSERT_FALSE(m_boxes.empty());
+  o.refine_weights = kVs;
+  snvc::Detector cascade(kM, o);
+  const auto cascaded = cascade.detect(f.left, f.right, f.calib);
+  snvc::Refiner vs(kVs, {.batch = 4, .main_weights = kM});
+  const auto refined = vs.refine(f.left, f.right, f.calib, m_boxes);
+  ASSERT_EQ(refined.size(), m_boxes.size());
+  ASSERT_EQ(cascaded.size(), m_boxes.size());
+  size_t seen = 0;
+  for (size_t i = 0; i < refined.size(); ++i) {
+    SCOPED_TRACE(i);
+    seen += refined[i].status != snvc::RefinedBox::Status::kNotSeen;
+    // The cascade re-sorts by score (unchanged without a policy): the same order.
+    EXPECT_EQ(snvc::kitti::format_label_line(refined[i].box), snvc::kitti::format_label_line(cascaded[i]));
+  }
+  EXPECT_GT(seen, 0u);
 }
 
 TEST(ApiDetector, DetectsLikeSnvcDetectWithTheCascade) {

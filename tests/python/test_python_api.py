@@ -115,7 +115,7 @@ class RefinerTest(unittest.TestCase):
                 self.left, self.right, self.calib, [dict(self.boxes[0], dimensions=(1.5, 0.0, 4.0))]),
             "channels must be 'rgb' or 'bgr'": lambda: self.refiner.refine(self.left, self.right, self.calib,
                                                                          self.boxes, channels="hsv"),
-            "holds the main-scale network M, not V-A": lambda: snvc.Refiner(snvc.shipped_weights("m")),
+            "holds the main-scale network M, not a Vernier network": lambda: snvc.Refiner(snvc.shipped_weights("m")),
             "/nonexistent.safetensors": lambda: snvc.Refiner("/nonexistent.safetensors"),
         }
         for text, call in cases.items():
@@ -138,6 +138,20 @@ class RefinerTest(unittest.TestCase):
         t.join()
         self.assertEqual(len(done), 1)
         self.assertGreater(ticks, 100)
+
+
+class VSRefinerTest(unittest.TestCase):
+    def test_v_s_refines_from_m_s_volume_like_the_cascade(self):
+        left, right, calib, _ = frame()
+        m_boxes = snvc.Detector(snvc.shipped_weights("m"), max_boxes=3).detect(left, right, calib)
+        cascaded = snvc.Detector(snvc.shipped_weights("m"), max_boxes=3,
+                                 refine_weights=snvc.shipped_weights("vs")).detect(left, right, calib)
+        vs = snvc.Refiner(snvc.shipped_weights("vs"), main_weights=snvc.shipped_weights("m"))
+        refined = vs.refine(left, right, calib, m_boxes)
+        self.assertEqual([snvc.format_label(r) for r in refined], [snvc.format_label(c) for c in cascaded])
+        with self.assertRaises(snvc.Error) as cm:
+            snvc.Refiner(snvc.shipped_weights("vs"))
+        self.assertIn("main_weights", str(cm.exception))
 
 
 class DetectorTest(unittest.TestCase):
