@@ -13,6 +13,7 @@
 #include <sstream>
 #include <thread>
 
+#include "common/error_of.hpp"
 #include "snvc/snvc.hpp"
 
 namespace fs = std::filesystem;
@@ -64,14 +65,8 @@ const Frame& frame() {
   return f;
 }
 
-std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const snvc::Error& e) {
-    return e.what();
-  }
-  return "(no snvc::Error)";
-}
+// The message of the snvc::Error a call throws, "" if none (tests/common/error_of.hpp).
+std::string message_of(const std::function<void()>& f) { return test::error_of(f); }
 
 // A copy of `bgr` in the caller's own layout: `order`, rows padded to `stride` bytes.
 std::vector<uint8_t> own_layout(const cv::Mat& bgr, snvc::ImageView::Order order, size_t stride) {
