@@ -154,6 +154,19 @@ TEST(DetectCli, BadInputFailsCleanly) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("cut.safetensors"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(d / "out3") && !fs::is_empty(d / "out3"));
+  // A right image whose PNG data is cut off after a valid header: decoded up front, so reported before the weights
+  // are read (the weight file here does not exist) and before any output.
+  {
+    std::ifstream in(kSample + "/image_3/000000.png", std::ios::binary);
+    std::string head(200, '\0');
+    in.read(head.data(), 200);
+    std::ofstream(data / "image_3" / "000001.png", std::ios::binary) << head;
+  }
+  r = run("--data '" + data.string() + "' --out '" + (d / "out4").string() + "' --weights /nonexistent.safetensors",
+          d / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("image_3/000001.png: cannot decode the PNG image"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out4" / "000000.txt"));
 }
 
 namespace {

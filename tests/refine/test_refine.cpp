@@ -338,17 +338,19 @@ TEST(RefineErrors, BrokenWeights) {
   expect_error(s, s.run("", parts.string()), "five_parts.safetensors: the model predicts 5 parts");
 }
 
-TEST(RefineErrors, ImageThatFailsToDecodeMidRunRemovesTheOutputsAlreadyWritten) {
-  REQUIRE_WEIGHTS();
+// A PNG with a valid header but its data cut off is reported before anything is written and before the weights are
+// read (the garbage weight file given here would be the error otherwise): every image is decoded up front.
+TEST(RefineErrors, ImageThatFailsToDecodeIsReportedBeforeTheNetwork) {
   Sample s("midrun");
   s.add_frame("000001", 1);
   s.add_frame("000002", 2);
   s.proposals("000001", kCars[0] + "\n");
   s.proposals("000002", kCars[1] + "\n");
-  // 000002's left image keeps a valid PNG header (so the up-front size check passes) but its data is cut off.
   const fs::path img = s.data() / "image_2" / "000002.png";
   write_text(img, read_text(img).substr(0, 60));
-  expect_error(s, s.run("--max-proposals-per-batch 1"), "image_2/000002.png: cannot read the image");
+  const fs::path garbage = s.root / "garbage.safetensors";
+  write_text(garbage, "not a weight file");
+  expect_error(s, s.run("--max-proposals-per-batch 1", garbage.string()), "image_2/000002.png: cannot decode the PNG image");
 }
 
 TEST(RefineRun, EmptyProposalFileAndFrameWithoutProposals) {

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -30,13 +29,6 @@ snvc::kitti::Calib sample_calib() {
 }
 
 }  // namespace
-
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  // Decoded images up to 4 Mpixel (KITTI's are 0.47): OpenCV's default, 2^30, lets a 60-byte PNG ask for 3 GiB,
-  // past the fuzzer's memory limit. Read by OpenCV on its first decode.
-  setenv("OPENCV_IO_MAX_IMAGE_PIXELS", "4194304", 0);
-  return 0;
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 28) return 0;

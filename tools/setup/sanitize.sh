@@ -31,7 +31,7 @@ cmake --build build-asan -j"$(nproc)" --target snvc snvc_tests_kitti snvc_tests_
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # -FS parity_fixtures: none of the selected tests reads the generated fixtures (their generation is Python); -E: the
-# two RefineErrors tests that do (their errors come from a network run on the fixture's weights).
+# RefineErrors test that does (its error comes from a network run on the fixture's weights).
 ctest --test-dir build-asan --output-on-failure -j1 -FS parity_fixtures \
-  -E '^RefineErrors\.(BrokenWeights|ImageThatFailsToDecodeMidRunRemovesTheOutputsAlreadyWritten)$' \
+  -E '^RefineErrors\.BrokenWeights$' \
   -R '^((ApConventions|BevCorners|BevOverlap|Box3dOverlap|DevkitFixture|ImageOverlap|KittiAp|RecallThresholds|Report|LoadFrames|KittiCalib|KittiLabel|KittiProblems|KittiText|SplitFile|Velodyne|Geometry|ImageIo|SafeTensorsFile|ModelConfig|MainConfig|WeightLoading|CascadePolicy|DetectDecode|DetectNms|DetectPostprocess|Postprocess|RefineErrors)\.|DetectCli\.(UsageErrorsExitTwo|BadInputFailsCleanly)$|fuzz\.replay_)' "$@"

@@ -48,7 +48,11 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       const fs::path p = root / sub / (id + ".png");
       if (!fs::is_regular_file(p)) throw InputError(p.string(), 0, "image not found (frame " + id + ")");
     }
-    util::check_png_pair((root / "image_2" / (id + ".png")).string(), (root / "image_3" / (id + ".png")).string());
+    const std::string left = (root / "image_2" / (id + ".png")).string(), right = (root / "image_3" / (id + ".png")).string();
+    util::check_image_pair(left, right);
+    // Each image decoded once here too (~15 ms for a KITTI PNG, against seconds of M per frame), so that a broken
+    // file is reported before the network build rather than after hours of other frames.
+    for (const auto& p : {left, right}) util::read_bgr(p);
     const fs::path c = root / "calib" / (id + ".txt");
     if (!fs::is_regular_file(c)) throw InputError(c.string(), 0, "calibration not found (frame " + id + ")");
     calibs.push_back(kitti::read_calib_file(c.string()));

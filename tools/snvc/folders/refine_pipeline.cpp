@@ -158,7 +158,10 @@ Summary run(const Options& opt, const ProgressFn& progress, const WarnFn& warn) 
     if (!fs::is_regular_file(f.calib_path))
       throw InputError(f.calib_path, 0, "calibration not found (frame " + f.id + ")");
     f.calib = kitti::read_calib_file(f.calib_path);
-    util::check_png_pair(f.left_path, f.right_path);
+    util::check_image_pair(f.left_path, f.right_path);
+    // Each image decoded once here too (~15 ms for a KITTI PNG, against ~1 s per proposal), so that a broken file
+    // is reported before the network build rather than after hours of other frames.
+    for (const auto& p : {f.left_path, f.right_path}) util::read_bgr(p);
     for (const auto& ln : f.lines) candidates += ln.kind == LineKind::kNetwork;
   }
   // The output folders too, before the network build: <id>.txt, and the dump's <id>_<line>_parts.png.
