@@ -1,5 +1,6 @@
-// Fuzz target: the KITTI label parser, line by line as read_label_file splits a file, and the writer on every line
-// that parses (its output must parse again to the same type and field count).
+// Fuzz target: the KITTI label parsers, line by line as read_label_file / read_tracking_file split a file: the
+// object format and the tracking format (frame and track id first), and the writers on every line that parses (their
+// output must parse again to the same type, ids and field count).
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -8,6 +9,7 @@
 #include "kitti/text.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/label.hpp"
+#include "snvc/kitti/tracking.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
@@ -19,6 +21,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const auto o = snvc::kitti::parse_label_line(line, "fuzz.txt", n);
       const auto back = snvc::kitti::parse_label_line(snvc::kitti::format_label_line(o), "fuzz.txt", n);
       if (back.type != o.type || back.score.has_value() != o.score.has_value()) std::abort();
+    } catch (const snvc::Error&) {
+    }
+    try {
+      const auto r = snvc::kitti::parse_tracking_line(line, "fuzz.txt", n);
+      const auto back = snvc::kitti::parse_tracking_line(snvc::kitti::format_tracking_line(r), "fuzz.txt", n);
+      if (back.frame != r.frame || back.track_id != r.track_id || back.object.type != r.object.type ||
+          back.object.score.has_value() != r.object.score.has_value())
+        std::abort();
     } catch (const snvc::Error&) {
     }
   }

@@ -81,9 +81,13 @@ bool project_box(const Eigen::Matrix<double, 3, 4>& P, const std::vector<Vector3
 }
 
 Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
+  return render_frame(sample_scene(seed, frame), opt);
+}
+
+Frame render_frame(Scene scene, const FrameOptions& opt) {
   if (opt.supersample < 1 || opt.supersample > 4) throw Error("supersampling must be 1..4");
   Frame f;
-  f.scene = sample_scene(seed, frame);
+  f.scene = std::move(scene);
   const Scene& s = f.scene;
   const int W = s.width, H = s.height;
   const auto& P2 = s.calib.P[2];
@@ -101,6 +105,7 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
   static thread_local std::vector<int> stamp;
   stamp.assign(static_cast<size_t>(camx.width) * camx.height, -1);
   std::vector<kitti::Object> cars, dontcare;
+  std::vector<int> cars_of, dontcare_of;  // the car index of each
   for (size_t ci = 0; ci < s.cars.size(); ++ci) {
     const Car& car = s.cars[ci];
     const Obj& ob = s.objs[static_cast<size_t>(car.obj)];
@@ -134,6 +139,7 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
         o.x = o.y = o.z = -1000;
         o.ry = -10;
         dontcare.push_back(o);
+        dontcare_of.push_back(static_cast<int>(ci));
       } else {
         o.type = "Car";
         o.truncated = std::round(v.truncation * 100) / 100;
@@ -143,13 +149,20 @@ Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt) {
         o.x = car.x, o.y = car.y, o.z = car.z;
         o.ry = car.ry;
         cars.push_back(o);
+        cars_of.push_back(static_cast<int>(ci));
       }
     }
     f.vis.push_back(v);
   }
-  std::stable_sort(cars.begin(), cars.end(), [](const auto& a, const auto& b) { return a.z < b.z; });
-  f.labels = cars;
+  std::vector<size_t> order(cars.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return cars[a].z < cars[b].z; });
+  for (size_t i : order) {
+    f.labels.push_back(cars[i]);
+    f.label_car.push_back(cars_of[i]);
+  }
   f.labels.insert(f.labels.end(), dontcare.begin(), dontcare.end());
+  f.label_car.insert(f.label_car.end(), dontcare_of.begin(), dontcare_of.end());
   if (opt.lidar) {
     f.velo = cast_lidar(s);
     f.has_lidar = true;
@@ -177,6 +190,13 @@ void write_frame(const std::string& training_dir, int frame, const Frame& f, int
   if (f.has_lidar)
     write_file_atomically(root / "velodyne" / (id + ".bin"), f.velo.data(), f.velo.size() * sizeof(float));
   if (depth) write_png(root / "depth_2" / (id + ".png"), depth_png(f.left.depth), png_level);
+}
+
+void write_frame_files(const Frame& f, const std::string& left, const std::string& right, const std::string& velo,
+                       int png_level) {
+  if (!left.empty()) write_png(left, f.left.image, png_level);
+  if (!right.empty() && !f.right.image.empty()) write_png(right, f.right.image, png_level);
+  if (!velo.empty() && f.has_lidar) write_file_atomically(velo, f.velo.data(), f.velo.size() * sizeof(float));
 }
 
 void split_ids(int frames, uint64_t seed, double val_fraction, std::vector<int>& train,

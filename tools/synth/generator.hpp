@@ -38,6 +38,7 @@ struct Frame {
   Scene scene;
   RenderOutput left, right;
   std::vector<kitti::Object> labels;
+  std::vector<int> label_car;  // per label: the index into scene.cars of the car it is (a track id in sequences)
   std::vector<CarVisibility> vis;
   std::vector<float> velo;  // x y z r
   bool has_lidar = false;   // velo was cast (it may be empty: nothing in range)
@@ -56,11 +57,17 @@ bool project_box(const Eigen::Matrix<double, 3, 4>& P, const std::vector<Eigen::
                  int H, std::array<double, 4>& box, bool clip_to_image = true);
 
 Frame generate_frame(uint64_t seed, int frame, const FrameOptions& opt = {});
+// The same for a given scene (a sequence's frame).
+Frame render_frame(Scene scene, const FrameOptions& opt = {});
 
 // Writes one frame under DIR/training/ (directories must exist). png_level: 0..9. With `depth`, also
 // depth_2/NNNNNN.png: 16-bit, value = round(rect-camera z in metres * 256), 0 where the render has no single
 // surface (sky, object boundaries inside the pixel) -- KITTI's depth-map convention.
 void write_frame(const std::string& training_dir, int frame, const Frame& f, int png_level = 6, bool depth = false);
+// A frame's images and LiDAR at the given paths (written atomically); an empty path, an image not rendered or LiDAR
+// not cast skips that file.
+void write_frame_files(const Frame& f, const std::string& left, const std::string& right, const std::string& velo,
+                       int png_level);
 // The left view's depth in that encoding.
 cv::Mat depth_png(const cv::Mat& depth);
 

@@ -10,6 +10,7 @@
 
 #include "draw.hpp"
 #include "generator.hpp"
+#include "sequence.hpp"
 #include "snvc/error.hpp"
 
 namespace {
@@ -19,6 +20,7 @@ const char* kUsage =
     "\n"
     "usage:\n"
     "  snvc-synth --out DIR --frames N [--seed S] [--split-val FRACTION] [options]\n"
+    "  snvc-synth --out DIR --sequences N --frames-per-sequence F [--seed S] [options]\n"
     "  snvc-synth draw --data DIR/training --frame ID --out PICTURE.png [--lidar]\n"
     "\n"
     "generate (writes DIR/training/{image_2,image_3,label_2,calib,velodyne}, "
@@ -37,6 +39,12 @@ const char* kUsage =
     "  --depth              also write depth_2/NNNNNN.png: the left view's depth, 16-bit, metres * 256, 0 = no\n"
     "                       single surface in the pixel (KITTI depth convention; depth supervision for M)\n"
     "  --force              overwrite frames in an existing DIR/training\n"
+    "  --sequences N        instead of single frames: N sequences, 1..10000, in the KITTI tracking layout\n"
+    "                       (DIR/training/{image_02,image_03,velodyne}/SSSS/NNNNNN.*, label_02/SSSS.txt with track\n"
+    "                       ids, calib/SSSS.txt; ImageSets/*.txt list sequence ids; evaluate_tracking.seqmap.training):\n"
+    "                       10 Hz, the ego car and the other cars driving along the road; needs\n"
+    "  --frames-per-sequence F   frames of each sequence, 1..10000 (instead of --frames); --split-val splits the\n"
+    "                       sequences; sequence q depends only on the seed, q and F, never on N or --jobs\n"
     "  --quiet              no progress output\n"
     "\n"
     "draw (a picture of a left image with its labels: 3D boxes coloured by occlusion level 0 green, 1 "
@@ -102,6 +110,7 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
   snvc::synth::DatasetOptions opt;
   opt.command_line = cmdline;
   bool quiet = false, have_frames = false;
+  int sequences = 0, frames_per_sequence = 0;
   for (size_t i = 0; i < a.size(); ++i) {
     auto value = [&]() -> std::string {
       if (i + 1 >= a.size()) throw ArgError(a[i] + " needs a value");
@@ -130,14 +139,22 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
       opt.force = true;
     else if (o == "--quiet")
       quiet = true;
+    else if (o == "--sequences")
+      sequences = static_cast<int>(parse_int(o, value(), 1, 10000));
+    else if (o == "--frames-per-sequence")
+      frames_per_sequence = static_cast<int>(parse_int(o, value(), 1, 10000));
     else
       throw ArgError("unknown option '" + o + "' (see --help)");
   }
   if (opt.out.empty()) throw ArgError("--out DIR is required (see --help)");
-  if (!have_frames) throw ArgError("--frames N is required (see --help)");
+  if ((sequences > 0) != (frames_per_sequence > 0))
+    throw ArgError("--sequences and --frames-per-sequence go together (see --help)");
+  if (sequences > 0 && have_frames) throw ArgError("--frames is for single frames; sequences take --frames-per-sequence");
+  if (sequences > 0 && opt.frame.depth) throw ArgError("--depth is not written for sequences");
+  if (sequences == 0 && !have_frames) throw ArgError("--frames N (or --sequences N --frames-per-sequence F) is required (see --help)");
   const auto t0 = std::chrono::steady_clock::now();
   double last = -1;
-  snvc::synth::generate_dataset(opt, [&](int done, int total) {
+  auto report = [&](int done, int total) {
     if (quiet) return;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (done < total && el - last < 2.0) return;
@@ -145,9 +162,21 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
     const double eta = el / done * (total - done);
     std::fprintf(stderr, "snvc-synth: %d/%d frames, %.2f s/frame, elapsed %.0f s, ETA %.0f s\n", done, total,
                  el / done, el, eta);
-  });
+  };
+  if (sequences > 0) {
+    snvc::synth::SequenceOptions so;
+    so.out = opt.out, so.sequences = sequences, so.frames = frames_per_sequence, so.seed = opt.seed;
+    so.val_fraction = opt.val_fraction, so.jobs = opt.jobs, so.force = opt.force, so.png_level = opt.png_level;
+    so.frame = opt.frame, so.command_line = cmdline;
+    snvc::synth::generate_sequences(so, report);
+  } else {
+    snvc::synth::generate_dataset(opt, report);
+  }
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!quiet)
+  if (!quiet && sequences > 0)
+    std::fprintf(stderr, "snvc-synth: wrote %d sequences of %d frames to %s in %.1f s\n", sequences,
+                 frames_per_sequence, opt.out.c_str(), el);
+  else if (!quiet)
     std::fprintf(stderr, "snvc-synth: wrote %d frames to %s in %.1f s\n", opt.frames, opt.out.c_str(), el);
   return 0;
 }

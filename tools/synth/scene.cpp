@@ -241,6 +241,22 @@ class SceneSampler {
  public:
   SceneSampler(uint64_t seed, int frame)
       : rng_(mix64(seed) ^ mix64(static_cast<uint64_t>(frame) + 0x1234567ull)) {}
+  // Sequence mode: a different random stream per sequence, and everything `reach` metres further along the road.
+  SceneSampler(uint64_t seed, int sequence, double reach)
+      : rng_(mix64(seed ^ 0x5e9e9ce5ull) ^ mix64(static_cast<uint64_t>(sequence) + 0x7654321ull)),
+        seq_(true),
+        reach_(reach) {}
+
+  World run_world() {
+    World w;
+    w.scene = run();
+    w.motion = motion_;
+    w.ego_u = ego_u_;
+    w.lane_w = w.scene.road.lane_w;
+    const double k = rng_.uniform();
+    w.ego_speed = k < 0.1 ? 0.0 : rng_.uniform(5.0, 14.0);
+    return w;
+  }
 
   Scene run() {
     s_.calib = kitti_calibration();
@@ -252,7 +268,10 @@ class SceneSampler {
     add_buildings();
     add_trees();
     add_distractors();
-    add_cars();
+    if (seq_)
+      add_cars_sequence();
+    else
+      add_cars();
     return std::move(s_);
   }
 
@@ -261,6 +280,10 @@ class SceneSampler {
   Scene s_;
   std::vector<Footprint> obstacles_;  // static things cars must not intersect
   std::vector<Footprint> cars_fp_;
+  bool seq_ = false;       // sequence mode (sample_world); false: a single frame, as sample_scene always drew it
+  double reach_ = 0;       // sequence mode: metres beyond a single frame's range
+  std::vector<CarMotion> motion_;
+  double ego_u_ = 0;
 
   // Road coordinates -> camera frame ground position.
   Vector2d world(double u, double v) const {
@@ -302,6 +325,7 @@ class SceneSampler {
     const int lane = rng_.integer(first_same, r.lanes - 1);
     const double u_cam = -r.half_drive + (lane + 0.5) * r.lane_w + rng_.normal_clipped(0, 0.2, 2);
     r.x0 = -u_cam / std::cos(r.yaw);
+    ego_u_ = u_cam;
     r.cross = rng_.chance(0.3);
     r.cross_v = rng_.uniform(18, 45);
     r.cross_w = rng_.uniform(7, 11);
@@ -340,7 +364,7 @@ class SceneSampler {
     Builder b(s_, Kind::Backdrop);
     b.o().col = rng_.chance(0.5) ? rgb(0.18, 0.24, 0.16) : rgb(0.35, 0.36, 0.38);
     const double y = s_.ground_y;
-    const double dist = rng_.uniform(170, 300);
+    const double dist = rng_.uniform(170, 300) + reach_;
     double hgt = rng_.uniform(5, 30);
     const Pose id;
     for (double u = -420; u < 420; u += 20) {
@@ -371,7 +395,7 @@ class SceneSampler {
                                   (rng_.chance(0.5) ? rng_.uniform(0.0, 1.0) : rng_.uniform(2, 9));
       double v = rng_.uniform(-15, 0);
       const int style_bias = rng_.integer(0, 3);
-      while (v < 170) {
+      while (v < 170 + reach_) {
         const double len = rng_.uniform(8, 26);
         if (in_cross(v + len / 2, len / 2 + 2)) {
           v += len;
@@ -388,7 +412,7 @@ class SceneSampler {
     if (rng_.chance(0.5)) {
       for (double u = -60; u < 60;) {
         const double len = rng_.uniform(10, 30);
-        add_building(u + len / 2, rng_.uniform(100, 150), len, 12, rng_.uniform(8, 30), rng_.integer(0, 3));
+        add_building(u + len / 2, rng_.uniform(100, 150) + reach_, len, 12, rng_.uniform(8, 30), rng_.integer(0, 3));
         u += len + rng_.uniform(0, 10);
       }
     }
@@ -460,7 +484,7 @@ class SceneSampler {
       if (!rng_.chance(0.55)) continue;
       const double sgn = side == 0 ? 1.0 : -1.0;
       const double u = sgn * (r.half_total(side) + r.sidewalk_w * rng_.uniform(0.55, 0.85));
-      for (double v = rng_.uniform(0, 10); v < 110; v += rng_.uniform(7, 16)) {
+      for (double v = rng_.uniform(0, 10); v < 110 + reach_; v += rng_.uniform(7, 16)) {
         if (in_cross(v, 1.5)) continue;
         add_tree(u, v);
       }
@@ -493,7 +517,7 @@ class SceneSampler {
 
   void add_distractors() {
     const Road& r = s_.road;
-    const int n = rng_.integer(3, 12);
+    const int n = static_cast<int>(std::lround(rng_.integer(3, 12) * (1.0 + reach_ / 72.0)));
     for (int i = 0; i < n; ++i) {
       const int side = rng_.integer(0, 1);
       const double sgn = side == 0 ? 1.0 : -1.0;
@@ -501,7 +525,7 @@ class SceneSampler {
       double u = sgn * (r.half_total(side) + rng_.uniform(0.3, std::max(0.4, r.sidewalk_w - 0.3)));
       if ((type == 4 || type == 5) && rng_.chance(0.6))
         u = sgn * (r.half_total(side) - rng_.uniform(0.4, 1.2));
-      const double v = rng_.uniform(3, 75);
+      const double v = rng_.uniform(3, 75 + reach_);
       const Vector2d c = world(u, v);
       Footprint fp{c.x(), c.y(), 0.35, 0.35, road_ry()};
       if (type == 5) fp.hl = 1.3;
@@ -633,6 +657,56 @@ class SceneSampler {
     }
   }
 
+  // Sequence mode: cars over the whole reach (lane cars also up to 30 m behind the camera, so that some overtake
+  // the ego car), each with its motion. Lane cars drive their lane at their own speed; parked cars stand in the
+  // parking strips only (on a road without strips a parked car would block a lane for good); cars at a crossing
+  // wait beside the main road, off its lanes.
+  void add_cars_sequence() {
+    const Road& r = s_.road;
+    const double far = 72.0 + reach_, span = far + 30.0;
+    const int target =
+        static_cast<int>(std::lround(std::clamp(rng_.normal(6.5, 3.5), 1.0, 15.0) * span / 72.0));
+    const int lanes_opp = (r.two_way && r.lanes > 1) ? r.lanes / 2 : 0;
+    for (int attempt = 0; attempt < target * 30 && static_cast<int>(s_.cars.size()) < target; ++attempt) {
+      CarMotion m;
+      double rel = 0;
+      const double cat = rng_.uniform();
+      if (cat < 0.55) {  // driving in a lane
+        const int lane = rng_.integer(0, r.lanes - 1);
+        m.u = -r.half_drive + (lane + 0.5) * r.lane_w + rng_.normal_clipped(0, 0.15, 2);
+        m.v0 = rng_.uniform(-30, far);
+        m.dir = lane < lanes_opp ? -1 : 1;
+        m.speed = rng_.uniform(6.0, 15.0);
+        rel = (m.dir < 0 ? kPi : 0.0) + rng_.normal_clipped(0, 0.02, 3);
+      } else if (cat < 0.85) {  // parked in a parking strip
+        const int side = rng_.integer(0, 1);
+        if (r.park_w[side] <= 0) continue;
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        m.u = sgn * (r.half_drive + r.park_w[side] / 2) + rng_.normal_clipped(0, 0.12, 2);
+        m.v0 = rng_.uniform(-10, far);
+        const bool oncoming_side = side == 1 && r.two_way && r.lanes > 1;
+        rel = (oncoming_side != rng_.chance(0.15) ? kPi : 0.0) + rng_.normal_clipped(0, 0.05, 3);
+      } else if (cat < 0.92 && r.cross) {  // waiting at the crossing, beside the main road
+        const int side = rng_.integer(0, 1);
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        m.v0 = r.cross_v + (rng_.chance(0.5) ? 1 : -1) * rng_.uniform(1.2, 2.2);
+        m.u = sgn * (r.half_total(side) + r.sidewalk_w + rng_.uniform(2.5, 20));
+        rel = (m.v0 > r.cross_v ? -kPi / 2 : kPi / 2) + rng_.normal_clipped(0, 0.05, 3);
+      } else {  // parked off the road, any orientation
+        const int side = rng_.integer(0, 1);
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        m.u = sgn * (r.half_total(side) + r.sidewalk_w + rng_.uniform(1.5, 7));
+        m.v0 = rng_.uniform(-10, 60 + reach_);
+        const double k = rng_.uniform();
+        rel = k < 0.4 ? kPi / 2 : k < 0.8 ? -kPi / 2 : rng_.uniform(-kPi, kPi);
+        rel += rng_.normal_clipped(0, 0.08, 3);
+      }
+      const size_t before = s_.cars.size();
+      try_car(m.u, m.v0, rel);
+      if (s_.cars.size() > before) motion_.push_back(m);
+    }
+  }
+
   void try_car(double u, double v, double rel) {
     const Vector2d c = world(u, v);
     Car car;
@@ -644,9 +718,11 @@ class SceneSampler {
     car.z = round2(c.y());
     car.ry = round2(geometry::wrap_pi(road_ry() + rel));
     if (car.ry > kPi || car.ry < -kPi) car.ry = round2(geometry::wrap_pi(car.ry));
-    if (car.z < 3.0 || car.z > 70.0) return;
-    // Roughly in view (label-less cars far outside the image only cost time).
-    if (std::fabs(car.x) > car.z * 0.95 + 4.0) return;
+    if (!seq_) {
+      if (car.z < 3.0 || car.z > 70.0) return;
+      // Roughly in view (label-less cars far outside the image only cost time).
+      if (std::fabs(car.x) > car.z * 0.95 + 4.0) return;
+    }
     // Not inside the ego car (which extends about 2.5 m ahead of the camera).
     const Footprint ego{0, 0.0, 2.8, 1.1, -kPi / 2};
     const Footprint fp{car.x, car.z, car.l / 2, car.w / 2, car.ry};
@@ -756,12 +832,14 @@ class SceneSampler {
     body_c.c = pose.apply(Vector3d(0, -(hb + c) / 2, 0));
     body_c.half = Vector3d(L, (hb - c) / 2 + c * 0.5, w / 2 - 0.05);
     body_c.ry = car.ry;
+    body_c.car = static_cast<int>(s_.cars.size()) - 1;
     add_caster(body_c, std::hypot(L, w / 2), hb);
     Caster cab_c;
     const double x0 = std::min(car.cab_rb, car.cab_rt), x1 = std::max(car.cab_fb, car.cab_ft);
     cab_c.c = pose.apply(Vector3d((x0 + x1) / 2, -(hb + h) / 2, 0));
     cab_c.half = Vector3d((x1 - x0) / 2 * 0.9, (h - hb) / 2, car.cab_hw_t);
     cab_c.ry = car.ry;
+    cab_c.car = body_c.car;
     add_caster(cab_c, std::hypot(L, w / 2), h);
   }
 };
@@ -794,6 +872,10 @@ kitti::Calib kitti_calibration() {
 }
 
 Scene sample_scene(uint64_t seed, int frame) { return SceneSampler(seed, frame).run(); }
+
+World sample_world(uint64_t seed, int sequence, double reach) {
+  return SceneSampler(seed, sequence, std::max(0.0, reach)).run_world();
+}
 
 std::vector<Vector3d> box_corners(double h, double w, double l, double x, double y, double z, double ry) {
   const double xs[8] = {l / 2, l / 2, -l / 2, -l / 2, l / 2, l / 2, -l / 2, -l / 2};

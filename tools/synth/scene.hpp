@@ -102,6 +102,7 @@ struct Caster {
   Eigen::Vector3d half{0, 0, 0};  // half extents (box, local x/y/z) or radius in half.x()
   double ry = 0;
   double lo_x = 0, hi_x = 0, lo_z = 0, hi_z = 0;  // ground region its shadow can reach
+  int car = -1;                                   // the car (index into Scene::cars) it belongs to, if any
 };
 
 struct Scene {
@@ -122,6 +123,23 @@ kitti::Calib kitti_calibration();
 
 // Samples the scene of frame `frame` of the dataset with seed `seed` (independent of the number of frames).
 Scene sample_scene(uint64_t seed, int frame);
+
+// A sequence's world (snvc-synth --sequences): the scene of its first frame, sampled like a single frame's but
+// with the road, its buildings, trees, distractors and cars reaching `reach` metres further ahead (and moving
+// cars behind the camera too), and how each car and the ego car move along the road.
+struct CarMotion {
+  int dir = 0;           // +1 along the road direction, -1 against it (oncoming lanes), 0 parked
+  double u = 0, v0 = 0;  // road coordinates of the label centre in frame 0: lateral offset, distance along
+  double speed = 0;      // desired speed, m/s (0 for parked cars)
+};
+struct World {
+  Scene scene;                     // frame 0
+  std::vector<CarMotion> motion;   // one per Scene::cars entry
+  double ego_u = 0;                // the camera's lateral road coordinate (its lane)
+  double ego_speed = 0;            // the ego car's desired speed, m/s (0: it stands, e.g. at a light)
+  double lane_w = 3.5;             // for the lane-following rule
+};
+World sample_world(uint64_t seed, int sequence, double reach);
 
 // The 8 corners of a label box in the camera frame (KITTI order: bottom 4 then top 4).
 std::vector<Eigen::Vector3d> box_corners(double h, double w, double l, double x, double y, double z,

@@ -1,0 +1,83 @@
+#include "snvc/kitti/tracking.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "kitti/text.hpp"
+#include "snvc/error.hpp"
+#include "snvc/util/file_io.hpp"
+
+namespace snvc::kitti {
+
+namespace {
+
+int parse_int(const std::string& token, const std::string& file, int line, const std::string& what, int lo, int hi) {
+  const double v = detail::parse_number(token, file, line, what);
+  if (v != std::floor(v) || v < lo || v > hi)
+    throw InputError(file, line, what + ": '" + token + "' is not an integer in " + std::to_string(lo) + ".." +
+                                     std::to_string(hi));
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
+int truncation_level(double fraction) { return fraction < 0.01 ? 0 : fraction < 0.5 ? 1 : 2; }
+
+TrackedObject parse_tracking_line(const std::string& text, const std::string& file, int line) {
+  const auto t = detail::split_ws(text);
+  if (t.size() != 17 && t.size() != 18)
+    throw InputError(file, line,
+                     "a KITTI tracking line has 17 fields (18 with score), found " + std::to_string(t.size()));
+  TrackedObject o;
+  o.frame = parse_int(t[0], file, line, "frame", 0, 9999999);
+  o.track_id = parse_int(t[1], file, line, "track id", -1, 99999999);
+  std::string rest;
+  for (size_t i = 2; i < t.size(); ++i) rest += (i > 2 ? " " : "") + t[i];
+  o.object = parse_label_line(rest, file, line);
+  parse_int(t[3], file, line, "truncated", -1, 2);  // a level here, not a fraction
+  return o;
+}
+
+std::vector<TrackedObject> read_tracking_file(const std::string& path) {
+  const auto lines = detail::read_lines(path);
+  std::vector<TrackedObject> out;
+  detail::Problems problems(path);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (detail::split_ws(lines[i]).empty()) continue;
+    problems.check([&] { out.push_back(parse_tracking_line(lines[i], path, static_cast<int>(i + 1))); });
+  }
+  problems.finish();
+  return out;
+}
+
+std::string format_tracking_line(const TrackedObject& r) {
+  const Object& o = r.object;
+  // Sized by a first snprintf (no fixed buffer: 1e308 prints 309 digits).
+  auto print = [&](char* dst, size_t cap) {
+    const int n = std::snprintf(dst, cap,
+                                "%d %d %s %d %d %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f", r.frame,
+                                r.track_id, o.type.c_str(), static_cast<int>(std::lround(o.truncated)), o.occluded,
+                                o.alpha, o.box2d[0], o.box2d[1], o.box2d[2], o.box2d[3], o.h, o.w, o.l, o.x, o.y, o.z,
+                                o.ry);
+    if (n < 0) throw Error("format_tracking_line: snprintf failed");
+    return static_cast<size_t>(n);
+  };
+  std::string s(print(nullptr, 0), '\0');
+  print(s.data(), s.size() + 1);
+  if (o.score) {
+    const int n = std::snprintf(nullptr, 0, " %.4f", *o.score);
+    std::string t(static_cast<size_t>(std::max(n, 0)), '\0');
+    std::snprintf(t.data(), t.size() + 1, " %.4f", *o.score);
+    s += t;
+  }
+  return s;
+}
+
+void write_tracking_file(const std::string& path, const std::vector<TrackedObject>& rows) {
+  std::string text;
+  for (const auto& r : rows) text += format_tracking_line(r) + "\n";
+  util::write_atomically(path, text);
+}
+
+}  // namespace snvc::kitti
