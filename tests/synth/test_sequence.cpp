@@ -154,7 +154,7 @@ TEST(SynthSequence, TrackingLayoutParsesAndDoesNotDependOnCountOrJobs) {
   EXPECT_EQ(slurp(a / "training" / "label_02" / "0000.txt"), slurp(b / "training" / "label_02" / "0000.txt"));
   EXPECT_EQ(slurp(a / "training" / "calib" / "0000.txt"), slurp(b / "training" / "calib" / "0000.txt"));
   EXPECT_NE(slurp(a / "training" / "label_02" / "0000.txt"), slurp(a / "training" / "label_02" / "0001.txt"));
-  EXPECT_EQ(slurp(a / "evaluate_tracking.seqmap.training"), "0000 empty 000000 000004\n0001 empty 000000 000004\n");
+  EXPECT_EQ(slurp(a / "training" / "evaluate_tracking.seqmap.training"), "0000 empty 000000 000004\n0001 empty 000000 000004\n");
   EXPECT_EQ(slurp(a / "ImageSets" / "trainval.txt"), "0000\n0001\n");
   EXPECT_EQ(slurp(a / "ImageSets" / "train.txt").size() + slurp(a / "ImageSets" / "val.txt").size(), 10u);
 

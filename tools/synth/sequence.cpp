@@ -184,9 +184,11 @@ void generate_sequences(const SequenceOptions& opt, const std::function<void(int
   write_list("val.txt", val);
   write_list("trainval.txt", all);
   {
-    std::string seqmap;  // the KITTI tracking devkit's / TrackEval's list: sequence, "empty", first and last frame
+    // The KITTI tracking devkit's and TrackEval's list of sequences (sequence, "empty", first frame, frame count),
+    // beside label_02/ where TrackEval's Kitti2DBox looks for it (its GT_FOLDER is DIR/training).
+    std::string seqmap;
     for (const auto& q : seq_ids) seqmap += q + " empty 000000 " + id_n(opt.frames, 6) + "\n";
-    util::write_atomically((out / "evaluate_tracking.seqmap.training").string(), seqmap);
+    util::write_atomically((training / "evaluate_tracking.seqmap.training").string(), seqmap);
     const std::string info = "snvc-synth synthetic KITTI-tracking-layout sequences\ncommand: " + opt.command_line +
                              "\nseed: " + std::to_string(opt.seed) + "\nsequences: " + std::to_string(opt.sequences) +
                              "\nframes_per_sequence: " + std::to_string(opt.frames) +

@@ -4,7 +4,7 @@
 //   DIR/training/calib/SSSS.txt                                        one calibration per sequence
 //   DIR/training/velodyne/SSSS/NNNNNN.bin                              LiDAR (unless --no-lidar)
 //   DIR/ImageSets/{train,val,trainval}.txt                             sequence ids (SSSS)
-//   DIR/evaluate_tracking.seqmap.training                              "SSSS empty 000000 FFFFFF" per sequence
+//   DIR/training/evaluate_tracking.seqmap.training                     "SSSS empty 000000 FFFFFF" per sequence
 //   DIR/synth_info.txt
 // A sequence's world is sampled once (scene.hpp, sample_world); the ego car and the other cars then move along the
 // road, each frame re-rendered from where everything is (the frame renderer, labels and LiDAR of generator.hpp).
