@@ -13,7 +13,7 @@ seconds=${2:?usage: tools/fuzz/run.sh TARGET SECONDS [JOBS]}
 jobs=${3:-1}
 case "$target" in
   safetensors) src=(engine/model/safetensors.cpp engine/model/config.cpp engine/model/main_config.cpp) ;;
-  label) src=(engine/kitti/label.cpp) ;;
+  label) src=(engine/kitti/label.cpp engine/kitti/tracking.cpp) ;;
   calib) src=(engine/kitti/calib.cpp) ;;
   image_crop) src=(engine/util/image_io.cpp engine/geometry/roi.cpp engine/geometry/angles.cpp engine/model/config.cpp
                    engine/kitti/label.cpp engine/kitti/calib.cpp) ;;
