@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "eval_tracking.hpp"
 #include "snvc/error.hpp"
 #include "snvc/eval/kitti_eval.hpp"
 #include "snvc/eval/report.hpp"
@@ -35,10 +36,15 @@ options:
                   and the devkit's plot data beside them (.txt: recall i/40, easy, moderate, hard)
   -h, --help      this text
 
+snvc eval --tracking --gt DIR --det DIR ... evaluates KITTI tracking files instead (HOTA, MOTA, IDF1; see
+snvc eval --tracking --help).
+
 The table goes to standard output, the time taken to standard error. Errors (a malformed line names its
 file and line) go to standard error with exit code 1; a usage error exits with 2.)";
 
 int run_eval(const std::vector<std::string>& args) {
+  for (const auto& a : args)
+    if (a == "--tracking") return snvc::cli::run_eval_tracking(args);
   if (snvc::cli::wants_help(args)) {
     std::printf("%s\n", kUsage);
     return 0;
