@@ -1,36 +1,10 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "kitti/text.hpp"
 #include "snvc/error.hpp"
 #include "snvc/eval/tracking_eval.hpp"
 
 namespace snvc::eval {
-
-std::vector<std::pair<std::string, int>> read_seqmap(const std::string& path) {
-  const auto lines = kitti::detail::read_lines(path);
-  std::vector<std::pair<std::string, int>> out;
-  kitti::detail::Problems problems(path);
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const auto t = kitti::detail::split_ws(lines[i]);
-    if (t.empty()) continue;
-    const int ln = static_cast<int>(i + 1);
-    problems.check([&] {
-      if (t.size() != 4)
-        throw InputError(path, ln, "a seqmap line is 'SEQUENCE empty FIRST FRAMES', found " + std::to_string(t.size()) +
-                                       " fields");
-      const double frames = kitti::detail::parse_number(t[3], path, ln, "frame count");
-      if (frames != static_cast<int>(frames) || frames < 1 || frames > 1e7)
-        throw InputError(path, ln, "frame count: '" + t[3] + "' is not a positive integer");
-      for (const auto& [name, n] : out)
-        if (name == t[0]) throw InputError(path, ln, "sequence " + t[0] + " listed twice");
-      out.emplace_back(t[0], static_cast<int>(frames));
-    });
-  }
-  problems.finish();
-  if (out.empty()) throw InputError(path, 0, "no sequences in the seqmap");
-  return out;
-}
 
 std::vector<TrackingSequence> load_tracking(const std::string& gt_dir, const std::string& tracker_dir,
                                             const std::string& seqmap, const std::vector<std::string>& only) {
@@ -38,7 +12,7 @@ std::vector<TrackingSequence> load_tracking(const std::string& gt_dir, const std
   for (const auto& d : {gt_dir, tracker_dir})
     if (!fs::is_directory(d)) throw InputError(d, 0, "folder not found");
   std::vector<TrackingSequence> out;
-  const auto seqs = read_seqmap(seqmap);
+  const auto seqs = kitti::read_seqmap(seqmap);
   for (const auto& name : only) {
     bool known = false;
     for (const auto& [n, f] : seqs) known |= n == name;

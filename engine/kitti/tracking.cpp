@@ -80,4 +80,31 @@ void write_tracking_file(const std::string& path, const std::vector<TrackedObjec
   util::write_atomically(path, text);
 }
 
+std::vector<std::pair<std::string, int>> parse_seqmap(const std::string& text, const std::string& path) {
+  const auto lines = detail::split_lines(text);
+  std::vector<std::pair<std::string, int>> out;
+  detail::Problems problems(path);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto t = detail::split_ws(lines[i]);
+    if (t.empty()) continue;
+    const int ln = static_cast<int>(i + 1);
+    problems.check([&] {
+      if (t.size() != 4)
+        throw InputError(path, ln,
+                         "a seqmap line is 'SEQUENCE empty FIRST FRAMES', found " + std::to_string(t.size()) + " fields");
+      const int frames = parse_int(t[3], path, ln, "frame count", 1, 9999999);
+      for (const auto& [name, n] : out)
+        if (name == t[0]) throw InputError(path, ln, "sequence " + t[0] + " listed twice");
+      out.emplace_back(t[0], frames);
+    });
+  }
+  problems.finish();
+  if (out.empty()) throw InputError(path, 0, "no sequences in the seqmap");
+  return out;
+}
+
+std::vector<std::pair<std::string, int>> read_seqmap(const std::string& path) {
+  return parse_seqmap(detail::read_text(path), path);
+}
+
 }  // namespace snvc::kitti

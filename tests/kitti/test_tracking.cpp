@@ -84,3 +84,18 @@ TEST(KittiTracking, FileReportsAllBadLinesAndWritesAtomically) {
   for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos);
   fs::remove_all(dir);
 }
+
+TEST(KittiTracking, SeqmapsParseStrictly) {
+  const auto m = parse_seqmap("0000 empty 000000 000154\r\n\n0001 empty 000000 000447\n", "s.map");
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m[0], (std::pair<std::string, int>{"0000", 154}));
+  EXPECT_EQ(m[1], (std::pair<std::string, int>{"0001", 447}));
+  const std::string msg =
+      error_of([] { parse_seqmap("0000 empty 0 10\n0001 empty 000000\n0002 empty 0 0\n0003 empty 0 1.5\n0000 empty 0 9\n", "s.map"); });
+  EXPECT_NE(msg.find("s.map:2: a seqmap line is 'SEQUENCE empty FIRST FRAMES', found 3 fields"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("s.map:3: frame count: '0' is not an integer in 1..9999999"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("s.map:4: frame count: '1.5'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("s.map:5: sequence 0000 listed twice"), std::string::npos) << msg;
+  EXPECT_NE(error_of([] { parse_seqmap("\n", "e.map"); }).find("e.map: no sequences in the seqmap"), std::string::npos);
+  EXPECT_NE(error_of([] { read_seqmap("/nonexistent/x.map"); }).find("cannot open"), std::string::npos);
+}

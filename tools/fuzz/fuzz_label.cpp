@@ -1,6 +1,6 @@
 // Fuzz target: the KITTI label parsers, line by line as read_label_file / read_tracking_file split a file: the
 // object format and the tracking format (frame and track id first), and the writers on every line that parses (their
-// output must parse again to the same type, ids and field count).
+// output must parse again to the same type, ids and field count); and the whole input as a tracking seqmap.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -31,6 +31,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         std::abort();
     } catch (const snvc::Error&) {
     }
+  }
+  try {
+    snvc::kitti::parse_seqmap(text, "fuzz.seqmap");
+  } catch (const snvc::Error&) {
   }
   return 0;
 }

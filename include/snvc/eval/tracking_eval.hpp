@@ -39,10 +39,7 @@ struct TrackingResult {
   long gt_dets = 0, tracker_dets = 0, gt_tracks = 0, tracker_tracks = 0;  // after preprocessing
 };
 
-// A KITTI tracking seqmap (evaluate_tracking.seqmap.*: "SSSS empty 000000 FRAMES" per line, FRAMES the frame count,
-// as TrackEval reads it): (sequence, frames) pairs; InputError naming the file and line for a malformed line.
-std::vector<std::pair<std::string, int>> read_seqmap(const std::string& path);
-// Every sequence of the seqmap: ground truth gt_dir/SSSS.txt (label_02), tracker output tracker_dir/SSSS.txt (both
+// Every sequence of the seqmap (kitti::read_seqmap): ground truth gt_dir/SSSS.txt (label_02), tracker output tracker_dir/SSSS.txt (both
 // must exist; an empty file is a sequence without rows). `only`: the sequences to keep (empty: all).
 std::vector<TrackingSequence> load_tracking(const std::string& gt_dir, const std::string& tracker_dir,
                                             const std::string& seqmap, const std::vector<std::string>& only = {});

@@ -4,6 +4,7 @@
 // 1 partly, 2 mostly (DontCare: -1); track_id is -1 for DontCare regions.
 #pragma once
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "snvc/kitti/label.hpp"
@@ -28,5 +29,11 @@ std::vector<TrackedObject> read_tracking_file(const std::string& path);
 std::string format_tracking_line(const TrackedObject& o);
 // All rows to `path` atomically (a temporary file renamed into place).
 void write_tracking_file(const std::string& path, const std::vector<TrackedObject>& rows);
+
+// A seqmap (evaluate_tracking.seqmap.*: "SSSS empty 000000 FRAMES" per line, FRAMES the sequence's frame count, as
+// the devkit and TrackEval read it): (sequence, frames) pairs in file order; every malformed line (field count, a
+// frame count that is not a positive integer, a sequence listed twice) reported at once, naming `path` and the line.
+std::vector<std::pair<std::string, int>> parse_seqmap(const std::string& text, const std::string& path);
+std::vector<std::pair<std::string, int>> read_seqmap(const std::string& path);
 
 }  // namespace snvc::kitti
