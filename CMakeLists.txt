@@ -26,7 +26,7 @@ endif()
 
 find_package(Vulkan REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json 3 REQUIRED)
 # Tests, tools and the folder program are left out of a Python wheel build (pip install .: SKBUILD).
 option(SNVC_BUILD_TESTS "Build the tests (GoogleTest), the C++ tools and the install rules of the C++ package" ON)

@@ -21,12 +21,17 @@ constexpr int kEdges[12][2] = {{1, 3}, {3, 7}, {7, 5}, {5, 1}, {2, 4}, {4, 8},
 
 }  // namespace
 
+cv::Point2d bev_pixel(double x, double z, double range_x, double range_z) {
+  constexpr double kPx = 12.0;
+  return {(x + range_x) * kPx, std::lround(range_z * kPx) - z * kPx};
+}
+
 cv::Mat draw_bev(const std::vector<BoxSet>& sets,
                  const std::vector<Eigen::Vector3d>& lidar, double range_x, double range_z, const std::string& id) {
   constexpr double kPx = 12.0;
   const int W = static_cast<int>(std::lround(2 * range_x * kPx)), H = static_cast<int>(std::lround(range_z * kPx));
   cv::Mat img(H + 40, W, CV_8UC3, cv::Scalar(30, 30, 30));
-  auto px = [&](double x, double z) { return cv::Point2d((x + range_x) * kPx, H - z * kPx); };
+  auto px = [&](double x, double z) { return bev_pixel(x, z, range_x, range_z); };
   for (double x = -std::floor(range_x / 10) * 10; x <= range_x; x += 10)
     cv::line(img, px(x, 0), px(x, range_z), cv::Scalar(60, 60, 60), 1);
   for (double z = 0; z <= range_z; z += 10) {
@@ -53,6 +58,7 @@ cv::Mat draw_bev(const std::vector<BoxSet>& sets,
   cv::putText(img, id, cv::Point(x, H + 26), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   x += 80;
   for (const auto& set : sets) {
+    if (set.name.empty()) continue;
     cv::rectangle(img, cv::Rect(x, H + 14, 14, 14), set.colour, -1);
     const std::string t = set.name + " (" + std::to_string(set.boxes.size()) + ")";
     cv::putText(img, t, cv::Point(x + 20, H + 26), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(230, 230, 230), 1,

@@ -1,5 +1,5 @@
 // snvc draw (pictures of ground truth / proposals / refined boxes) and snvc refine with the shipped default
-// weights, on the bundled sample (tests/data/sample).
+// weights, on the bundled sample (tests/data/sample); snvc draw --video on the sample sequence.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <string>
 
@@ -101,6 +102,40 @@ TEST(Draw, UsageAndInputErrors) {
 }
 
 // Without --weights and SNVC_WEIGHTS, snvc refine uses the shipped weights/snvc-va-tiny-synthetic.safetensors.
+// The video of the bundled sample sequence: every frame, the image beside the bird's-eye view, the track colours
+// in it; and its errors, which leave no file behind.
+TEST(DrawVideo, TheSampleSequenceAsAnMp4) {
+  const fs::path out = temp_dir("video");
+  const std::string data = (fs::path(SNVC_SOURCE_DIR) / "tests" / "data" / "sample_sequence" / "training").string();
+  const fs::path mp4 = out / "s.mp4";
+  CliRun r = run("draw --video '" + mp4.string() + "' --data '" + data + "' --sequence 0000", out / "log.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("20 frames at 10 fps, 133 tracked boxes"), std::string::npos) << r.output;
+  cv::VideoCapture v(mp4.string());
+  ASSERT_TRUE(v.isOpened());
+  EXPECT_EQ(v.get(cv::CAP_PROP_FRAME_COUNT), 20);
+  cv::Mat f;
+  ASSERT_TRUE(v.read(f));
+  EXPECT_EQ(f.size(), cv::Size(1242 + 600, 760));  // the image beside a 50 x 60 m view at 12 px/m (+40 px legend)
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(out)) files += e.path().extension() != ".txt";
+  EXPECT_EQ(files, 1);  // no temporary file left
+  // Errors: not .mp4 (usage), no such sequence, a bad track line; no video written.
+  r = run("draw --video '" + (out / "s.avi").string() + "' --data '" + data + "' --sequence 0000", out / "log.txt");
+  EXPECT_EQ(r.code, 2) << r.output;
+  r = run("draw --video '" + (out / "t.mp4").string() + "' --data '" + data + "' --sequence 0007", out / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("image_02/0007: folder not found"), std::string::npos) << r.output;
+  std::ofstream(out / "bad.txt") << "0 1 Car 0 0 0 1 2 3 4 1 1 1 1 1 1 1\n0 x Car\n";
+  r = run("draw --video '" + (out / "t.mp4").string() + "' --data '" + data + "' --sequence 0000 --tracks '" +
+              (out / "bad.txt").string() + "'",
+          out / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("bad.txt:2: a KITTI tracking line has 17 fields"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "t.mp4"));
+  fs::remove_all(out);
+}
+
 TEST(RefineDefaultWeights, ShippedWeightsRefineASampleFrame) {
   if (!fs::exists(fs::path(SNVC_SOURCE_DIR) / "weights" / "snvc-va-tiny-synthetic.safetensors"))
     GTEST_FAIL() << "weights/snvc-va-tiny-synthetic.safetensors is part of the repository";

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 
 #include "common.hpp"
@@ -205,4 +206,35 @@ TEST(SynthSequence, BadArgumentsFailClearly) {
   EXPECT_EQ(rc, 2);
   EXPECT_NE(out.find("--sequences needs an integer in 1..10000"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(d));
+}
+
+// The bundled sample sequence (tests/data/sample_sequence/README.md): frames 0 and 19 regenerated in-process match
+// the committed labels exactly and the images within the renderer's cross-machine tolerance (as SynthSample).
+TEST(SynthSequence, BundledSampleIsWhatTheDocumentedCommandGenerates) {
+  const fs::path t = fs::path(SNVC_SOURCE_DIR) / "tests" / "data" / "sample_sequence" / "training";
+  const auto rows = snvc::kitti::read_tracking_file((t / "label_02" / "0000.txt").string());
+  const SequencePlan p = plan_sequence(1, 0, 20);
+  FrameOptions fo;
+  fo.lidar = false;
+  for (int frame : {0, 19}) {
+    const Frame f = render_frame(scene_at(p.world, p.traj, frame), fo);
+    std::vector<std::string> want, have;
+    for (const auto& r : tracking_rows(f, frame)) want.push_back(snvc::kitti::format_tracking_line(r));
+    for (const auto& r : rows)
+      if (r.frame == frame) have.push_back(snvc::kitti::format_tracking_line(r));
+    EXPECT_EQ(have, want) << "sample out of date (frame " << frame << ")";
+    char name[16];
+    std::snprintf(name, sizeof name, "%06d.png", frame);
+    for (const auto& [sub, img] : {std::pair<const char*, const cv::Mat*>{"image_02", &f.left.image},
+                                   {"image_03", &f.right.image}}) {
+      const cv::Mat file = cv::imread((t / sub / "0000" / name).string());
+      ASSERT_FALSE(file.empty()) << sub << "/" << name;
+      EXPECT_LE(cv::norm(file, *img, cv::NORM_L1) / static_cast<double>(file.total() * 3), 0.5)
+          << "sample out of date (" << sub << "/" << name << ")";
+    }
+  }
+  std::set<int> tracks;
+  for (const auto& r : rows)
+    if (r.track_id >= 0) tracks.insert(r.track_id);
+  EXPECT_GE(tracks.size(), 5u);  // enough tracks for the tracking tests and the demo
 }

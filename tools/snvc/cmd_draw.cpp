@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "draw_video.hpp"
 #include "snvc/error.hpp"
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
@@ -47,6 +48,9 @@ options:
   --range-x M      half width of the bird's-eye view, metres (default 25)
   --range-z M      depth of the bird's-eye view, metres (default 60)
   -h, --help       this text
+
+snvc draw --video OUT.mp4 --data DIR --sequence SSSS ... writes a video of a sequence's tracks instead (see
+snvc draw --video --help).
 
 Every picture is written under a temporary name and renamed. Exit codes: 0 success, 2 usage error, 1 any other
 error (a missing image, a malformed label line: the message names the file and line).)";
@@ -85,6 +89,8 @@ std::vector<std::string> ids_in(const std::string& dir) {
 }
 
 int run_draw(const std::vector<std::string>& args) {
+  for (const auto& a : args)
+    if (a == "--video") return snvc::cli::run_draw_video(args);
   if (snvc::cli::wants_help(args)) {
     std::printf("%s\n", kUsage);
     return 0;

@@ -154,6 +154,27 @@ Scene scene_at(const World& w, const Trajectories& tr, int frame) {
   return s;
 }
 
+SequencePlan plan_sequence(uint64_t seed, int q, int frames) {
+  SequencePlan p;
+  p.world = sample_world(seed, q, sequence_reach(frames));
+  p.traj = simulate(p.world, frames, mix64(seed) ^ mix64(static_cast<uint64_t>(q) + 99));
+  return p;
+}
+
+std::vector<kitti::TrackedObject> tracking_rows(const Frame& f, int t) {
+  std::vector<kitti::TrackedObject> r;
+  for (size_t k = 0; k < f.labels.size(); ++k) {
+    kitti::TrackedObject o;
+    o.frame = t;
+    o.object = f.labels[k];
+    const bool dc = o.object.type == "DontCare";
+    o.track_id = dc ? -1 : f.label_car[k];
+    if (!dc) o.object.truncated = kitti::truncation_level(o.object.truncated);
+    r.push_back(o);
+  }
+  return r;
+}
+
 void generate_sequences(const SequenceOptions& opt, const std::function<void(int, int)>& progress) {
   if (opt.sequences < 1) throw Error("--sequences must be at least 1");
   if (opt.frames < 1) throw Error("--frames-per-sequence must be at least 1");
@@ -197,12 +218,12 @@ void generate_sequences(const SequenceOptions& opt, const std::function<void(int
     util::write_atomically((out / "synth_info.txt").string(), info);
   }
   // Worlds and their motion first (cheap), then every frame of every sequence from one pool of workers.
-  const double reach = sequence_reach(opt.frames);
   std::vector<World> worlds;
   std::vector<Trajectories> trajs;
   for (int q = 0; q < opt.sequences; ++q) {
-    worlds.push_back(sample_world(opt.seed, q, reach));
-    trajs.push_back(simulate(worlds.back(), opt.frames, mix64(opt.seed) ^ mix64(static_cast<uint64_t>(q) + 99)));
+    SequencePlan p = plan_sequence(opt.seed, q, opt.frames);
+    worlds.push_back(std::move(p.world));
+    trajs.push_back(std::move(p.traj));
     kitti::write_calib_file((training / "calib" / (seq_ids[static_cast<size_t>(q)] + ".txt")).string(),
                             worlds.back().scene.calib);
   }
@@ -225,16 +246,7 @@ void generate_sequences(const SequenceOptions& opt, const std::function<void(int
                                      opt.frame);
         const std::string id = id_n(t, 6);
         write_stereo(training, sq, id, f, opt.png_level);
-        std::vector<kitti::TrackedObject> r;
-        for (size_t k = 0; k < f.labels.size(); ++k) {
-          kitti::TrackedObject o;
-          o.frame = t;
-          o.object = f.labels[k];
-          const bool dc = o.object.type == "DontCare";
-          o.track_id = dc ? -1 : f.label_car[k];
-          if (!dc) o.object.truncated = kitti::truncation_level(o.object.truncated);
-          r.push_back(o);
-        }
+        std::vector<kitti::TrackedObject> r = tracking_rows(f, t);
         std::lock_guard<std::mutex> lk(mu);
         rows[static_cast<size_t>(q)][static_cast<size_t>(t)] = std::move(r);
         if (--left[static_cast<size_t>(q)] == 0) {

@@ -16,6 +16,7 @@
 
 #include "generator.hpp"
 #include "scene.hpp"
+#include "snvc/kitti/tracking.hpp"
 
 namespace snvc::synth {
 
@@ -48,6 +49,18 @@ Trajectories simulate(const World& w, int frames, uint64_t seed);
 // The scene of one frame: the world moved into that frame's camera frame (the ego car moves along the road, so a
 // translation), each car at its own position, its label rounded to 2 decimals and its mesh moved with it.
 Scene scene_at(const World& w, const Trajectories& tr, int frame);
+
+// Sequence q of a dataset made with `seed` and `frames` frames per sequence: its world and its motion, exactly as
+// generate_sequences makes them.
+struct SequencePlan {
+  World world;
+  Trajectories traj;
+};
+SequencePlan plan_sequence(uint64_t seed, int q, int frames);
+
+// A rendered frame's labels as tracking rows of frame t: track id = the car's index (DontCare: -1), truncation as a
+// level (kitti::truncation_level).
+std::vector<kitti::TrackedObject> tracking_rows(const Frame& f, int t);
 
 struct SequenceOptions {
   std::string out;

@@ -13,11 +13,13 @@
 namespace snvc::viz {
 
 struct BoxSet {
-  std::string name;    // legend text
+  std::string name;    // legend text (empty: not in the legend)
   cv::Scalar colour;   // BGR
   std::vector<kitti::Object> boxes;
 };
 
+// The pixel of camera-frame ground point (x, z) in draw_bev's picture.
+cv::Point2d bev_pixel(double x, double z, double range_x, double range_z);
 cv::Mat draw_bev(const std::vector<BoxSet>& sets, const std::vector<Eigen::Vector3d>& lidar, double range_x,
                  double range_z, const std::string& id);
 void draw_left(cv::Mat& img, const std::vector<BoxSet>& sets, const Eigen::Matrix<double, 3, 4>& P2);
