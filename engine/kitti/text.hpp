@@ -1,5 +1,6 @@
 // Small text helpers shared by the KITTI readers and writers.
 #pragma once
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,16 @@ std::vector<std::string> split_ws(const std::string& line);
 // Strict number parse: the whole token must be a decimal number (no hexadecimal, inf or nan) within the range of a
 // double (subnormals are kept), else InputError(file, line, what) saying which.
 double parse_number(const std::string& token, const std::string& file, int line, const std::string& what);
+
+// printf into a string of the exact length (no fixed buffer: a value like 1e308 prints 309 digits with %f).
+template <class... Args>
+std::string printf_string(const char* fmt, Args... args) {
+  const int n = std::snprintf(nullptr, 0, fmt, args...);
+  if (n < 0) throw Error(std::string("snprintf failed for '") + fmt + "'");
+  std::string s(static_cast<size_t>(n), '\0');
+  std::snprintf(s.data(), s.size() + 1, fmt, args...);
+  return s;
+}
 
 // All lines of a file (throws InputError naming the file when it cannot be opened).
 std::vector<std::string> read_lines(const std::string& path);

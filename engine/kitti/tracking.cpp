@@ -53,24 +53,11 @@ std::vector<TrackedObject> read_tracking_file(const std::string& path) {
 
 std::string format_tracking_line(const TrackedObject& r) {
   const Object& o = r.object;
-  // Sized by a first snprintf (no fixed buffer: 1e308 prints 309 digits).
-  auto print = [&](char* dst, size_t cap) {
-    const int n = std::snprintf(dst, cap,
-                                "%d %d %s %d %d %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f", r.frame,
-                                r.track_id, o.type.c_str(), static_cast<int>(std::lround(o.truncated)), o.occluded,
-                                o.alpha, o.box2d[0], o.box2d[1], o.box2d[2], o.box2d[3], o.h, o.w, o.l, o.x, o.y, o.z,
-                                o.ry);
-    if (n < 0) throw Error("format_tracking_line: snprintf failed");
-    return static_cast<size_t>(n);
-  };
-  std::string s(print(nullptr, 0), '\0');
-  print(s.data(), s.size() + 1);
-  if (o.score) {
-    const int n = std::snprintf(nullptr, 0, " %.4f", *o.score);
-    std::string t(static_cast<size_t>(std::max(n, 0)), '\0');
-    std::snprintf(t.data(), t.size() + 1, " %.4f", *o.score);
-    s += t;
-  }
+  std::string s = detail::printf_string(
+      "%d %d %s %d %d %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f", r.frame, r.track_id, o.type.c_str(),
+      static_cast<int>(std::lround(o.truncated)), o.occluded, o.alpha, o.box2d[0], o.box2d[1], o.box2d[2], o.box2d[3],
+      o.h, o.w, o.l, o.x, o.y, o.z, o.ry);
+  if (o.score) s += detail::printf_string(" %.4f", *o.score);
   return s;
 }
 

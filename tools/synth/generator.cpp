@@ -245,30 +245,40 @@ void generate_dataset(const DatasetOptions& opt, const std::function<void(int, i
                        "\nval_fraction: " + std::to_string(opt.val_fraction) + "\n";
     write_file_atomically(out / "synth_info.txt", info.data(), info.size());
   }
-  std::atomic<int> next{0}, done{0};
+  int done = 0;
+  parallel_jobs(
+      opt.frames, opt.jobs,
+      [&](int i) { write_frame(training.string(), i, generate_frame(opt.seed, i, opt.frame), opt.png_level, opt.frame.depth); },
+      [&](int) {
+        if (progress) progress(++done, opt.frames);
+      },
+      [](int i) { return "frame " + id6(i); });
+}
+
+void parallel_jobs(int total, int jobs, const std::function<void(int)>& work, const std::function<void(int)>& after,
+                   const std::function<std::string(int)>& name) {
+  std::atomic<int> next{0};
   std::mutex mu;
   std::string error;
   auto worker = [&]() {
     for (;;) {
       const int i = next.fetch_add(1);
-      if (i >= opt.frames) return;
+      if (i >= total) return;
       try {
-        const Frame f = generate_frame(opt.seed, i, opt.frame);
-        write_frame(training.string(), i, f, opt.png_level, opt.frame.depth);
+        work(i);
+        std::lock_guard<std::mutex> lk(mu);
+        after(i);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lk(mu);
-        if (error.empty()) error = "frame " + id6(i) + ": " + e.what();
-        next.store(opt.frames);
+        if (error.empty()) error = name(i) + ": " + e.what();
+        next.store(total);
         return;
       }
-      const int d = done.fetch_add(1) + 1;
-      std::lock_guard<std::mutex> lk(mu);
-      if (progress) progress(d, opt.frames);
     }
   };
-  const int jobs = std::max(1, std::min(opt.jobs, opt.frames));
+  const int n = std::max(1, std::min(jobs, total));
   std::vector<std::thread> th;
-  for (int j = 1; j < jobs; ++j) th.emplace_back(worker);
+  for (int j = 1; j < n; ++j) th.emplace_back(worker);
   worker();
   for (auto& t : th) t.join();
   if (!error.empty()) throw Error(error);

@@ -87,6 +87,12 @@ struct DatasetOptions {
   std::string command_line;  // recorded in synth_info.txt
 };
 
+// Runs work(i) for every i in [0, total) on `jobs` threads (the calling one included), then after(i) under a lock
+// shared by all jobs. The first exception stops the jobs not yet started and is rethrown as snvc::Error, prefixed
+// with name(i) and ": ".
+void parallel_jobs(int total, int jobs, const std::function<void(int)>& work, const std::function<void(int)>& after,
+                   const std::function<std::string(int)>& name);
+
 // Generates the dataset; progress(done, total) is called after each frame (from one thread at a time).
 void generate_dataset(const DatasetOptions& opt, const std::function<void(int, int)>& progress);
 

@@ -165,9 +165,8 @@ int run_generate(const std::vector<std::string>& a, const std::string& cmdline) 
   };
   if (sequences > 0) {
     snvc::synth::SequenceOptions so;
-    so.out = opt.out, so.sequences = sequences, so.frames = frames_per_sequence, so.seed = opt.seed;
-    so.val_fraction = opt.val_fraction, so.jobs = opt.jobs, so.force = opt.force, so.png_level = opt.png_level;
-    so.frame = opt.frame, so.command_line = cmdline;
+    static_cast<snvc::synth::DatasetOptions&>(so) = opt;
+    so.sequences = sequences, so.frames = frames_per_sequence;
     snvc::synth::generate_sequences(so, report);
   } else {
     snvc::synth::generate_dataset(opt, report);

@@ -1,13 +1,10 @@
 #include "sequence.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
-#include <thread>
 
 #include "rng.hpp"
 #include "snvc/error.hpp"
@@ -231,46 +228,28 @@ void generate_sequences(const SequenceOptions& opt, const std::function<void(int
       static_cast<size_t>(opt.sequences), std::vector<std::vector<kitti::TrackedObject>>(static_cast<size_t>(opt.frames)));
   std::vector<int> left(static_cast<size_t>(opt.sequences), opt.frames);
   const int total = opt.sequences * opt.frames;
-  std::atomic<int> next{0};
   int done = 0;
-  std::mutex mu;
-  std::string error;
-  auto worker = [&]() {
-    for (;;) {
-      const int job = next.fetch_add(1);
-      if (job >= total) return;
-      const int q = job / opt.frames, t = job % opt.frames;
-      const std::string& sq = seq_ids[static_cast<size_t>(q)];
-      try {
-        const Frame f = render_frame(scene_at(worlds[static_cast<size_t>(q)], trajs[static_cast<size_t>(q)], t),
-                                     opt.frame);
-        const std::string id = id_n(t, 6);
-        write_stereo(training, sq, id, f, opt.png_level);
-        std::vector<kitti::TrackedObject> r = tracking_rows(f, t);
-        std::lock_guard<std::mutex> lk(mu);
-        rows[static_cast<size_t>(q)][static_cast<size_t>(t)] = std::move(r);
-        if (--left[static_cast<size_t>(q)] == 0) {
+  parallel_jobs(
+      total, opt.jobs,
+      [&](int job) {  // each job fills its own slot of `rows`
+        const size_t q = static_cast<size_t>(job / opt.frames), t = static_cast<size_t>(job % opt.frames);
+        const Frame f = render_frame(scene_at(worlds[q], trajs[q], static_cast<int>(t)), opt.frame);
+        write_stereo(training, seq_ids[q], id_n(static_cast<int>(t), 6), f, opt.png_level);
+        rows[q][t] = tracking_rows(f, static_cast<int>(t));
+      },
+      [&](int job) {  // a sequence's labels once all its frames are done
+        const size_t q = static_cast<size_t>(job / opt.frames);
+        if (--left[q] == 0) {
           std::vector<kitti::TrackedObject> all_rows;
-          for (auto& fr : rows[static_cast<size_t>(q)]) all_rows.insert(all_rows.end(), fr.begin(), fr.end());
-          kitti::write_tracking_file((training / "label_02" / (sq + ".txt")).string(), all_rows);
-          rows[static_cast<size_t>(q)].clear();
+          for (auto& fr : rows[q]) all_rows.insert(all_rows.end(), fr.begin(), fr.end());
+          kitti::write_tracking_file((training / "label_02" / (seq_ids[q] + ".txt")).string(), all_rows);
+          rows[q].clear();
         }
-        ++done;
-        if (progress) progress(done, total);
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lk(mu);
-        if (error.empty()) error = "sequence " + sq + " frame " + id_n(t, 6) + ": " + e.what();
-        next.store(total);
-        return;
-      }
-    }
-  };
-  const int jobs = std::max(1, std::min(opt.jobs, total));
-  std::vector<std::thread> th;
-  for (int j = 1; j < jobs; ++j) th.emplace_back(worker);
-  worker();
-  for (auto& t : th) t.join();
-  if (!error.empty()) throw Error(error);
+        if (progress) progress(++done, total);
+      },
+      [&](int job) {
+        return "sequence " + seq_ids[static_cast<size_t>(job / opt.frames)] + " frame " + id_n(job % opt.frames, 6);
+      });
 }
 
 }  // namespace snvc::synth

@@ -62,17 +62,9 @@ SequencePlan plan_sequence(uint64_t seed, int q, int frames);
 // level (kitti::truncation_level).
 std::vector<kitti::TrackedObject> tracking_rows(const Frame& f, int t);
 
-struct SequenceOptions {
-  std::string out;
+// DatasetOptions' fields, `frames` counting the frames of each sequence (--frames-per-sequence).
+struct SequenceOptions : DatasetOptions {
   int sequences = 0;
-  int frames = 0;  // per sequence
-  uint64_t seed = 0;
-  double val_fraction = 0.5;
-  int jobs = 1;
-  bool force = false;
-  int png_level = 6;
-  FrameOptions frame;
-  std::string command_line;
 };
 
 // Generates the sequences; progress(done, total) counts frames, called from one thread at a time.
