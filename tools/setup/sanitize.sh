@@ -6,9 +6,13 @@
 # Any sanitizer finding aborts its test. ~15 min on 2 cores, most of it the build.
 # usage: bash tools/setup/sanitize.sh [--all] [extra ctest arguments]
 #   --all: the whole default suite under the sanitizers, lavapipe included (the snvc program and every test
-#          program instrumented; Mesa and the Vulkan loader are not). Hours on 2 cores. Leak checking stays off:
-#          the loader and Mesa keep allocations until exit by design. python.test_python_api is left out (the
-#          module is not built here: an instrumented extension would need the ASan runtime preloaded into Python).
+#          program instrumented; Mesa and the Vulkan loader are not). Leak checking stays off:
+#          the loader and Mesa keep allocations until exit by design (with it on, a test program using lavapipe
+#          reports one 128-byte leak allocated from a module already unloaded at exit, no snvc frame, so no
+#          suppression can name it). python.test_python_api is left out (the module is not built here: an
+#          instrumented extension would need the ASan runtime preloaded into Python), and install.consumer (below).
+#          Extra arguments go to ctest (e.g. -j2). 2026-12-18: its 263 tests all passed, 848.6 s of tests with -j2
+#          on 2 cores after the build (fixtures copied from a normal build first; see docs/testing.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 all=0
@@ -20,7 +24,10 @@ if [[ $all -eq 1 ]]; then
   cmake --build build-asan -j"$(nproc)"
   export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-  ctest --test-dir build-asan --output-on-failure -j1 -LE slow -E '^python\.test_python_api$' --timeout 7200 "$@"
+  # install.consumer is left out too: it installs the instrumented static libraries and builds tests/consumer
+  # against them as a user would, without -fsanitize, which cannot link (__asan_* / __ubsan_* undefined).
+  ctest --test-dir build-asan --output-on-failure -j1 -LE slow -E '^(python\.test_python_api|install\.consumer)$' \
+    --timeout 7200 "$@"
   exit
 fi
 cmake --build build-asan -j"$(nproc)" --target snvc snvc_tests_kitti snvc_tests_eval snvc_tests_geometry \
