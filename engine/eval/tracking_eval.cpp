@@ -100,7 +100,6 @@ Sequence preprocess(const TrackingSequence& s, TrackSimilarity kind) {
   };
   Sequence out;
   out.frames.resize(T);
-  std::vector<std::pair<int, int>> raw_ids;  // (frame, id) per kept row, relabelled below
   std::set<int> gt_unique, tr_unique;
   std::vector<std::vector<int>> gt_raw(T), tr_raw(T);
   for (size_t t = 0; t < T; ++t) {

@@ -63,7 +63,13 @@ class Fixture(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             self.assertEqual(M.main(["--out", d]), 0)
             with open(os.path.join(d, "expected.json")) as f, open(os.path.join(FIX, "expected.json")) as g:
-                self.assertEqual(json.load(f), json.load(g))
+                new, old = json.load(f)["trackers"], json.load(g)["trackers"]
+            # numpy's sums may take another order on another CPU (SIMD width): equal to 1e-12, not bit for bit.
+            self.assertEqual(new.keys(), old.keys())
+            for tracker in new:
+                self.assertEqual(new[tracker].keys(), old[tracker].keys())
+                for k, v in new[tracker].items():
+                    self.assertAlmostEqual(v, old[tracker][k], delta=1e-12, msg=f"{tracker} {k}")
             for sub in ("gt/label_02/0000.txt", "trackers/noisy/data/0001.txt"):
                 with open(os.path.join(d, sub)) as f, open(os.path.join(FIX, sub)) as g:
                     self.assertEqual(f.read(), g.read())

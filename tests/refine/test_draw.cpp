@@ -133,6 +133,19 @@ TEST(DrawVideo, TheSampleSequenceAsAnMp4) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("bad.txt:2: a KITTI tracking line has 17 fields"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "t.mp4"));
+  // An image whose name is not a frame number is named before any frame is drawn.
+  const fs::path odd = out / "odd" / "image_02" / "0000";
+  fs::create_directories(odd);
+  fs::create_directories(out / "odd" / "calib");
+  fs::copy_file(fs::path(data) / "image_02" / "0000" / "000000.png", odd / "000000.png");
+  fs::copy_file(fs::path(data) / "image_02" / "0000" / "000000.png", odd / "first.png");
+  fs::copy_file(fs::path(data) / "calib" / "0000.txt", out / "odd" / "calib" / "0000.txt");
+  r = run("draw --video '" + (out / "t.mp4").string() + "' --data '" + (out / "odd").string() +
+              "' --sequence 0000 --tracks '" + (fs::path(data) / "label_02" / "0000.txt").string() + "'",
+          out / "log.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("first.png: not a frame image (NNNNNN.png)"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "t.mp4"));
   fs::remove_all(out);
 }
 

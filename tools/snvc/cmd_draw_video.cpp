@@ -100,7 +100,12 @@ int run_draw_video(const std::vector<std::string>& args) {
     if (e.is_regular_file() && e.path().extension() == ".png") frames.push_back(e.path());
   std::sort(frames.begin(), frames.end());
   if (frames.empty()) throw InputError(images.string(), 0, "no NNNNNN.png images");
-  for (const auto& f : frames) util::check_image_pair(f.string(), f.string());
+  for (const auto& f : frames) {
+    const std::string stem = f.stem().string();
+    if (stem.empty() || stem.size() > 7 || stem.find_first_not_of("0123456789") != std::string::npos)
+      throw InputError(f.string(), 0, "not a frame image (NNNNNN.png)");
+    util::check_image_pair(f.string(), f.string());
+  }
   const auto calib = kitti::read_calib_file((root / "calib" / (seq + ".txt")).string());
   std::map<int, std::vector<kitti::TrackedObject>> by_frame;
   for (auto& r : kitti::read_tracking_file(tracks)) by_frame[r.frame].push_back(std::move(r));
