@@ -53,7 +53,7 @@ snvc_embed_shaders(SNVC_SHADER_SOURCES "${SNVC_SHADERS}" "${SNVC_SHADER_INCLUDES
 # The library, in layers, one static library each; a layer links only the layers below it, so code that reaches
 # past its layer fails to link (docs/architecture.md, "Layers"). Host-only layers have no Vulkan in their link.
 #   host:   snvc_util <- snvc_kitti <- snvc_config (weight files, configs) <- snvc_geometry <- snvc_viz
-#                        snvc_kitti <- snvc_eval;  snvc_geometry + snvc_eval <- snvc_postprocess
+#                        snvc_kitti <- snvc_eval;  snvc_geometry + snvc_eval <- snvc_postprocess, snvc_track (the tracker)
 #   device: snvc_vk (+ embedded shaders) <- snvc_ops <- snvc_model (networks; + snvc_config)
 #   top:    snvc_engine (exported as snvc::snvc): V's batcher and the public API (snvc/snvc.hpp: Refiner, Detector)
 function(snvc_layer name)
@@ -79,6 +79,7 @@ file(GLOB SNVC_KITTI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/kitti/
 file(GLOB SNVC_GEOMETRY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/geometry/*.cpp)
 file(GLOB SNVC_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/eval/*.cpp)
 file(GLOB SNVC_VIZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/viz/*.cpp)
+file(GLOB SNVC_TRACK_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/track/*.cpp)
 file(GLOB SNVC_VK_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/vk/*.cpp)
 file(GLOB SNVC_OPS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/ops/*.cpp)
 # The pipelines' host-side arithmetic (V's registration, M's decoding and NMS, the cascade policy): host-only.
@@ -96,11 +97,12 @@ snvc_layer(snvc_geometry SOURCES ${SNVC_GEOMETRY_SOURCES} DEPS snvc_kitti snvc_c
 snvc_layer(snvc_eval SOURCES ${SNVC_EVAL_SOURCES} DEPS snvc_kitti)
 snvc_layer(snvc_viz SOURCES ${SNVC_VIZ_SOURCES} DEPS snvc_geometry)
 snvc_layer(snvc_postprocess SOURCES ${SNVC_POSTPROCESS_SOURCES} DEPS snvc_geometry snvc_eval)
+snvc_layer(snvc_track SOURCES ${SNVC_TRACK_SOURCES} DEPS snvc_geometry snvc_eval)
 snvc_layer(snvc_vk SOURCES ${SNVC_VK_SOURCES} ${SNVC_SHADER_SOURCES} DEPS Vulkan::Vulkan snvc_util)
 target_include_directories(snvc_vk PRIVATE ${CMAKE_BINARY_DIR}/shaders_gen)
 snvc_layer(snvc_ops SOURCES ${SNVC_OPS_SOURCES} DEPS snvc_vk Eigen3::Eigen)
 snvc_layer(snvc_model SOURCES ${SNVC_MODEL_SOURCES} DEPS snvc_ops snvc_config)
-snvc_layer(snvc_engine SOURCES ${SNVC_TOP_SOURCES} DEPS snvc_model snvc_postprocess snvc_viz)
+snvc_layer(snvc_engine SOURCES ${SNVC_TOP_SOURCES} DEPS snvc_model snvc_postprocess snvc_viz snvc_track)
 # Every engine source in exactly one layer: a new folder must be given one.
 file(GLOB_RECURSE SNVC_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.cpp)
 foreach(f ${SNVC_ENGINE_SOURCES})

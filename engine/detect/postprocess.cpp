@@ -1,6 +1,7 @@
 #include "snvc/detect/postprocess.hpp"
 
 #include "snvc/geometry/angles.hpp"
+#include "snvc/geometry/image_box.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -101,19 +102,7 @@ std::vector<kitti::Object> postprocess(const model::MainConfig& cfg, const float
     o.type = cfg.class_names[static_cast<size_t>(c.cls)];
     o.truncated = -1, o.occluded = -1;
     o.alpha = geometry::alpha_of(c.x, c.z, c.ry);
-    const double cr = std::cos(c.ry), sr = std::sin(c.ry);
-    double u0 = 1e30, v0 = 1e30, u1 = -1e30, v1 = -1e30;
-    for (int k = 0; k < 8; ++k) {
-      const double xo = (k & 1 ? -0.5 : 0.5) * c.l, zo = (k & 2 ? -0.5 : 0.5) * c.w, yo = k & 4 ? -c.h : 0.0;
-      const Eigen::Vector4d p(c.x + cr * xo + sr * zo, c.y + yo, c.z - sr * xo + cr * zo, 1.0);
-      const Eigen::Vector3d q = P2 * p;
-      if (q[2] <= 1e-6) continue;  // behind the camera: not part of the image box
-      u0 = std::min(u0, q[0] / q[2]), u1 = std::max(u1, q[0] / q[2]);
-      v0 = std::min(v0, q[1] / q[2]), v1 = std::max(v1, q[1] / q[2]);
-    }
-    auto clip = [](double v, double hi) { return std::clamp(v, 0.0, hi); };
-    if (u0 > u1) u0 = u1 = v0 = v1 = 0;
-    o.box2d = {clip(u0, width - 1.0), clip(v0, height - 1.0), clip(u1, width - 1.0), clip(v1, height - 1.0)};
+    o.box2d = geometry::image_box(o, P2, width, height).box;
     out.push_back(o);
   }
   return out;

@@ -1,0 +1,186 @@
+// snvc track: KITTI tracking-layout stereo sequences in, tracked 3D boxes out (one KITTI tracking file per sequence):
+// M detects on key frames, V-A follows every track in between.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "command.hpp"
+#include "folders/track_pipeline.hpp"
+#include "shipped_files.hpp"
+#include "snvc/error.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
+                  [--refine va|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
+                  [--min-confidence C] [--birth-score S] [--detections DIR] [--detections-out DIR] [--device D]
+
+Tracks cars through stereo sequences (docs/tracking.md). Each track is a constant-velocity Kalman filter of its
+footprint centre in the ground plane, with the box's size and heading. On key frames the main-scale network M
+detects and its boxes are associated to the tracks' predictions (Hungarian assignment on gated centre distances):
+matched tracks are updated, good unmatched boxes start tracks, tracks missed too often end (a track missed on up to
+2 key frames in a row keeps its id when it is found again). On the other frames the Vernier network V-A takes each
+track's predicted box as its proposal and measures the car on the new frame's crops; a track V fails on (its part
+maps filtered, out of view, or below --min-confidence) is hidden and the next frame becomes a key frame.
+
+options:
+  --data DIR          KITTI tracking split folder: image_02/SSSS/NNNNNN.png (left), image_03/SSSS/ (right),
+                      calib/SSSS.txt (P2, P3), frames numbered from 000000 without a gap, 10 Hz
+  --out DIR           output folder (created when missing): SSSS.txt per sequence, KITTI tracking lines
+                      `frame id Car -1 -1 alpha x1 y1 x2 y2 h w l x y z ry score` (2D box = the projected 3D box,
+                      clipped; score = the track's last detection score), as `snvc eval --tracking` reads them
+  --sequences S,...   only these sequences (default: every image_02/ folder)
+  --max-frames N      only the first N frames of each sequence
+  --key-every K       M on frames 0, K, 2K, ... (and on the frame after V failed on a track); 1: M on every frame.
+                      Default 5
+  --refine va|none    va (default): V-A follows the tracks between key frames; none: they follow their motion model
+  --weights FILE      M's weights (model "snvc-m"). Default: SNVC_M_WEIGHTS, else the shipped
+                      weights/snvc-m-tiny-synthetic.safetensors (synthetic scenes only)
+  --refine-weights FILE
+                      V-A's weights (model "snvc-va"). Default: SNVC_WEIGHTS, else the shipped
+                      weights/snvc-va-tiny-synthetic.safetensors (synthetic scenes only)
+  --refine-batch N    proposals per V-A run (default 4)
+  --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
+  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.3)
+  --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
+                      or `snvc detect` writes them; any detector's) instead of running M; every regular key frame
+                      needs its file
+  --detections-out DIR
+                      also write M's boxes of every key frame there (DIR/SSSS/NNNNNN.txt)
+  --device D          Vulkan device: an index from `snvc devices` or a substring of its name
+  -h, --help          this text
+
+Every input is checked (each image decoded once) before a network is built. Files are written under a temporary
+name and renamed; on any error the files this run wrote are removed. Progress goes to standard error when it is a
+terminal; a one-line summary to standard output (frames per second, M's runs and V's proposals with their network
+time per frame). Exit codes: 0 success, 2 usage error, 1 any other error (the message names the file and line).)";
+
+constexpr const char* kShippedM = "snvc-m-tiny-synthetic.safetensors";
+constexpr const char* kShippedVA = "snvc-va-tiny-synthetic.safetensors";
+
+int usage_error(const std::string& m) {
+  std::fprintf(stderr, "snvc track: %s (snvc track --help)\n", m.c_str());
+  return 2;
+}
+
+bool parse_double(const std::string& s, double& v) {
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
+}
+
+// The weight file: the option, else the variable, else the shipped file; "" with a usage error printed.
+bool default_weights(std::string& path, const char* var, const char* shipped, const char* option) {
+  if (!path.empty()) return true;
+  const char* env = std::getenv(var);
+  path = env && *env ? env : snvc::cli::shipped_weights(shipped);
+  if (std::filesystem::exists(path)) return true;
+  usage_error(std::string("no ") + option + " given and the default weight file " + path +
+              (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
+  return false;
+}
+
+int run_track(const std::vector<std::string>& args) {
+  if (snvc::cli::wants_help(args)) {
+    std::printf("%s\n", kUsage);
+    return 0;
+  }
+  snvc::track::Options o;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a != "--data" && a != "--out" && a != "--sequences" && a != "--max-frames" && a != "--key-every" &&
+        a != "--refine" && a != "--weights" && a != "--refine-weights" && a != "--refine-batch" &&
+        a != "--min-confidence" && a != "--birth-score" && a != "--detections" && a != "--detections-out" &&
+        a != "--device")
+      return usage_error("unknown argument '" + a + "'");
+    if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
+    const std::string& v = args[++i];
+    double d = 0;
+    auto integer = [&](double lo, double hi) { return parse_double(v, d) && d >= lo && d <= hi && d == std::floor(d); };
+    if (a == "--data")
+      o.data = v;
+    else if (a == "--out")
+      o.out = v;
+    else if (a == "--weights")
+      o.weights = v;
+    else if (a == "--refine-weights")
+      o.refine_weights = v;
+    else if (a == "--detections")
+      o.detections = v;
+    else if (a == "--detections-out")
+      o.detections_out = v;
+    else if (a == "--device")
+      o.device = v;
+    else if (a == "--sequences") {
+      o.sequences = snvc::cli::split_commas(v);
+      for (const auto& s : o.sequences)
+        if (s.empty() || s.find('/') != std::string::npos || s == "." || s == "..")
+          return usage_error("--sequences: '" + v + "' is not a comma-separated list of sequence names");
+    } else if (a == "--max-frames") {
+      if (!integer(1, 1e7)) return usage_error("--max-frames: '" + v + "' is not a positive integer");
+      o.max_frames = static_cast<int>(d);
+    } else if (a == "--key-every") {
+      if (!integer(1, 1e6)) return usage_error("--key-every: '" + v + "' is not a positive integer");
+      o.key_every = static_cast<int>(d);
+    } else if (a == "--refine") {
+      if (v != "va" && v != "none") return usage_error("--refine: '" + v + "' is not va or none");
+      o.refine = v;
+    } else if (a == "--refine-batch") {
+      if (!integer(1, 4096)) return usage_error("--refine-batch: '" + v + "' is not an integer in 1..4096");
+      o.refine_batch = static_cast<int>(d);
+    } else if (a == "--min-confidence") {
+      if (!parse_double(v, d)) return usage_error("--min-confidence: '" + v + "' is not a number");
+      o.min_confidence = d;
+    } else if (a == "--birth-score") {
+      if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--birth-score: '" + v + "' is not in [0, 1]");
+      o.tracker.birth_score = d;
+    }
+  }
+  if (o.data.empty() || o.out.empty()) return usage_error("--data and --out are required");
+  if (!o.detections.empty() && !o.weights.empty()) return usage_error("give --weights or --detections, not both");
+  if (!o.detections.empty() && !o.detections_out.empty())
+    return usage_error("--detections-out writes M's boxes; with --detections M does not run");
+  if (o.refine == "none" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
+  if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "--weights")) return 2;
+  if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "--refine-weights")) return 2;
+
+  const bool tty = ::isatty(2);
+  bool shown = false;
+  auto progress = [&](const snvc::track::Progress& p) {
+    if (!tty) return;
+    std::fprintf(stderr, "\r\033[Ksequence %s (%zu/%zu): frame %d/%d, %zu key frames, %zu V proposals", p.sequence.c_str(),
+                 p.sequences_done + 1, p.sequences_total, p.frame, p.frames, p.detector_runs, p.refined);
+    std::fflush(stderr);
+    shown = true;
+  };
+  snvc::track::Summary s;
+  try {
+    s = snvc::track::run(o, progress);
+  } catch (...) {
+    if (shown) std::fprintf(stderr, "\n");
+    throw;
+  }
+  if (shown) std::fprintf(stderr, "\n");
+  const double per_frame = s.frames ? 1e3 / static_cast<double>(s.frames) : 0.0;
+  std::printf("tracked %zu sequence%s, %zu frames (%.2f frames/s): %zu tracks, %zu rows; %zu key frames (%s, "
+              "%.0f ms per frame in M), %zu V-A proposals (%zu failed, %.0f ms per frame in V-A); %.0f ms per frame "
+              "in the networks%s%s\n",
+              s.sequences, s.sequences == 1 ? "" : "s", s.frames, s.seconds > 0 ? s.frames / s.seconds : 0.0, s.tracks,
+              s.rows, s.detector_runs, o.detections.empty() ? "M" : "detections read", per_frame * s.detector_seconds,
+              s.refined + s.refine_failed, s.refine_failed, per_frame * s.refine_seconds,
+              per_frame * (s.detector_seconds + s.refine_seconds), s.device.empty() ? "" : ", on ",
+              s.device.c_str());
+  return 0;
+}
+
+const snvc::cli::Register kRegister{snvc::cli::Command{
+    "track", "track cars through stereo sequences: M on key frames, V-A following the tracks (KITTI tracking out)",
+    run_track}};
+
+}  // namespace

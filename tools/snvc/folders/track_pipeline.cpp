@@ -1,0 +1,224 @@
+#include "folders/track_pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "snvc/error.hpp"
+#include "snvc/kitti/calib.hpp"
+#include "snvc/kitti/label.hpp"
+#include "snvc/kitti/tracking.hpp"
+#include "snvc/model/weight_file.hpp"
+#include "snvc/snvc.hpp"
+#include "snvc/util/file_io.hpp"
+#include "snvc/util/image_io.hpp"
+
+namespace snvc::track {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Sequence {
+  std::string name;
+  int frames = 0;
+  kitti::Calib calib;
+  int width = 0, height = 0;
+};
+
+std::string frame_name(int f) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%06d", f);
+  return b;
+}
+
+// The frames of image_02/<seq>/: NNNNNN.png named 000000, 000001, ... without a gap.
+int count_frames(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".png") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  if (names.empty()) throw InputError(dir.string(), 0, "no NNNNNN.png frames");
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i] != frame_name(static_cast<int>(i)))
+      throw InputError(dir.string(), 0,
+                       "frames must be named 000000.png, 000001.png, ... without a gap; frame " +
+                           frame_name(static_cast<int>(i)) + ".png is missing (found " + names[i] + ".png)");
+  return static_cast<int>(names.size());
+}
+
+}  // namespace
+
+Summary run(const Options& opt, const std::function<void(const Progress&)>& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const fs::path root(opt.data);
+  Summary sum;
+  // ---- 1. inputs
+  for (const char* sub : {"image_02", "image_03", "calib"})
+    if (!fs::is_directory(root / sub))
+      throw InputError((root / sub).string(), 0,
+                       "folder not found (--data is a KITTI tracking split folder with image_02/, image_03/, calib/)");
+  if (opt.key_every < 1) throw Error("--key-every must be at least 1");
+  if (opt.refine != "va" && opt.refine != "none") throw Error("--refine '" + opt.refine + "' is not va or none");
+  if (opt.max_frames && *opt.max_frames < 1) throw Error("--max-frames must be at least 1");
+  std::vector<std::string> names = opt.sequences;
+  if (names.empty()) {
+    for (const auto& e : fs::directory_iterator(root / "image_02"))
+      if (e.is_directory()) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    if (names.empty()) throw InputError((root / "image_02").string(), 0, "no sequence folders");
+  }
+  std::vector<Sequence> seqs;
+  for (const auto& name : names) {
+    Sequence s;
+    s.name = name;
+    const fs::path ld = root / "image_02" / name, rd = root / "image_03" / name;
+    if (!fs::is_directory(ld)) throw InputError(ld.string(), 0, "sequence " + name + " not found");
+    s.frames = count_frames(ld);
+    if (opt.max_frames) s.frames = std::min(s.frames, *opt.max_frames);
+    const fs::path c = root / "calib" / (name + ".txt");
+    if (!fs::is_regular_file(c)) throw InputError(c.string(), 0, "calibration not found (sequence " + name + ")");
+    s.calib = kitti::read_calib_file(c.string());
+    for (int f = 0; f < s.frames; ++f) {
+      const std::string l = (ld / (frame_name(f) + ".png")).string(), r = (rd / (frame_name(f) + ".png")).string();
+      if (!fs::is_regular_file(r)) throw InputError(r, 0, "right image not found (sequence " + name + ")");
+      util::check_image_pair(l, r);
+      // Each image decoded once here (~15 ms for a KITTI PNG, against seconds of M per frame): a broken file is
+      // reported before the network build rather than after hours of other frames.
+      const cv::Mat left = util::read_bgr(l);
+      util::read_bgr(r);
+      if (f == 0) s.width = left.cols, s.height = left.rows;
+      if (left.cols != s.width || left.rows != s.height)
+        throw InputError(l, 0, "image size differs from the sequence's first frame");
+      if (!opt.detections.empty() && f % opt.key_every == 0) {
+        // Only the regular key frames must have a file: a frame the tracker asks for on top uses one when present.
+        const fs::path d = fs::path(opt.detections) / name / (frame_name(f) + ".txt");
+        if (!fs::is_regular_file(d)) throw InputError(d.string(), 0, "detections of a key frame not found");
+      }
+    }
+    seqs.push_back(std::move(s));
+  }
+  if (!opt.detections.empty())
+    for (const auto& s : seqs)
+      for (int f = 0; f < s.frames; ++f) {
+        const fs::path d = fs::path(opt.detections) / s.name / (frame_name(f) + ".txt");
+        if (!fs::is_regular_file(d)) continue;
+        for (const auto& o : kitti::read_label_file(d.string()))
+          if (!o.score) throw InputError(d.string(), 0, "a detection without a score");
+      }
+  size_t longest = 0;
+  for (const auto& s : seqs) longest = std::max(longest, s.name.size() + 4);
+  util::prepare_output_dir(opt.out, longest);
+  if (!opt.detections_out.empty())
+    for (const auto& s : seqs) util::prepare_output_dir((fs::path(opt.detections_out) / s.name).string(), 10);
+
+  // ---- 2. the networks
+  std::unique_ptr<Detector> det;
+  std::unique_ptr<Refiner> ref;
+  if (opt.refine == "va") {
+    if (opt.refine_weights.empty()) throw Error("--refine va needs V-A weights (--refine-weights FILE)");
+    model::require_kind(model::open_weights(opt.refine_weights), model::WeightKind::kVernierA, "--refine va");
+  }
+  if (opt.detections.empty()) {
+    if (opt.weights.empty()) throw Error("no M weight file given (--weights FILE)");
+    model::require_kind(model::open_weights(opt.weights), model::WeightKind::kMain, "snvc track --weights");
+    DetectorOptions dopt;
+    dopt.device = opt.device;
+    det = std::make_unique<Detector>(opt.weights, dopt);
+    sum.device = det->device();
+  }
+  if (opt.refine == "va") {
+    RefinerOptions ropt;
+    ropt.device = opt.device;
+    ropt.batch = opt.refine_batch;
+    ref = std::make_unique<Refiner>(opt.refine_weights, ropt);
+    sum.device = ref->device();
+  }
+
+  // ---- 3. sequences
+  std::vector<std::string> written;
+  std::vector<int> track_ids;
+  Progress prog;
+  prog.sequences_total = seqs.size();
+  try {
+    for (const auto& s : seqs) {
+      Tracker tracker(opt.tracker, s.calib.P[2], s.width, s.height);
+      std::vector<kitti::TrackedObject> rows;
+      const fs::path ld = root / "image_02" / s.name, rd = root / "image_03" / s.name;
+      prog.sequence = s.name, prog.frames = s.frames;
+      int max_id = -1;
+      for (int f = 0; f < s.frames; ++f) {
+        const bool asked = tracker.wants_detector();
+        tracker.next_frame();
+        const std::string lp = (ld / (frame_name(f) + ".png")).string();
+        const fs::path dfile = fs::path(opt.detections) / s.name / (frame_name(f) + ".txt");
+        bool key = f % opt.key_every == 0 || asked;
+        if (key && !opt.detections.empty() && !fs::is_regular_file(dfile)) key = false;  // asked, but no file
+        cv::Mat left, right;
+        if ((key && det) || (!key && ref)) left = util::read_bgr(lp), right = util::read_bgr((rd / (frame_name(f) + ".png")).string());
+        if (key) {
+          std::vector<kitti::Object> boxes;
+          if (det) {
+            try {
+              boxes = det->detect(left, right, s.calib);
+            } catch (const Error& e) {
+              throw Error(lp + ": " + e.what());
+            }
+            if (!opt.detections_out.empty()) {
+              const std::string p = (fs::path(opt.detections_out) / s.name / (frame_name(f) + ".txt")).string();
+              kitti::write_label_file(p, boxes);
+              written.push_back(p);
+            }
+          } else {
+            boxes = kitti::read_label_file(dfile.string());
+          }
+          tracker.add_detections(boxes);
+          ++sum.detector_runs;
+        } else if (ref) {
+          const std::vector<kitti::Object> props = tracker.predicted_boxes(&track_ids);
+          if (!props.empty()) {
+            std::vector<RefinedBox> res;
+            try {
+              res = ref->refine(left, right, s.calib, props);
+            } catch (const Error& e) {
+              throw Error(lp + ": " + e.what());
+            }
+            std::vector<std::optional<kitti::Object>> meas(res.size());
+            for (size_t i = 0; i < res.size(); ++i) {
+              const bool ok = res[i].status == RefinedBox::Status::kRefined && !res[i].part_confidence.empty() &&
+                              res[i].part_confidence[0] >= opt.min_confidence;
+              if (ok) meas[i] = res[i].box;
+              ok ? ++sum.refined : ++sum.refine_failed;
+            }
+            tracker.add_refined(track_ids, meas);
+          }
+        }
+        for (auto& r : tracker.frame_output()) {
+          max_id = std::max(max_id, r.track_id);
+          rows.push_back(std::move(r));
+        }
+        ++sum.frames;
+        prog.frame = f + 1, prog.detector_runs = sum.detector_runs, prog.refined = sum.refined + sum.refine_failed;
+        if (progress) progress(prog);
+      }
+      const std::string out = (fs::path(opt.out) / (s.name + ".txt")).string();
+      kitti::write_tracking_file(out, rows);
+      written.push_back(out);
+      sum.rows += rows.size();
+      sum.tracks += static_cast<size_t>(max_id + 1);
+      ++sum.sequences;
+      prog.sequences_done = sum.sequences;
+    }
+  } catch (...) {
+    for (const auto& p : written) std::remove(p.c_str());
+    throw;
+  }
+  if (det) sum.detector_seconds = det->stats().network_seconds;
+  if (ref) sum.refine_seconds = ref->network_seconds();
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sum;
+}
+
+}  // namespace snvc::track
