@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The host-only suites under AddressSanitizer + UndefinedBehaviorSanitizer: configures build-asan/ with
 # -DSNVC_SANITIZE=address,undefined, builds the test programs they need, and runs the KITTI readers and writers,
-# the evaluator (tracking metrics too), the geometry, image decoding and V-A's crops (fuzz corpus), the weight and config loading, M's decoding and NMS, the cascade
+# the evaluator (tracking metrics too), the tracker, the geometry, image decoding and V-A's crops (fuzz corpus), the weight and config loading, M's decoding and NMS, the cascade
 # policy, the commands' input-error tests (they fail before any network is built) and the fuzz corpus replay.
 # Any sanitizer finding aborts its test. ~15 min on 2 cores, most of it the build.
 # usage: bash tools/setup/sanitize.sh [--all] [extra ctest arguments]
@@ -31,7 +31,7 @@ if [[ $all -eq 1 ]]; then
   exit
 fi
 cmake --build build-asan -j"$(nproc)" --target snvc snvc_tests_kitti snvc_tests_eval snvc_tests_geometry \
-  snvc_tests_util snvc_tests_model snvc_tests_detect snvc_tests_refine snvc-fuzz-replay-safetensors \
+  snvc_tests_util snvc_tests_model snvc_tests_detect snvc_tests_refine snvc_tests_track snvc-fuzz-replay-safetensors \
   snvc-fuzz-replay-label snvc-fuzz-replay-calib snvc-fuzz-replay-image_crop
 # detect_leaks=0: the Vulkan loader and Mesa keep allocations until exit by design; the host-only tests below do
 # not create a device, but the refine/detect CLI tests start the snvc program, which may.
@@ -41,4 +41,4 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # RefineErrors test that does (its error comes from a network run on the fixture's weights).
 ctest --test-dir build-asan --output-on-failure -j1 -FS parity_fixtures \
   -E '^RefineErrors\.BrokenWeights$' \
-  -R '^((ApConventions|BevCorners|BevOverlap|Box3dOverlap|DevkitFixture|ImageOverlap|KittiAp|RecallThresholds|Report|LoadFrames|KittiCalib|KittiLabel|KittiProblems|KittiText|KittiTracking|TrackingAssignment|TrackingEval|SplitFile|Velodyne|Geometry|ImageIo|SafeTensorsFile|ModelConfig|MainConfig|WeightLoading|CascadePolicy|DetectDecode|DetectNms|DetectPostprocess|Postprocess|RefineErrors)\.|DetectCli\.(UsageErrorsExitTwo|BadInputFailsCleanly)$|fuzz\.replay_)' "$@"
+  -R '^((ApConventions|BevCorners|BevOverlap|Box3dOverlap|DevkitFixture|ImageOverlap|KittiAp|RecallThresholds|Report|LoadFrames|KittiCalib|KittiLabel|KittiProblems|KittiText|KittiTracking|TrackingAssignment|TrackingEval|SplitFile|Velodyne|Geometry|ImageIo|SafeTensorsFile|ModelConfig|MainConfig|WeightLoading|CascadePolicy|DetectDecode|DetectNms|DetectPostprocess|Postprocess|RefineErrors|TrackKalman|Tracker)\.|DetectCli\.(UsageErrorsExitTwo|BadInputFailsCleanly)$|TrackCli\.(UsageErrorsExitTwo|BadInputFailsCleanly|GroundTruthDetectionsGiveTracksTheEvaluatorScores)$|fuzz\.replay_)' "$@"

@@ -45,7 +45,8 @@ options:
   --refine-weights FILE
                       V-A's weights (model "snvc-va"). Default: SNVC_WEIGHTS, else the shipped
                       weights/snvc-va-tiny-synthetic.safetensors (synthetic scenes only)
-  --refine-batch N    proposals per V-A run (default 4)
+  --refine-batch N    proposals per V-A run (default 1: a frame has a few tracks, and a part-filled batch costs
+                      as much as a full one)
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
   --birth-score S     an unmatched detection scoring at least S starts a track (default 0.3)
   --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
