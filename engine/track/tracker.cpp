@@ -1,5 +1,6 @@
 #include "snvc/track/tracker.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 
@@ -155,11 +156,14 @@ void Tracker::add_detections(const std::vector<kitti::Object>& detections) {
   }
 }
 
-std::vector<kitti::Object> Tracker::predicted_boxes(std::vector<int>* ids) const {
+std::vector<kitti::Object> Tracker::predicted_boxes(std::vector<int>* ids, double min_sigma) const {
   std::vector<kitti::Object> out;
   if (ids) ids->clear();
   for (const Track& t : tracks_)
-    if (t.detector_misses == 0) {
+    if (t.detector_misses == 0 &&
+        (min_sigma <= 0 || std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(t.kf.position_covariance())
+                                         .eigenvalues()
+                                         .maxCoeff()) >= min_sigma)) {
       out.push_back(t.box());
       if (ids) ids->push_back(t.id);
     }

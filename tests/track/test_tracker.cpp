@@ -163,6 +163,31 @@ TEST(Tracker, VernierMeasurementsFollowATrackAndAFailureAsksForTheDetector) {
   EXPECT_NE(test::error_of([&] { tr.add_refined({0, 1}, {car(0, 10)}); }).find("one result per track"), std::string::npos);
 }
 
+TEST(Tracker, OnlyUncertainTracksAreProposedAboveASigma) {
+  TrackerOptions opt;
+  opt.detector = {0.02, 0, 0.05, 0};
+  Tracker tr(opt, kitti_p2(), 1242, 375);
+  tr.next_frame();
+  tr.add_detections({car(1, 20)});
+  std::vector<int> ids;
+  tr.next_frame();
+  // Young: one position, no velocity yet (12 m/s a priori: 1.2 m after a frame).
+  EXPECT_EQ(tr.predicted_boxes(&ids, 0.3).size(), 1u);
+  for (int f = 1; f < 12; ++f) {
+    tr.add_detections({car(1, 20 + 0.5 * f)});
+    tr.next_frame();
+  }
+  // Measured to 5 cm for a second: its prediction is good to centimetres, V is not asked.
+  EXPECT_TRUE(tr.predicted_boxes(&ids, 0.3).empty());
+  EXPECT_TRUE(ids.empty());
+  EXPECT_EQ(tr.predicted_boxes(&ids).size(), 1u);  // without a threshold, every confirmed track
+  // Coasting, its uncertainty grows until V is asked again.
+  int coast = 0;
+  while (tr.predicted_boxes(&ids, 0.3).empty() && coast < 100) tr.next_frame(), ++coast;
+  EXPECT_GT(coast, 2);
+  EXPECT_LT(coast, 20);  // max_coast_s (2 s) would end it at 20
+}
+
 // The bundled sequence (20 frames, 9 tracks, cars passing and occluding each other) with its ground truth as the
 // detector on key frames and, with `vernier`, as V on the others (V returns the ground-truth car nearest to the
 // proposal, within 3 m, else fails); scored by the TrackEval port with 3D IoU.

@@ -19,7 +19,8 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
                   [--refine va|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
-                  [--min-confidence C] [--birth-score S] [--detections DIR] [--detections-out DIR] [--device D]
+                  [--refine-above M] [--min-confidence C] [--birth-score S] [--detections DIR]
+                  [--detections-out DIR] [--device D]
 
 Tracks cars through stereo sequences (docs/tracking.md). Each track is a constant-velocity Kalman filter of its
 footprint centre in the ground plane, with the box's size and heading. On key frames the main-scale network M
@@ -47,6 +48,10 @@ options:
                       weights/snvc-va-tiny-synthetic.safetensors (synthetic scenes only)
   --refine-batch N    proposals per V-A run (default 1: a frame has a few tracks, and a part-filled batch costs
                       as much as a full one)
+  --refine-above M    V-A measures a track only while its predicted position is uncertain by at least M metres
+                      (the Kalman filter's largest standard deviation; young tracks, tracks coasting for long);
+                      the others follow their motion model. Default 0: every track on every frame between key
+                      frames
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
   --birth-score S     an unmatched detection scoring at least S starts a track (default 0.3)
   --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
@@ -97,7 +102,8 @@ int run_track(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--sequences" && a != "--max-frames" && a != "--key-every" &&
         a != "--refine" && a != "--weights" && a != "--refine-weights" && a != "--refine-batch" &&
-        a != "--min-confidence" && a != "--birth-score" && a != "--detections" && a != "--detections-out" &&
+        a != "--min-confidence" && a != "--refine-above" && a != "--birth-score" && a != "--detections" &&
+        a != "--detections-out" &&
         a != "--device")
       return usage_error("unknown argument '" + a + "'");
     if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
@@ -135,6 +141,9 @@ int run_track(const std::vector<std::string>& args) {
     } else if (a == "--refine-batch") {
       if (!integer(1, 4096)) return usage_error("--refine-batch: '" + v + "' is not an integer in 1..4096");
       o.refine_batch = static_cast<int>(d);
+    } else if (a == "--refine-above") {
+      if (!parse_double(v, d) || d < 0) return usage_error("--refine-above: '" + v + "' is not a distance >= 0");
+      o.refine_above = d;
     } else if (a == "--min-confidence") {
       if (!parse_double(v, d)) return usage_error("--min-confidence: '" + v + "' is not a number");
       o.min_confidence = d;
@@ -148,6 +157,7 @@ int run_track(const std::vector<std::string>& args) {
   if (!o.detections.empty() && !o.detections_out.empty())
     return usage_error("--detections-out writes M's boxes; with --detections M does not run");
   if (o.refine == "none" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
+  if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va");
   if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "--weights")) return 2;
   if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "--refine-weights")) return 2;
 

@@ -76,9 +76,10 @@ class Tracker {
 
   // A detector's boxes on the current frame (type Car, score required): associate, update, start, miss.
   void add_detections(const std::vector<kitti::Object>& detections);
-  // The proposals for V on the current frame: the predicted boxes of the tracks the detector last confirmed;
-  // `ids` receives their track ids in the same order.
-  std::vector<kitti::Object> predicted_boxes(std::vector<int>* ids) const;
+  // The proposals for V on the current frame: the predicted boxes of the tracks the detector last confirmed whose
+  // predicted position is uncertain by at least `min_sigma` metres (the square root of the largest eigenvalue of
+  // its covariance; 0: every such track); `ids` receives their track ids in the same order.
+  std::vector<kitti::Object> predicted_boxes(std::vector<int>* ids, double min_sigma = 0) const;
   // V's results for those tracks: a box (x, z, ry used) or nullopt where V failed.
   void add_refined(const std::vector<int>& ids, const std::vector<std::optional<kitti::Object>>& boxes);
   // V failed on a track this frame: the caller should run the detector on the next frame.

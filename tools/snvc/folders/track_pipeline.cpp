@@ -177,7 +177,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
           tracker.add_detections(boxes);
           ++sum.detector_runs;
         } else if (ref) {
-          const std::vector<kitti::Object> props = tracker.predicted_boxes(&track_ids);
+          const std::vector<kitti::Object> props = tracker.predicted_boxes(&track_ids, opt.refine_above);
           if (!props.empty()) {
             std::vector<RefinedBox> res;
             try {

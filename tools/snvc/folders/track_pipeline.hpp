@@ -27,6 +27,7 @@ struct Options {
   std::string weights;                 // M (snvc-m); unused with detections
   std::string refine_weights;          // V-A (snvc-va)
   int refine_batch = 1;  // a frame has a few tracks, and on lavapipe a batch costs its size whether full or not
+  double refine_above = 0;  // V measures a track only when its predicted position is this uncertain (metres)
   double min_confidence = 0;  // V's centre-part confidence below this counts as a V failure
   std::string detections;      // read M's boxes from <detections>/SSSS/NNNNNN.txt (KITTI object labels with scores)
   std::string detections_out;  // write M's boxes there
