@@ -5,10 +5,10 @@
   (c) M every k frames + the motion model only,
 scored by `snvc eval --tracking` (HOTA / MOTA / IDF1, 2D and 3D IoU), with each variant's network time per frame.
 
-M runs once per frame, in (a), with --detections-out; (b) and (c) read those boxes on their key frames (M is
-deterministic per frame, so this is the detection M would give there) and are charged M's measured time per run
-for each key frame. Every `snvc track` call handles one sequence and leaves WORK/<variant>/<seq>.txt and
-<seq>.summary.json; a rerun skips what exists (resumable: M on 2,000 frames takes about an hour on 2 cores).
+M runs once per frame first, with --detections-out (WORK/m, WORK/detections); every variant then reads those boxes
+on its key frames (M is deterministic per frame, so they are the boxes M would give there) and is charged M's
+measured mean network time per run for each key frame, plus its own V-A time. Every `snvc track` call handles one sequence and leaves WORK/<variant>/<seq>.txt and
+<seq>.summary.json; a rerun skips what exists (resumable: M on 2,000 frames takes about an hour on 2 cores); delete a variant's folder to rerun it.
 
 usage: track_compare.py --data DIR/training --work DIR [--sequences 0000,0001,...] [--ks 2,5,10]
                         [--v-sequences 0000,0001] [--v-ks 5] [--refine-above 0,0.5] [--snvc build/snvc]
@@ -99,10 +99,13 @@ def main():
             summaries.append(track_sequence(a.snvc, a.data, folder, s, extra))
         runs[name] = (folder, sequences, summaries)
 
+    # M on every frame once (its boxes to WORK/detections, its network time measured), then every variant from them.
+    variant("M", os.path.join(a.work, "m"), seqs, ["--key-every", "1", "--refine", "none", "--detections-out", det])
+    m_runs = sum(s["key_frames"] for s in runs["M"][2])
+    m_ms = sum(s["m_ms_per_frame"] * s["frames"] for s in runs["M"][2]) / max(m_runs, 1)
+    del runs["M"]
     variant("(a) M every frame", os.path.join(a.work, "a"), seqs,
-            ["--key-every", "1", "--refine", "none", "--detections-out", det])
-    m_runs = sum(s["key_frames"] for s in runs["(a) M every frame"][2])
-    m_ms = sum(s["m_ms_per_frame"] * s["frames"] for s in runs["(a) M every frame"][2]) / max(m_runs, 1)
+            ["--key-every", "1", "--refine", "none", "--detections", det])
     for k in a.ks.split(","):
         variant("(c) M every %s + motion" % k, os.path.join(a.work, "c%s" % k), seqs,
                 ["--key-every", k, "--refine", "none", "--detections", det])

@@ -5,6 +5,7 @@
 # of frame 000000 with the boxes projected; then the cascade on the same frames: the main-scale network M alone and
 # M + V-A under the shipped cascade policy (weights/cascade-policy-va-tiny.json: the 6 best boxes of each frame
 # refined, V's box taken beyond 15 m, M's kept nearer), both evaluated, with a bird's-eye view per frame.
+# Last, snvc track on the bundled sequence (tests/data/sample_sequence), its tracking metrics and an MP4 video.
 # Everything it writes goes to build/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -35,3 +36,11 @@ evaluate "M + V-A (cascade policy)" "$OUT/m_va"
 echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-A)"
 echo "8 frames are too few to show the cascade's gain (the devkit's AP needs >= 40 matches per difficulty); the"
 echo "323-frame calibration and its cross-fitted gain: docs/cascade.md"
+echo
+echo "== snvc track on the bundled sequence (tests/data/sample_sequence: 20 frames at 10 Hz, 9 cars): M on every"
+echo "   5th frame, V-A following every track in between; then its tracking metrics and a video"
+SEQ=tests/data/sample_sequence/training
+./build/snvc track --data "$SEQ" --out "$OUT/track"
+./build/snvc eval --tracking --gt "$SEQ" --det "$OUT/track"
+./build/snvc draw --video "$OUT/track/0000.mp4" --data "$SEQ" --sequence 0000 --tracks "$OUT/track/0000.txt"
+echo "video: $OUT/track/0000.mp4 (left image with the tracks' boxes and ids, beside the bird's-eye view with trails)"

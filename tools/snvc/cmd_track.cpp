@@ -53,7 +53,7 @@ options:
                       the others follow their motion model. Default 0: every track on every frame between key
                       frames
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
-  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.3)
+  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.4)
   --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
                       or `snvc detect` writes them; any detector's) instead of running M; every regular key frame
                       needs its file

@@ -38,7 +38,9 @@ struct TrackerOptions {
   PositionNoise detector;  // M's boxes
   PositionNoise refiner;   // V's boxes (V-A keeps M's depth error: the same model)
   double min_score = 0.05;    // detections below are ignored
-  double birth_score = 0.3;   // an unmatched detection at least this good starts a track
+  // An unmatched detection at least this good starts a track. 0.4: the best HOTA of 0.2-0.6 for the shipped M on
+  // 4 tuning sequences x 50 frames (snvc-synth --seed 2; docs/tracking.md), every frame and every fifth.
+  double birth_score = 0.4;
   double birth_clearance = 1.5;  // ... unless a live track's centre is this close (metres): a duplicate
   double gate_chi2 = 13.8;    // association gate: squared Mahalanobis distance (chi^2, 2 dof, 0.999), also the cost
   // ... and the centre distance at most gate_metres + gate_speed * (time since the track's last measurement): no car
