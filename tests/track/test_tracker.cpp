@@ -114,6 +114,10 @@ TEST(Tracker, BirthsNeedTheScoreAndNoDuplicateOfALiveTrack) {
   // 0.4 < birth score; the 0.55 box lies 0.58 m from the 0.6 one, within the birth clearance.
   ASSERT_EQ(tr.tracks().size(), 1u);
   EXPECT_NEAR(tr.tracks()[0].kf.position().x(), 5, 1e-12);
+  // Below min_score (0.3 by default) a box is not even associated: the track stays where it was.
+  tr.next_frame();
+  tr.add_detections({car(5.3, 25, 0.29)});
+  EXPECT_EQ(tr.tracks()[0].hits, 1);
   EXPECT_NE(test::error_of([&] { tr.add_detections({car(0, std::nan(""), 0.9)}); }).find("detection 0"), std::string::npos);
   Object no_score = car(1, 10);
   no_score.score.reset();

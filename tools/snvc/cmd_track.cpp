@@ -19,8 +19,8 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
                   [--refine va|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
-                  [--refine-above M] [--min-confidence C] [--birth-score S] [--detections DIR]
-                  [--detections-out DIR] [--device D]
+                  [--refine-above M] [--min-confidence C] [--birth-score S] [--min-score S]
+                  [--detections DIR] [--detections-out DIR] [--device D]
 
 Tracks cars through stereo sequences (docs/tracking.md). Each track is a constant-velocity Kalman filter of its
 footprint centre in the ground plane, with the box's size and heading. On key frames the main-scale network M
@@ -54,6 +54,7 @@ options:
                       frames
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
   --birth-score S     an unmatched detection scoring at least S starts a track (default 0.4)
+  --min-score S       detections below S are ignored (default 0.3: M's weaker boxes are metres off)
   --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
                       or `snvc detect` writes them; any detector's) instead of running M; every regular key frame
                       needs its file
@@ -102,9 +103,8 @@ int run_track(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--sequences" && a != "--max-frames" && a != "--key-every" &&
         a != "--refine" && a != "--weights" && a != "--refine-weights" && a != "--refine-batch" &&
-        a != "--min-confidence" && a != "--refine-above" && a != "--birth-score" && a != "--detections" &&
-        a != "--detections-out" &&
-        a != "--device")
+        a != "--min-confidence" && a != "--refine-above" && a != "--birth-score" && a != "--min-score" &&
+        a != "--detections" && a != "--detections-out" && a != "--device")
       return usage_error("unknown argument '" + a + "'");
     if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
     const std::string& v = args[++i];
@@ -150,6 +150,9 @@ int run_track(const std::vector<std::string>& args) {
     } else if (a == "--birth-score") {
       if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--birth-score: '" + v + "' is not in [0, 1]");
       o.tracker.birth_score = d;
+    } else if (a == "--min-score") {
+      if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--min-score: '" + v + "' is not in [0, 1]");
+      o.tracker.min_score = d;
     }
   }
   if (o.data.empty() || o.out.empty()) return usage_error("--data and --out are required");

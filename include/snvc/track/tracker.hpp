@@ -37,7 +37,9 @@ struct TrackerOptions {
   MotionNoise motion;
   PositionNoise detector;  // M's boxes
   PositionNoise refiner;   // V's boxes (V-A keeps M's depth error: the same model)
-  double min_score = 0.05;    // detections below are ignored
+  // Detections below are ignored (M's weak boxes are metres off: docs/vernier_error_budget.md). 0.3: the best mean
+  // HOTA of 0.05, 0.2, 0.3, 0.4 on the tuning sequences (docs/tracking.md), with the birth score 0.4.
+  double min_score = 0.3;
   // An unmatched detection at least this good starts a track. 0.4: the best HOTA of 0.2-0.6 for the shipped M on
   // 4 tuning sequences x 50 frames (snvc-synth --seed 2; docs/tracking.md), every frame and every fifth.
   double birth_score = 0.4;
