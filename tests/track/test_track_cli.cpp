@@ -128,7 +128,8 @@ TEST(TrackCli, UsageErrorsExitTwo) {
   for (const std::string& args :
        {std::string(""), io + "--key-every 0", io + "--refine vs", io + "--frobnicate 1", io + "--max-frames -1",
         io + "--detections /tmp --weights x.safetensors", io + "--detections /tmp --detections-out /tmp/x",
-        io + "--refine none --refine-weights x.safetensors", io + "--sequences ../0000", io + "--birth-score 2", io + "--min-score -0.1",
+        io + "--refine none --refine-weights x.safetensors", io + "--sequences ../0000", io + "--birth-score 2",
+        io + "--min-score -0.1", io + "--refine-depth-noise 0", io + "--refine none --refine-depth-noise 2",
         io + "--key-every"}) {
     SCOPED_TRACE(args);
     const CliRun r = run(args, d / "log.txt");

@@ -139,7 +139,9 @@ TEST(Tracker, ATrackEndsWhenItsBoxLeavesTheView) {
 }
 
 TEST(Tracker, VernierMeasurementsFollowATrackAndAFailureAsksForTheDetector) {
-  Tracker tr({}, kitti_p2(), 1242, 375);
+  TrackerOptions opt;
+  opt.refiner = opt.detector;  // V trusted in depth as much as M, so that it alone can carry the track's motion
+  Tracker tr(opt, kitti_p2(), 1242, 375);
   tr.next_frame();
   tr.add_detections({car(1, 20)});
   std::vector<int> ids;
@@ -165,6 +167,27 @@ TEST(Tracker, VernierMeasurementsFollowATrackAndAFailureAsksForTheDetector) {
   EXPECT_EQ(tr.frame_output()[0].track_id, ids[0]);
   EXPECT_NE(test::error_of([&] { tr.add_refined({99}, {car(0, 10)}); }).find("track 99"), std::string::npos);
   EXPECT_NE(test::error_of([&] { tr.add_refined({0, 1}, {car(0, 10)}); }).find("one result per track"), std::string::npos);
+}
+
+TEST(Tracker, VernierMovesATrackAcrossTheViewingRayMoreThanAlongIt) {
+  // Default noise: V's depth sigma is 10x M's. A track born at (1, 20) and V's box 0.5 m right and 1 m farther on
+  // the next frame: the filter takes most of the lateral shift (the ray tilts by 3 degrees) and little of the depth one; with V's depth
+  // noise equal to M's it takes most of both.
+  for (const bool weak_depth : {true, false}) {
+    TrackerOptions opt;
+    if (!weak_depth) opt.refiner = opt.detector;
+    Tracker tr(opt, kitti_p2(), 1242, 375);
+    tr.next_frame();
+    tr.add_detections({car(1, 20)});
+    tr.next_frame();
+    std::vector<int> ids;
+    tr.predicted_boxes(&ids);
+    tr.add_refined(ids, {car(1.5, 21)});
+    const Eigen::Vector2d p = tr.tracks()[0].kf.position();
+    EXPECT_GT(p.x() - 1, 0.8 * 0.5) << weak_depth;
+    if (weak_depth) EXPECT_LT(p.y() - 20, 0.1 * 1.0);
+    else EXPECT_GT(p.y() - 20, 0.6 * 1.0);
+  }
 }
 
 TEST(Tracker, OnlyUncertainTracksAreProposedAboveASigma) {

@@ -19,8 +19,8 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
                   [--refine va|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
-                  [--refine-above M] [--min-confidence C] [--birth-score S] [--min-score S]
-                  [--detections DIR] [--detections-out DIR] [--device D]
+                  [--refine-above M] [--refine-depth-noise F] [--min-confidence C] [--birth-score S]
+                  [--min-score S] [--detections DIR] [--detections-out DIR] [--device D]
 
 Tracks cars through stereo sequences (docs/tracking.md). Each track is a constant-velocity Kalman filter of its
 footprint centre in the ground plane, with the box's size and heading. On key frames the main-scale network M
@@ -52,6 +52,10 @@ options:
                       (the Kalman filter's largest standard deviation; young tracks, tracks coasting for long);
                       the others follow their motion model. Default 0: every track on every frame between key
                       frames
+  --refine-depth-noise F
+                      V-A's box counts in the Kalman update with F times M's noise along the viewing ray (its depth)
+                      and M's noise across it (default 10: V-A barely corrects depth, and its boxes become the
+                      next proposals)
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
   --birth-score S     an unmatched detection scoring at least S starts a track (default 0.4)
   --min-score S       detections below S are ignored (default 0.3: M's weaker boxes are metres off)
@@ -99,11 +103,13 @@ int run_track(const std::vector<std::string>& args) {
     return 0;
   }
   snvc::track::Options o;
+  bool depth_noise_given = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--sequences" && a != "--max-frames" && a != "--key-every" &&
         a != "--refine" && a != "--weights" && a != "--refine-weights" && a != "--refine-batch" &&
-        a != "--min-confidence" && a != "--refine-above" && a != "--birth-score" && a != "--min-score" &&
+        a != "--min-confidence" && a != "--refine-above" && a != "--refine-depth-noise" &&
+        a != "--birth-score" && a != "--min-score" &&
         a != "--detections" && a != "--detections-out" && a != "--device")
       return usage_error("unknown argument '" + a + "'");
     if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
@@ -144,6 +150,12 @@ int run_track(const std::vector<std::string>& args) {
     } else if (a == "--refine-above") {
       if (!parse_double(v, d) || d < 0) return usage_error("--refine-above: '" + v + "' is not a distance >= 0");
       o.refine_above = d;
+    } else if (a == "--refine-depth-noise") {
+      if (!parse_double(v, d) || !(d > 0) || d > 1e6)
+        return usage_error("--refine-depth-noise: '" + v + "' is not a factor > 0");
+      o.tracker.refiner.along0 = o.tracker.detector.along0 * d;
+      o.tracker.refiner.along2 = o.tracker.detector.along2 * d;
+      depth_noise_given = true;
     } else if (a == "--min-confidence") {
       if (!parse_double(v, d)) return usage_error("--min-confidence: '" + v + "' is not a number");
       o.min_confidence = d;
@@ -161,6 +173,7 @@ int run_track(const std::vector<std::string>& args) {
     return usage_error("--detections-out writes M's boxes; with --detections M does not run");
   if (o.refine == "none" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
   if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va");
+  if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va");
   if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "--weights")) return 2;
   if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "--refine-weights")) return 2;
 

@@ -36,7 +36,11 @@ struct TrackerOptions {
   double frame_interval_s = 0.1;  // KITTI's 10 Hz
   MotionNoise motion;
   PositionNoise detector;  // M's boxes
-  PositionNoise refiner;   // V's boxes (V-A keeps M's depth error: the same model)
+  // V's boxes: M's noise across the viewing ray, 10x M's along it. V-A barely corrects depth and each of its boxes is
+  // the next frame's proposal, so at M's depth noise its bias accumulated (mean depth error -0.43 m one frame after
+  // a key frame, -1.81 m four frames after). 10: HOTA 34.89 against 32.46 at 1 on the tuning sequences
+  // (docs/tracking.md).
+  PositionNoise refiner{0.03, 0.01, 1.5, 0.015};
   // Detections below are ignored (M's weak boxes are metres off: docs/vernier_error_budget.md). 0.3: the best mean
   // HOTA of 0.05, 0.2, 0.3, 0.4 on the tuning sequences (docs/tracking.md), with the birth score 0.4.
   double min_score = 0.3;
