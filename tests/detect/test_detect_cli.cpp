@@ -14,35 +14,20 @@
 #include <sstream>
 #include <string>
 
+#include "common/cli_run.hpp"
 #include "snvc/kitti/label.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string snvc_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "snvc").string(); }
 const std::string kSample = std::string(SNVC_SOURCE_DIR) + "/tests/data/sample/training";
 
-struct CliRun {
-  int code;
-  std::string output;
-};
-
-// env: variable assignments put before the command ("NAME='value' ").
+using test::CliRun;
 CliRun run(const std::string& args, const fs::path& log, const std::string& env = "") {
-  const int st = std::system((env + snvc_binary() + " detect " + args + " >'" + log.string() + "' 2>&1").c_str());
-  std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
+  return test::run_snvc("detect " + args, log, env);
 }
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("snvc_detect_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path fresh_dir(const std::string& name) { return test::fresh_dir("detect", name); }
 
 }  // namespace
 

@@ -5,16 +5,13 @@
 #include <algorithm>
 #include <random>
 
+#include "common/kitti_camera.hpp"
 #include "common/seed.hpp"
 #include "snvc/geometry/image_box.hpp"
 
 namespace {
 
-snvc::geometry::Mat34 kitti_p2() {
-  snvc::geometry::Mat34 P;
-  P << 721.5377, 0, 609.5593, 44.85728, 0, 721.5377, 172.854, 0.2163791, 0, 0, 1, 0.002745884;
-  return P;
-}
+using test::kitti_p2;
 
 TEST(ImageBox, IsTheClippedHullOfTheProjectedCorners) {
   const uint32_t seed = test::fresh_seed();

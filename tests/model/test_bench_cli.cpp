@@ -11,24 +11,15 @@
 #include <sstream>
 #include <string>
 
+#include "common/cli_run.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string snvc_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "snvc").string(); }
 
-struct CliRun {
-  int code;
-  std::string output;
-};
-
-CliRun run(const std::string& args, const fs::path& log) {
-  const int st = std::system((snvc_binary() + " " + args + " >'" + log.string() + "' 2>&1").c_str());
-  std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
-}
+using test::CliRun;
+CliRun run(const std::string& args, const fs::path& log) { return test::run_snvc(args, log); }
 
 }  // namespace
 

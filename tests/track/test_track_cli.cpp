@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "common/cli_run.hpp"
 #include "snvc/eval/tracking_eval.hpp"
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/tracking.hpp"
@@ -19,28 +20,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string snvc_binary() { return (fs::read_symlink("/proc/self/exe").parent_path() / "snvc").string(); }
 const std::string kSeq = std::string(SNVC_SOURCE_DIR) + "/tests/data/sample_sequence/training";
 
-struct CliRun {
-  int code;
-  std::string output;
-};
-
-CliRun run(const std::string& args, const fs::path& log) {
-  const int st = std::system((snvc_binary() + " track " + args + " >'" + log.string() + "' 2>&1").c_str());
-  std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
-}
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("snvc_track_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using test::CliRun;
+CliRun run(const std::string& args, const fs::path& log) { return test::run_snvc("track " + args, log); }
+fs::path fresh_dir(const std::string& name) { return test::fresh_dir("track", name); }
 
 // The ground truth's cars of every frame as detections (score 0.9): DIR/0000/NNNNNN.txt.
 void write_gt_detections(const fs::path& dir) {

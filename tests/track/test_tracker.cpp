@@ -9,6 +9,7 @@
 #include <set>
 
 #include "common/error_of.hpp"
+#include "common/kitti_camera.hpp"
 #include "common/seed.hpp"
 #include "snvc/eval/tracking_eval.hpp"
 #include "snvc/kitti/calib.hpp"
@@ -34,12 +35,7 @@ Object car(double x, double z, double score = 0.9, double ry = 0) {
   return o;
 }
 
-// KITTI's P2 for a 1242 x 375 image.
-snvc::geometry::Mat34 kitti_p2() {
-  snvc::geometry::Mat34 P;
-  P << 721.5377, 0, 609.5593, 44.85728, 0, 721.5377, 172.854, 0.2163791, 0, 0, 1, 0.002745884;
-  return P;
-}
+using test::kitti_p2;
 
 TEST(TrackKalman, ConstantVelocityIsLearnedFromNoisyPositions) {
   const uint32_t seed = test::fresh_seed();

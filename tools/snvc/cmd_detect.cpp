@@ -83,16 +83,9 @@ constexpr const char* kShippedVA = "snvc-va-tiny-synthetic.safetensors";
 constexpr const char* kShippedVS = "snvc-vs-tiny-synthetic.safetensors";
 constexpr const char* kShippedPolicy = "cascade-policy-va-tiny.json";
 
-int usage_error(const std::string& m) {
-  std::fprintf(stderr, "snvc detect: %s (snvc detect --help)\n", m.c_str());
-  return 2;
-}
+int usage_error(const std::string& m) { return snvc::cli::usage_error("detect", m); }
 
-bool parse_double(const std::string& s, double& v) {
-  char* end = nullptr;
-  v = std::strtod(s.c_str(), &end);
-  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
-}
+using snvc::cli::parse_double;
 
 int run_detect(const std::vector<std::string>& args) {
   if (snvc::cli::wants_help(args)) {
@@ -164,21 +157,12 @@ int run_detect(const std::vector<std::string>& args) {
   if (o.data.empty() || o.out.empty()) return usage_error("--data and --out are required");
   if (!o.weights.empty() && o.random_weights)
     return usage_error("give one of --weights FILE and --random-weights SEED, not both");
-  if (o.weights.empty() && !o.random_weights) {
-    const char* env = std::getenv("SNVC_M_WEIGHTS");
-    o.weights = env && *env ? env : snvc::cli::shipped_weights(kShippedM);
-    if (!std::filesystem::exists(o.weights))
-      return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
-                         (env && *env ? " (from SNVC_M_WEIGHTS)" : "") + " does not exist");
-  }
-  if (o.refine != "none" && o.refine_weights.empty()) {
-    const char* var = o.refine == "va" ? "SNVC_WEIGHTS" : "SNVC_VS_WEIGHTS";
-    const char* env = std::getenv(var);
-    o.refine_weights = env && *env ? env : snvc::cli::shipped_weights(o.refine == "va" ? kShippedVA : kShippedVS);
-    if (!std::filesystem::exists(o.refine_weights))
-      return usage_error("no --refine-weights given and the default weight file " + o.refine_weights +
-                         (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
-  }
+  using snvc::cli::default_weights;
+  if (!o.random_weights && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "detect", "--weights")) return 2;
+  if (o.refine != "none" &&
+      !default_weights(o.refine_weights, o.refine == "va" ? "SNVC_WEIGHTS" : "SNVC_VS_WEIGHTS",
+                       o.refine == "va" ? kShippedVA : kShippedVS, "detect", "--refine-weights"))
+    return 2;
   if (!policy_arg.empty() && o.refine == "none") return usage_error("--refine-policy goes with --refine va|vs");
   if (!policy_arg.empty() && policy_arg != "none" && budget_given)
     return usage_error("give --refine-budget or --refine-policy, not both (a policy has its own budget)");

@@ -55,10 +55,7 @@ snvc draw --video --help).
 Every picture is written under a temporary name and renamed. Exit codes: 0 success, 2 usage error, 1 any other
 error (a missing image, a malformed label line: the message names the file and line).)";
 
-int usage_error(const std::string& m) {
-  std::fprintf(stderr, "snvc draw: %s (see snvc draw --help)\n", m.c_str());
-  return 2;
-}
+int usage_error(const std::string& m) { return snvc::cli::usage_error("draw", m); }
 
 struct BoxSet {
   std::string dir;

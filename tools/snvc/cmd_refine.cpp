@@ -57,16 +57,9 @@ line, or the tensor).
 The shipped files named above are looked up in SNVC_WEIGHTS_DIR when it is set, else in share/snvc/weights/ of an
 installed snvc (cmake --install), else in weights/ of the source tree this program was built from.)";
 
-bool parse_double(const std::string& s, double& v) {
-  char* end = nullptr;
-  v = std::strtod(s.c_str(), &end);
-  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
-}
+using snvc::cli::parse_double;
 
-int usage_error(const std::string& m) {
-  std::fprintf(stderr, "snvc refine: %s (snvc refine --help)\n", m.c_str());
-  return 2;
-}
+int usage_error(const std::string& m) { return snvc::cli::usage_error("refine", m); }
 
 std::string eta_text(double s) {
   char buf[32];
@@ -138,13 +131,9 @@ int run_refine(const std::vector<std::string>& args) {
   }
   if (o.data.empty() || o.proposals.empty() || o.out.empty())
     return usage_error("--data, --proposals and --out are required");
-  if (o.weights.empty()) {
-    const char* env = std::getenv("SNVC_WEIGHTS");
-    o.weights = env && *env ? env : snvc::cli::shipped_weights("snvc-va-tiny-synthetic.safetensors");
-    if (!std::filesystem::exists(o.weights))
-      return usage_error(std::string("no --weights given and the default weight file ") + o.weights +
-                         (env && *env ? " (from SNVC_WEIGHTS)" : "") + " does not exist");
-  }
+  if (!snvc::cli::default_weights(o.weights, "SNVC_WEIGHTS", "snvc-va-tiny-synthetic.safetensors", "refine",
+                                  "--weights"))
+    return 2;
   {
     std::error_code e1, e2;
     const auto po = std::filesystem::weakly_canonical(o.out, e1),

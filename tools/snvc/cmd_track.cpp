@@ -75,27 +75,10 @@ time per frame). Exit codes: 0 success, 2 usage error, 1 any other error (the me
 constexpr const char* kShippedM = "snvc-m-tiny-synthetic.safetensors";
 constexpr const char* kShippedVA = "snvc-va-tiny-synthetic.safetensors";
 
-int usage_error(const std::string& m) {
-  std::fprintf(stderr, "snvc track: %s (snvc track --help)\n", m.c_str());
-  return 2;
-}
+int usage_error(const std::string& m) { return snvc::cli::usage_error("track", m); }
 
-bool parse_double(const std::string& s, double& v) {
-  char* end = nullptr;
-  v = std::strtod(s.c_str(), &end);
-  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
-}
+using snvc::cli::parse_double;
 
-// The weight file: the option, else the variable, else the shipped file; "" with a usage error printed.
-bool default_weights(std::string& path, const char* var, const char* shipped, const char* option) {
-  if (!path.empty()) return true;
-  const char* env = std::getenv(var);
-  path = env && *env ? env : snvc::cli::shipped_weights(shipped);
-  if (std::filesystem::exists(path)) return true;
-  usage_error(std::string("no ") + option + " given and the default weight file " + path +
-              (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
-  return false;
-}
 
 int run_track(const std::vector<std::string>& args) {
   if (snvc::cli::wants_help(args)) {
@@ -174,8 +157,10 @@ int run_track(const std::vector<std::string>& args) {
   if (o.refine == "none" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
   if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va");
   if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va");
-  if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "--weights")) return 2;
-  if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "--refine-weights")) return 2;
+  using snvc::cli::default_weights;
+  if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "track", "--weights")) return 2;
+  if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "track", "--refine-weights"))
+    return 2;
 
   const bool tty = ::isatty(2);
   bool shown = false;

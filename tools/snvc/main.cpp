@@ -1,12 +1,16 @@
 // snvc: the command-line program. Dispatches to the registered subcommands; turns every error into one
 // message on stderr and a non-zero exit code.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "command.hpp"
+#include "shipped_files.hpp"
 #include "snvc/version.hpp"
 
 namespace snvc::cli {
@@ -18,6 +22,28 @@ std::vector<Command>& commands() {
 
 bool wants_help(const std::vector<std::string>& args) {
   return std::any_of(args.begin(), args.end(), [](const std::string& a) { return a == "-h" || a == "--help"; });
+}
+
+int usage_error(const std::string& command, const std::string& message) {
+  std::fprintf(stderr, "snvc %s: %s (snvc %s --help)\n", command.c_str(), message.c_str(), command.c_str());
+  return 2;
+}
+
+bool parse_double(const std::string& s, double& v) {
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(v);
+}
+
+bool default_weights(std::string& path, const char* var, const std::string& shipped, const std::string& command,
+                     const std::string& option) {
+  if (!path.empty()) return true;
+  const char* env = std::getenv(var);
+  path = env && *env ? env : shipped_weights(shipped);
+  if (std::filesystem::exists(path)) return true;
+  usage_error(command, "no " + option + " given and the default weight file " + path +
+                           (env && *env ? std::string(" (from ") + var + ")" : std::string()) + " does not exist");
+  return false;
 }
 
 std::vector<std::string> split_commas(const std::string& s) {
