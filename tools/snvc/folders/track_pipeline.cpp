@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "snvc/error.hpp"
 #include "snvc/kitti/calib.hpp"
@@ -26,6 +27,9 @@ struct Sequence {
   int frames = 0;
   kitti::Calib calib;
   int width = 0, height = 0;
+  // With --detections: each frame's boxes, read and checked once before any work; empty where there is no file
+  // (only regular key frames must have one).
+  std::vector<std::optional<std::vector<kitti::Object>>> detections;
 };
 
 std::string frame_name(int f) {
@@ -92,22 +96,23 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       if (f == 0) s.width = left.cols, s.height = left.rows;
       if (left.cols != s.width || left.rows != s.height)
         throw InputError(l, 0, "image size differs from the sequence's first frame");
-      if (!opt.detections.empty() && f % opt.key_every == 0) {
+    }
+    if (!opt.detections.empty()) {
+      s.detections.resize(s.frames);
+      for (int f = 0; f < s.frames; ++f) {
         // Only the regular key frames must have a file: a frame the tracker asks for on top uses one when present.
         const fs::path d = fs::path(opt.detections) / name / (frame_name(f) + ".txt");
-        if (!fs::is_regular_file(d)) throw InputError(d.string(), 0, "detections of a key frame not found");
+        if (!fs::is_regular_file(d)) {
+          if (f % opt.key_every == 0) throw InputError(d.string(), 0, "detections of a key frame not found");
+          continue;
+        }
+        s.detections[f] = kitti::read_label_file(d.string());
+        for (const auto& o : *s.detections[f])
+          if (!o.score) throw InputError(d.string(), 0, "a detection without a score");
       }
     }
     seqs.push_back(std::move(s));
   }
-  if (!opt.detections.empty())
-    for (const auto& s : seqs)
-      for (int f = 0; f < s.frames; ++f) {
-        const fs::path d = fs::path(opt.detections) / s.name / (frame_name(f) + ".txt");
-        if (!fs::is_regular_file(d)) continue;
-        for (const auto& o : kitti::read_label_file(d.string()))
-          if (!o.score) throw InputError(d.string(), 0, "a detection without a score");
-      }
   size_t longest = 0;
   for (const auto& s : seqs) longest = std::max(longest, s.name.size() + 4);
   util::prepare_output_dir(opt.out, longest);
@@ -153,11 +158,13 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
         const bool asked = tracker.wants_detector();
         tracker.next_frame();
         const std::string lp = (ld / (frame_name(f) + ".png")).string();
-        const fs::path dfile = fs::path(opt.detections) / s.name / (frame_name(f) + ".txt");
         bool key = f % opt.key_every == 0 || asked;
-        if (key && !opt.detections.empty() && !fs::is_regular_file(dfile)) key = false;  // asked, but no file
+        if (key && !det && !s.detections[f]) key = false;  // asked, but no file
         cv::Mat left, right;
-        if ((key && det) || (!key && ref)) left = util::read_bgr(lp), right = util::read_bgr((rd / (frame_name(f) + ".png")).string());
+        if ((key && det) || (!key && ref)) {
+          left = util::read_bgr(lp);
+          right = util::read_bgr((rd / (frame_name(f) + ".png")).string());
+        }
         if (key) {
           std::vector<kitti::Object> boxes;
           if (det) {
@@ -172,7 +179,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
               written.push_back(p);
             }
           } else {
-            boxes = kitti::read_label_file(dfile.string());
+            boxes = *s.detections[f];
           }
           tracker.add_detections(boxes);
           ++sum.detector_runs;
