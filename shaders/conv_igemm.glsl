@@ -51,6 +51,8 @@ layout(push_constant) uniform PC {
   uint ax, ay, az;      // output offset (phase)
   uint in0;             // texel offset of iteration position 0 in Xp (a slab of a large sample; else 0)
   uint out0, res0;      // element offsets of output position 0 in Out and Res (likewise)
+  uint nxi, wxi;        // weight sets: sample z of the dispatch uses set z % nxi, wxi texels apart (Winograd's
+                        // per-xi GEMMs, conv_winograd.cpp); a plain conv has nxi = 1
 } pc;
 // Every binding starts at the first sample of this dispatch (large batches are split by samples); a sample too
 // large for one binding is split into slabs of its outermost spatial axis (engine/ops/conv.cpp), each dispatch
@@ -74,7 +76,7 @@ vec4 av[TM];
 #define SHUF(v, l) subgroupShuffle(v, l)
 #endif
 #define STEP(l, c) { \
-  vec4 b = texelFetch(Wt, int(((kb0 + l) * 4u + c) * pc.Co4p + co4)); \
+  vec4 b = texelFetch(Wt, int(wbase + ((kb0 + l) * 4u + c) * pc.Co4p + co4)); \
   [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += vec4(SHUF(av[i][c], l)) * b; }
 #define STEPL(l) STEP(l, 0u) STEP(l, 1u) STEP(l, 2u) STEP(l, 3u)
 #define STEP4(o) STEPL(o + 0u) STEPL(o + 1u) STEPL(o + 2u) STEPL(o + 3u)
@@ -91,6 +93,7 @@ void main() {
   const bool store = tile_raw < pc.tiles;
   const uint tile = min(tile_raw, pc.tiles - 1u);
   const uint n = gl_WorkGroupID.z;
+  const uint wbase = (n % pc.nxi) * pc.wxi;
   const uint tw = tile % pc.tiles_w;
   const uint t2 = tile / pc.tiles_w;
   const uint oh = t2 % pc.Hj;

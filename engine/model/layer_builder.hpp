@@ -72,6 +72,7 @@ struct LayerBuilder {
   Id conv(const std::string& label, ConvParams p, Id in, Norm norm, const std::string& wkey, const std::string& nprefix,
           Id residual = -1, Id in2 = -1, const std::string& bias_key = "", const Packed* packed = nullptr, int gn_groups = 32) {
     p.residual = residual < 0 ? Residual::kNone : (p.residual == Residual::kNone ? Residual::kBeforeAct : p.residual);
+    p.algo = ops::conv_algo_from_env();
     vk::Shape ishape = packed ? packed->in_shape : g.shape(in);
     if (in2 >= 0) ishape[1] += g.shape(in2)[1];
     const ConvParams final_p = p;

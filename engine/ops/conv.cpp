@@ -3,34 +3,25 @@
 #include <algorithm>
 
 #include "snvc/error.hpp"
+#include "conv_internal.hpp"
 #include "split.hpp"
 
 namespace snvc::ops {
 
-namespace {
+using detail::ConvPush;
+using detail::round_up;
+using detail::tile_rows;
 
-// Output positions per tile (TM in conv_igemm.glsl): 12 is ~10% faster per position than 8 on lavapipe
-// (`snvc bench ops`), 8 wastes less on short rows.
-uint32_t tile_rows(uint32_t row_len) {
-  const uint32_t pad8 = (row_len + 7) / 8 * 8, pad12 = (row_len + 11) / 12 * 12;
-  return pad12 * 9 < pad8 * 10 ? 12 : 8;
-}
+namespace {
 
 struct PackPush {
   uint32_t C, Ca, C4, Di, Hi, Wi, Dp, Hp, Wp, pad_d, pad_h, pad_w, up_d, up_h, up_w;
   uint32_t c4_0, C4d, zp0, yp0, rows, s_c, s_z, s_y, n_out, a_off, b_off, o_off;
 };
-struct ConvPush {
-  uint32_t Wj, Hj, Dj, tiles_w, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
-  uint32_t Wo, Ho, Do, osx, osy, osz, ax, ay, az;
-  uint32_t in0 = 0, out0 = 0, res0 = 0;
-};
 static_assert(sizeof(PackPush) <= 128 && sizeof(ConvPush) <= 128, "push constants over the 128-byte minimum");
 struct ScatterPush {
   uint32_t np_rest, plane, s_skew, o_skew, r_skew;
 };
-
-uint32_t round_up(uint32_t v, uint32_t m) { return (v + m - 1) / m * m; }
 
 int axis_first(int dims) { return dims == 3 ? 0 : 1; }
 
@@ -155,6 +146,9 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
   }
   scale_shift_ = vk::Tensor::create(ctx, {static_cast<int64_t>(ss.size())}, name + ".scale_shift", vk::PoolKind::kWeights);
   scale_shift_.upload(ctx, ss);
+  const ConvAlgo algo = p_.algo == ConvAlgo::kAuto ? (winograd_supported(p_) ? ConvAlgo::kWinograd : ConvAlgo::kDirect) : p_.algo;
+  auto_ = p_.algo == ConvAlgo::kAuto;
+  if (algo == ConvAlgo::kWinograd) init_winograd(w);
 }
 
 vk::Shape Conv::output_shape(const vk::Shape& in) const {
@@ -457,6 +451,13 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
   if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
   if (!L.covers(packed_layout(in_shape))) throw Error(name_ + ": the packed input's layout does not cover the layer");
   expect_shape(packed, L.shape(N), name_ + " packed input");
+  if (wino_) {
+    const int64_t per = winograd_samples(L, in_shape, out.numel() / N);
+    if (per > 0) {
+      record_winograd(rec, packed, L, in_shape, out, residual, per);
+      return;
+    }
+  }
   uint32_t cs[3], os[3];
   for (int a = 0; a < 3; ++a) {
     cs[a] = p_.transposed ? 1 : p_.stride[a];

@@ -178,4 +178,13 @@ void Recorder::submit_and_wait() {
   }
 }
 
+const Tensor& Recorder::scratch(const std::string& slot, int64_t floats) {
+  auto it = scratch_.find(slot);
+  if (it != scratch_.end() && it->second.numel() >= floats) return it->second;
+  if (it != scratch_.end()) keep(it->second.allocation());
+  Tensor t = Tensor::create(ctx_, {floats}, slot);
+  keep(t.allocation());
+  return scratch_[slot] = std::move(t);
+}
+
 }  // namespace snvc::vk

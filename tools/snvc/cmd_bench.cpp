@@ -54,6 +54,8 @@ std::vector<OpCase> heavy_cases() {
       {"conv3d 3^3 32->32  on 16x64x96", conv(3, 32, 32, 3, 1, 1), {1, 32, 16, 64, 96}},
       {"conv3d 3^3 64->32  on 16x64x96", conv(3, 64, 32, 3, 1, 1), {1, 64, 16, 64, 96}},
       {"conv3d 7^3 32->16  on 16x32x48 (tiny)", conv(3, 32, 16, 7, 1, 3), {1, 32, 16, 32, 48}},
+      {"conv3d 5^3 16->16  on 16x32x48 (tiny)", conv(3, 16, 16, 5, 1, 2), {1, 16, 16, 32, 48}},
+      {"conv3d 3^3 32->16  on 16x32x48 (tiny)", conv(3, 32, 16, 3, 1, 1), {1, 32, 16, 32, 48}},
       {"deconv3d 3^3 64->64 8x32x48 ->16x64x96", de, {1, 64, 8, 32, 48}},
       {"conv2d 3x3 64->64  on 128x192", conv(2, 64, 64, 3, 1, 1), {1, 64, 128, 192}},
       {"conv2d 3x3 256->64 on 128x192", conv(2, 256, 64, 3, 1, 1), {1, 256, 128, 192}},
@@ -87,8 +89,18 @@ int bench_ops(const std::vector<std::string>& args) {
   int reps = 5;
   std::string filter;
   bool per_dispatch = false;
+  std::string algos = "both";
+  int tile = 0;
   for (size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--reps" && i + 1 < args.size()) reps = std::max(1, parse_int("--reps", args[++i]));
+    else if (args[i] == "--conv" && i + 1 < args.size()) {
+      algos = args[++i];
+      if (algos != "both" && algos != "direct" && algos != "winograd")
+        throw UsageError("bench ops: --conv must be both, direct or winograd, got '" + algos + "'");
+    } else if (args[i] == "--winograd-tile" && i + 1 < args.size()) {
+      tile = parse_int("--winograd-tile", args[++i]);
+      if (tile < 1) throw UsageError("bench ops: --winograd-tile must be >= 1");
+    }
     else if (args[i] == "--filter" && i + 1 < args.size()) filter = args[++i];
     else if (args[i] == "--per-dispatch") per_dispatch = true;
     else throw UsageError("bench ops: unknown argument '" + args[i] + "' (see snvc bench --help)");
@@ -101,8 +113,18 @@ int bench_ops(const std::vector<std::string>& args) {
   double first_total = 0;
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(-1, 1);
-  for (const auto& c : heavy_cases()) {
+  std::vector<OpCase> cases;
+  for (auto c : heavy_cases()) {
     if (!filter.empty() && c.name.find(filter) == std::string::npos) continue;
+    if (algos != "winograd") cases.push_back(c);
+    if (algos == "direct" || !snvc::ops::winograd_supported(c.p)) continue;
+    c.p.algo = snvc::ops::ConvAlgo::kWinograd;
+    c.p.winograd_tile = tile ? tile : snvc::ops::winograd_default_tile(c.p.kernel[2]);
+    if (c.p.winograd_tile + c.p.kernel[2] - 1 > 10) continue;  // no such F(m, r) (winograd_1d)
+    c.name += " W" + std::to_string(c.p.winograd_tile);
+    cases.push_back(c);
+  }
+  for (const auto& c : cases) {
     int taps = 1;
     for (int a = c.p.dims == 3 ? 0 : 1; a < 3; ++a) taps *= c.p.kernel[a];
     snvc::ops::ConvWeights w;
@@ -136,7 +158,7 @@ int bench_ops(const std::vector<std::string>& args) {
     std::fflush(stdout);
   }
   std::printf("(time = submit + wait of one recorded command buffer incl. the input re-layout; median of %d runs "
-              "after a warm-up)\n", reps);
+              "after a warm-up; \"W m\": Winograd F(m, r) along x, its GFLOP/s in the direct conv's FLOPs)\n", reps);
   std::printf("startup: %zu pipelines created in %.1f ms; first runs exceed the median runs by %.1f ms in total (pipeline creation + JIT); "
               "pipeline cache %s (%zu bytes loaded)\n",
               ctx.pipelines().size(), ctx.pipelines().total_create_ms(), first_total,
@@ -462,7 +484,8 @@ int run(const std::vector<std::string>& args) {
 int run_bench(const std::vector<std::string>& args) {
   if (args.empty() || snvc::cli::wants_help(args)) {
     std::printf(
-        "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch]\n"
+        "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch] [--conv both|direct|winograd]\n"
+        "                      [--winograd-tile M]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
         "                        [--inputs DIR] [--save-inputs DIR] [--device D] [--json FILE]\n"
         "       snvc bench model --model main (--weights FILE | --preset tiny|S|D) [--reps N] [--per-layer]\n"
@@ -470,7 +493,11 @@ int run_bench(const std::vector<std::string>& args) {
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
         "and minimum wall time (submit + wait) over N runs (default 5) after a warm-up run, and GFLOP/s (2 x MACs;\n"
         "a transposed conv counts only its non-zero MACs). --filter keeps the cases whose name contains TEXT;\n"
-        "--per-dispatch adds each dispatch's device time (timestamp queries) of the last run.\n\n"
+        "--per-dispatch adds each dispatch's device time (timestamp queries) of the last run. --conv: each case\n"
+        "direct, with Winograd F(m, r) along x where the layer allows it (its row named \"W m\"; GFLOP/s counted in\n"
+        "the direct conv's FLOPs), or both (default); --winograd-tile M sets m (default 4; F(m, r) needs m + r <= 11).\n"
+        "The networks (bench model, and every command) use Winograd where a layer allows it; SNVC_CONV=direct\n"
+        "makes every conv direct.\n\n"
         "model: the whole V-A network for each batch size (default 1), after a warm-up run: time per proposal,\n"
         "median/min/max of N runs (default 3) of the recorded command buffer including uploads, GFLOP/s of its\n"
         "convolutions, the activation arena, the device memory held (weights, activations, staging) and the\n"

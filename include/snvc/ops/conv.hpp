@@ -9,8 +9,15 @@
 #include <vector>
 
 #include "snvc/ops/common.hpp"
+#include "snvc/ops/winograd.hpp"
 
 namespace snvc::ops {
+
+// How a forward conv multiplies: kDirect is the implicit GEMM (conv_igemm); kWinograd runs Winograd F(m, r)
+// along x (conv_winograd.cpp: alpha = m + r - 1 products per m outputs instead of m * r, for every tap in y and z)
+// and throws where the layer does not allow it; kAuto is kWinograd where the layer allows it, else kDirect.
+// Winograd's fp32 error is larger than direct's (tests/ops/test_conv_winograd.cpp states the bound per tile).
+enum class ConvAlgo : uint32_t { kDirect = 0, kWinograd = 1, kAuto = 2 };
 
 struct ConvParams {
   int dims = 2;  // 2 or 3
@@ -20,6 +27,8 @@ struct ConvParams {
   std::array<int, 3> output_padding{0, 0, 0};  // transposed only
   Activation act = Activation::kNone;
   Residual residual = Residual::kNone;
+  ConvAlgo algo = ConvAlgo::kDirect;
+  int winograd_tile = 0;  // m of F(m, r) along x; 0: winograd_default_tile(kernel width)
 
   // Output spatial extent for an input extent (d, h, w); throws if non-positive.
   std::array<int64_t, 3> output_extent(const std::array<int64_t, 3>& in) const;
@@ -31,6 +40,15 @@ struct ConvWeights {
   std::vector<float> bias;         // empty or cout
   std::vector<float> scale, shift; // empty or cout each
 };
+
+// Whether Winograd along x applies to p: a forward conv with stride 1 and 2..8 taps along x (any dilation).
+bool winograd_supported(const ConvParams& p);
+// The tile m per kernel width r (F(4, 3), F(4, 5), F(4, 7)): measured in `snvc bench ops` (docs/performance.md).
+int winograd_default_tile(int r);
+// The algorithm the network builders give their convs: SNVC_CONV=auto (unset: the same: Winograd where a layer
+// allows it) or direct (every conv direct, e.g. to compare).
+// Throws snvc::Error naming the variable for any other value.
+ConvAlgo conv_algo_from_env();
 
 // Spatial extent (d, h, w) of an NCHW / NCDHW shape (d = 1 for 2D).
 std::array<int64_t, 3> spatial_extent(const vk::Shape& s, int dims);
@@ -86,6 +104,9 @@ class Conv {
   void pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed) const;
   // This conv's own re-layout of an input of shape `in` (slab-major when one sample exceeds a binding).
   PackedLayout packed_layout(const vk::Shape& in) const;
+  // F(m, r)'s m when this conv runs Winograd along x where it can (record falls back to direct for packed layouts
+  // that are slab-major, or samples too large for its bindings), else 0.
+  int winograd_tile() const { return wino_ ? wino_->t.m : 0; }
   // The convolution of an input of shape `in_shape` already re-laid into `packed` with `layout` (which must cover
   // packed_layout(in_shape)).
   void record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& layout, const vk::Shape& in_shape,
@@ -108,6 +129,23 @@ class Conv {
   uint32_t co4p_ = 0;
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
+  // Winograd along x: per xi, the GEMM weights over the (z, y) taps (G applied along x), K blocks as a Part's.
+  struct Winograd {
+    Winograd1D t;
+    std::vector<std::array<int, 3>> taps;  // (z, y) input offsets before padding; x = 0
+    uint32_t k4p = 0;
+    vk::Tensor weights;    // alpha sets of [k4p * 4][co4p] texels
+    vk::Tensor bt, at;     // R32F BT [alpha][alpha], AT [m][alpha]
+    vk::Tensor unit;       // ScaleShift of the GEMMs: scale 1, shift 0
+  };
+  std::shared_ptr<Winograd> wino_;
+  bool auto_ = false;  // chosen by ConvAlgo::kAuto: small rows fall back to direct
+
+  void init_winograd(const ConvWeights& w);
+  // Samples per dispatch of the Winograd path for this input, 0 when it cannot run (then record runs direct).
+  int64_t winograd_samples(const PackedLayout& L, const vk::Shape& in_shape, int64_t out_n) const;
+  void record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
+                       const vk::Tensor& out, const vk::Tensor* residual, int64_t per) const;
 
   // Samples per dispatch of the fast path (whole samples per binding), 0 when one sample does not fit.
   int64_t samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_per_n) const;

@@ -4,12 +4,14 @@
 #pragma once
 #include <vulkan/vulkan.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "snvc/vk/memory.hpp"
 #include "snvc/vk/pipeline.hpp"
+#include "snvc/vk/tensor.hpp"
 
 namespace snvc::vk {
 
@@ -41,6 +43,10 @@ class Recorder {
   size_t barriers() const { return barriers_; }
   // Keeps scratch memory (packed inputs, temporaries) alive as long as the recorded commands.
   void keep(std::shared_ptr<const void> p) { keep_.push_back(std::move(p)); }
+  // A scratch tensor of at least `floats` elements, shared by every op recorded here that asks for the same slot
+  // (dispatches run in recording order, so sharing costs only hazard barriers); it lives as long as the
+  // recording. A larger request replaces it for later ops (the smaller one stays alive for the earlier ones).
+  const Tensor& scratch(const std::string& slot, int64_t floats);
 
  private:
   void barrier();
@@ -59,6 +65,7 @@ class Recorder {
   std::vector<std::string> labels_;
   std::vector<DispatchTiming> timings_;
   std::vector<std::shared_ptr<const void>> keep_;
+  std::map<std::string, Tensor> scratch_;
   size_t barriers_ = 0;
   bool ended_ = false;
 };

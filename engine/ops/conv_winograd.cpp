@@ -1,0 +1,216 @@
+// Winograd F(m, r) along x for forward convs (ConvAlgo::kWinograd): three dispatches per batch chunk instead of
+// conv_igemm's one,
+//   1. conv_winograd_input:  V[n][xi] = BT applied to every packed input row, one texel per tile of m outputs;
+//   2. conv_igemm, once per (sample, xi): Mt[n][xi] = the conv over the (z, y) taps of V[n][xi] with weights
+//      U[xi] = G applied along x to the layer's weights (K = taps_z * taps_y * Cin instead of the direct conv's
+//      taps_z * taps_y * r * Cin, for alpha / m of the positions);
+//   3. conv_winograd_output: out = AT applied to Mt's alpha products of each tile, with the layer's epilogue.
+// So each output costs alpha / m GEMM columns instead of r: F(4, 3) 1.5 vs 3, F(4, 5) 2 vs 5, F(4, 7) 2.5 vs 7.
+// The transformed input and products live in memory the recorder keeps (alpha / m times the packed input's row
+// length, and alpha / m times the output).
+#include <algorithm>
+#include <cstdlib>
+#include <string>
+
+#include "conv_internal.hpp"
+#include "snvc/error.hpp"
+#include "snvc/ops/conv.hpp"
+#include "split.hpp"
+
+namespace snvc::ops {
+
+using detail::ConvPush;
+using detail::round_up;
+using detail::tile_rows;
+
+namespace {
+
+struct InputPush {
+  uint32_t rows, Wp, Tx, Tq, dil, x0, n_in, n_v;
+};
+struct OutputPush {
+  uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p;
+};
+
+// Tiles of m outputs per row: dil residues along x (a conv dilated by dil is dil interleaved undilated ones),
+// each ceil(ceil(Wo / dil) / m) tiles.
+int64_t tiles_per_residue(int64_t wo, int64_t dil, int64_t m) { return ((wo + dil - 1) / dil + m - 1) / m; }
+
+std::vector<float> to_float(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
+
+}  // namespace
+
+bool winograd_supported(const ConvParams& p) {
+  return !p.transposed && p.stride[2] == 1 && p.kernel[2] >= 2 && p.kernel[2] <= 8;
+}
+
+int winograd_default_tile(int r) { return r <= 7 ? 4 : 2; }
+
+ConvAlgo conv_algo_from_env() {
+  const char* v = std::getenv("SNVC_CONV");
+  if (!v || !*v || std::string(v) == "auto") return ConvAlgo::kAuto;
+  if (std::string(v) == "direct") return ConvAlgo::kDirect;
+  throw Error("SNVC_CONV='" + std::string(v) + "': expected auto or direct");
+}
+
+void Conv::init_winograd(const ConvWeights& w) {
+  if (!winograd_supported(p_))
+    throw Error(name_ + ": Winograd along x needs a forward conv with stride 1 and 2 to 8 taps along x");
+  const int r = p_.kernel[2];
+  auto wg = std::make_shared<Winograd>();
+  wg->t = winograd_1d(p_.winograd_tile ? p_.winograd_tile : winograd_default_tile(r), r);
+  const int A = wg->t.alpha;
+  const auto& K = p_.kernel;
+  for (int tz = 0; tz < K[0]; ++tz)
+    for (int ty = 0; ty < K[1]; ++ty)
+      wg->taps.push_back({tz * p_.dilation[0] - p_.pad[0], ty * p_.dilation[1] - p_.pad[1], 0});
+  const uint32_t lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
+  wg->k4p = round_up(static_cast<uint32_t>(wg->taps.size()) * c4, lanes);
+  const size_t set = static_cast<size_t>(wg->k4p) * 4 * co4p_ * 4;  // floats per xi
+  std::vector<float> packed(set * A, 0.0f);
+  const int taps = K[0] * K[1] * K[2];
+  for (int xi = 0; xi < A; ++xi)
+    for (size_t ti = 0; ti < wg->taps.size(); ++ti)
+      for (int co = 0; co < p_.cout; ++co)
+        for (int ci = 0; ci < p_.cin; ++ci) {
+          double u = 0;
+          for (int kx = 0; kx < r; ++kx)
+            u += wg->t.g[static_cast<size_t>(xi) * r + kx] *
+                 w.weight[(static_cast<size_t>(co) * p_.cin + ci) * taps + ti * r + kx];
+          const size_t k = (ti * c4 + ci / 4) * 4 + ci % 4;
+          packed[xi * set + (k * co4p_ + co / 4) * 4 + co % 4] = static_cast<float>(u);
+        }
+  wg->weights = vk::Tensor::create(ctx_, {static_cast<int64_t>(packed.size())}, name_ + ".winograd_weight", vk::PoolKind::kWeights);
+  wg->weights.upload(ctx_, packed);
+  wg->bt = vk::Tensor::create(ctx_, {static_cast<int64_t>(wg->t.bt.size())}, name_ + ".winograd_bt", vk::PoolKind::kWeights);
+  wg->bt.upload(ctx_, to_float(wg->t.bt));
+  wg->at = vk::Tensor::create(ctx_, {static_cast<int64_t>(wg->t.at.size())}, name_ + ".winograd_at", vk::PoolKind::kWeights);
+  wg->at.upload(ctx_, to_float(wg->t.at));
+  std::vector<float> unit(static_cast<size_t>(co4p_) * 8, 0.0f);
+  std::fill(unit.begin(), unit.begin() + static_cast<std::ptrdiff_t>(co4p_) * 4, 1.0f);
+  wg->unit = vk::Tensor::create(ctx_, {static_cast<int64_t>(unit.size())}, name_ + ".winograd_unit", vk::PoolKind::kWeights);
+  wg->unit.upload(ctx_, unit);
+  wino_ = std::move(wg);
+}
+
+int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape, int64_t out_n) const {
+  if (L.slab_major) return 0;
+  const auto eo = p_.output_extent(spatial_extent(in_shape, p_.dims));
+  const int64_t m = wino_->t.m, A = wino_->t.alpha;
+  const int64_t dil = p_.dilation[2];
+  // kAuto: rows of fewer than 4 tiles (HRNet's smallest branches) run direct; the transforms' dispatches
+  // cost more there than the GEMM saves (`snvc bench model --per-layer`: 4x6 maps 5.5 -> 18-21 ms at batch 16).
+  if (auto_ && (eo[2] + dil - 1) / dil < 4 * m) return 0;
+  const int64_t Tx = dil * tiles_per_residue(eo[2], dil, m);
+  const int64_t T = static_cast<int64_t>(L.texels_per_n());
+  const int64_t n_v = A * static_cast<int64_t>(L.c4) * L.ext[0] * L.ext[1] * Tx;
+  const int64_t mt_n = A * p_.cout * eo[0] * eo[1] * Tx;
+  const int64_t lim4 = static_cast<int64_t>(ctx_.max_texels(16)), lim1 = static_cast<int64_t>(ctx_.max_texels(4));
+  const int64_t range = static_cast<int64_t>(ctx_.max_bind_range()) / 4;
+  const int64_t worst1 = std::max(mt_n, out_n);
+  if (T > lim4 || n_v > lim4 || worst1 > std::min(lim1, range)) return 0;
+  const int64_t fit = std::min({lim4 / T, lim4 / n_v, std::min(lim1, range) / worst1, detail::kMaxGroups / A});
+  VkPhysicalDeviceProperties props;
+  vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
+  const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
+  try {
+    return aligned_samples(fit, in_shape[0], {T * 4, n_v * 4, mt_n, out_n}, name_, ssbo_align);
+  } catch (const Error&) {
+    return 0;  // no aligned chunk: the direct path splits differently
+  }
+}
+
+void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
+                           const vk::Tensor& out, const vk::Tensor* residual, int64_t per) const {
+  const Winograd& wg = *wino_;
+  const int64_t N = in_shape[0];
+  const auto eo = p_.output_extent(spatial_extent(in_shape, p_.dims));
+  const uint32_t m = static_cast<uint32_t>(wg.t.m), A = static_cast<uint32_t>(wg.t.alpha);
+  auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
+  const uint32_t dil = u(p_.dilation[2]), Tq = u(tiles_per_residue(eo[2], dil, m)), Tx = dil * Tq;
+  const uint32_t rows = L.c4 * L.ext[0] * L.ext[1];
+  const uint64_t T = L.texels_per_n();
+  const uint64_t xi_texels = static_cast<uint64_t>(rows) * Tx, n_v = A * xi_texels;
+  const uint32_t orows = u(eo[0] * eo[1]);
+  const uint64_t mt_xi = static_cast<uint64_t>(p_.cout) * orows * Tx;  // floats per (sample, xi)
+  const int64_t out_n = out.numel() / N;
+  // The transformed input and the products go to two scratch buffers every Winograd conv of the recording shares,
+  // in chunks of samples that keep them to ~64 MiB together (at least one sample).
+  constexpr int64_t kScratchFloats = 16 << 20;
+  const int64_t per_sample = static_cast<int64_t>(n_v * 4 + mt_xi * A);
+  int64_t chunk = std::min<int64_t>({per, N, std::max<int64_t>(1, kScratchFloats / per_sample)});
+  if (chunk < std::min(per, N)) {
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
+    const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
+    chunk = aligned_samples(chunk, N, {static_cast<int64_t>(T * 4), out_n}, name_, ssbo_align);
+  }
+  per = chunk;
+  const vk::Tensor v = rec.scratch("conv_winograd.v", static_cast<int64_t>(n_v * 4) * per);
+  const vk::Tensor mt = rec.scratch("conv_winograd.m", static_cast<int64_t>(mt_xi * A) * per);
+  // K-block offsets in V's layout [c4][D][H][Tx]: (z, y) taps only, x is in the transform.
+  const uint32_t sv1 = L.ext[1] * Tx, sv0 = L.ext[0] * sv1;
+  const uint32_t c4 = L.c4;
+  std::vector<uint32_t> koff(wg.k4p, 0);
+  for (uint32_t kb = 0; kb < wg.taps.size() * c4; ++kb) {
+    const auto& o = wg.taps[kb / c4];
+    koff[kb] = (kb % c4) * sv0 + u(o[0] + L.pad[0]) * sv1 + u(o[1] + L.pad[1]) * Tx;
+  }
+  vk::Tensor koffs = vk::Tensor::create(ctx_, {static_cast<int64_t>(wg.k4p)}, name_ + ".winograd_koff");
+  koffs.upload_words(ctx_, koff);
+  rec.keep(koffs.allocation());
+
+  const auto& in_pipe = ctx_.pipelines().get({"conv_winograd_input",
+                                              {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+                                               vk::BindKind::kStorageTexel},
+                                              sizeof(InputPush), {A, m}, 0});
+  const auto& out_pipe = ctx_.pipelines().get(
+      {"conv_winograd_output",
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+        vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
+       sizeof(OutputPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, 0});
+  const uint32_t tm = tile_rows(Tx);
+  const auto& gemm = conv_pipeline(tm, false);
+  const uint32_t ly = 128 / sg_;
+  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t tiles_w = (Tx + tm - 1) / tm;
+  const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
+  const uint32_t tiles = Jz * Jy * tiles_w;
+  const uint32_t per_dispatch = 65535 * ly * tiles_per_sg;
+  const uint32_t x0 = L.pad[2] - static_cast<uint32_t>(p_.pad[2]);  // packed x of output 0's first tap
+  for (int64_t n0 = 0; n0 < N; n0 += per) {
+    const int64_t cnt = std::min(per, N - n0);
+    const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
+    const vk::Region vr = v.region(0, cnt * static_cast<int64_t>(n_v) * 4);
+    const vk::Region mr = mt.region(0, cnt * static_cast<int64_t>(mt_xi) * A);
+    const vk::Region o = out.region(n0 * out_n, cnt * out_n);
+    const vk::Region rr = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
+    InputPush ip{rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(n_v))};
+    rec.dispatch(in_pipe,
+                 {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wg.bt),
+                  write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                 &ip, sizeof ip, groups(xi_texels, 64), u(cnt), 1, name_ + ".winograd_input");
+    for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
+      const uint32_t nt = std::min(tiles - t0, per_dispatch);
+      ConvPush cp{Tx, Jy, Jz, tiles_w, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
+                  1, u(p_.stride[1]), u(p_.stride[0]), Tx, Jy, Jz, 1, 1, 1, 0, 0, 0};
+      cp.nxi = A;
+      cp.wxi = wg.k4p * 4 * co4p_;
+      rec.dispatch(gemm,
+                   {read_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT),
+                    read_texels(wg.weights, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(koffs, VK_FORMAT_R32_SINT),
+                    read_texels(wg.unit, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(koffs),
+                    vk::Binding{vk::BindKind::kStorage, mr, true}},
+                   &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), u(cnt) * A, name_);
+    }
+    OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_};
+    rec.dispatch(out_pipe,
+                 {read_texels(mr), read_texels(wg.at), read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                  residual ? read_texels(rr) : read_texels(wg.at), vk::Binding{vk::BindKind::kStorage, o, true}},
+                 &op, sizeof op, groups(static_cast<uint64_t>(orows) * Tx, 64), u(p_.cout), u(cnt),
+                 name_ + ".winograd_output");
+  }
+}
+
+}  // namespace snvc::ops

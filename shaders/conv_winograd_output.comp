@@ -1,0 +1,54 @@
+#version 450
+#extension GL_EXT_control_flow_attributes : enable
+// Winograd along x, step 3 of 3 (engine/ops/conv_winograd.cpp): the ALPHA products of each tile (step 2, the
+// per-xi GEMMs conv_igemm computes into Mt[n][xi][co][r][t]) become M outputs, with the conv's epilogue:
+//   out[n][co][r][x] = act(sum_xi AT[i][xi] * Mt[n][xi][co][r][t] * scale + shift [+ res]) [+ res],
+//   x = rho + DIL*(q*M + i), t = rho*Tq + q   (conv_winograd_input.comp: residues of a conv dilated along x)
+// r = z*Ho + y runs over the output rows of a channel, t over the Tx tiles; outputs x >= Wo are not written.
+layout(local_size_x = 64) in;
+layout(constant_id = 0) const uint RESIDUAL = 0;  // 0 none, 1 added before the activation, 2 after
+layout(constant_id = 1) const uint ACT = 0;       // 0 none, 1 ReLU, 2 sigmoid
+layout(constant_id = 2) const uint ALPHA = 6;
+layout(constant_id = 3) const uint M = 4;
+layout(push_constant) uniform PC {
+  uint rows;   // output rows per channel (Do * Ho)
+  uint Tx;     // tiles per row (DIL * Tq)
+  uint Tq;     // tiles per residue
+  uint dil;    // dilation along x
+  uint Wo;     // output row length
+  uint Co;     // output channels
+  uint Co4p;   // channel blocks of ScaleShift's scale half
+} pc;
+layout(binding = 0) uniform samplerBuffer Mt;          // R32F products
+layout(binding = 1) uniform samplerBuffer At;          // R32F, AT row-major [M][ALPHA]
+layout(binding = 2) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
+layout(binding = 3) uniform samplerBuffer Res;         // R32F residual, NCDHW like the output
+layout(std430, binding = 4) writeonly buffer Out_ { float outv[]; };  // NCDHW
+
+void main() {
+  const uint i = gl_GlobalInvocationID.x;
+  if (i >= pc.rows * pc.Tx) return;
+  const uint co = gl_GlobalInvocationID.y;
+  const uint n = gl_GlobalInvocationID.z;
+  const uint r = i / pc.Tx, t = i % pc.Tx;
+  const uint xi_stride = pc.Co * pc.rows * pc.Tx;
+  const int src = int((n * ALPHA * pc.Co + co) * pc.rows * pc.Tx + i);
+  float m[ALPHA];
+  [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) m[xi] = texelFetch(Mt, src + int(xi * xi_stride)).x;
+  const float scale = texelFetch(ScaleShift, int(co / 4u))[co % 4u];
+  const float shift = texelFetch(ScaleShift, int(pc.Co4p + co / 4u))[co % 4u];
+  const uint x0 = t / pc.Tq + pc.dil * (t % pc.Tq) * M;
+  const uint obase = (n * pc.Co + co) * pc.rows * pc.Wo + r * pc.Wo + x0;
+  [[unroll]] for (uint j = 0u; j < M; j++) {
+    if (x0 + pc.dil * j >= pc.Wo) break;
+    float v = 0.0;
+    [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) v += texelFetch(At, int(j * ALPHA + xi)).x * m[xi];
+    v = v * scale + shift;
+    const uint o = obase + pc.dil * j;
+    if (RESIDUAL == 1u) v += texelFetch(Res, int(o)).x;
+    if (ACT == 1u) v = max(v, 0.0);
+    else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
+    if (RESIDUAL == 2u) v += texelFetch(Res, int(o)).x;
+    outv[o] = v;
+  }
+}

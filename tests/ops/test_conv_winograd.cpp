@@ -1,0 +1,244 @@
+// ops::Conv with ConvAlgo::kWinograd (Winograd F(m, r) along x) on the device against conv_reference (double),
+// and the 1-D transforms themselves in double.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "ops_test.hpp"
+#include "snvc/error.hpp"
+#include "snvc/ops/conv.hpp"
+#include "snvc/ops/winograd.hpp"
+
+using namespace snvc;
+using ops::Activation;
+using ops::ConvAlgo;
+using ops::ConvParams;
+using ops::ConvWeights;
+using ops::Residual;
+
+namespace {
+
+ConvParams conv(int dims, int ci, int co, int k, int pad, int m) {
+  ConvParams p;
+  p.dims = dims, p.cin = ci, p.cout = co;
+  p.kernel = {k, k, k}, p.pad = {pad, pad, pad};
+  p.algo = ConvAlgo::kWinograd;
+  p.winograd_tile = m;
+  return p;
+}
+
+ConvWeights random_weights(std::mt19937& rng, const ConvParams& p, bool bn) {
+  int taps = 1;
+  for (int a = (p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= p.kernel[a];
+  ConvWeights w;
+  w.weight = test::random_vector(rng, static_cast<size_t>(p.cin) * p.cout * taps, -0.5f, 0.5f);
+  w.bias = test::random_vector(rng, p.cout);
+  if (bn) w.scale = test::random_vector(rng, p.cout, 0.5f, 1.5f), w.shift = test::random_vector(rng, p.cout);
+  return w;
+}
+
+struct Result {
+  double err = 0;
+  size_t dispatches = 0;
+  int tile = 0;
+};
+
+Result run(vk::Context& ctx, const ConvParams& p, const vk::Shape& in, uint32_t seed, bool bn = true) {
+  std::mt19937 rng(seed);
+  const ConvWeights w = random_weights(rng, p, bn);
+  const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(in)));
+  ops::Conv c(ctx, p, w, "wino");
+  const auto oshape = c.output_shape(in);
+  std::vector<float> res;
+  if (p.residual != Residual::kNone) res = test::random_vector(rng, static_cast<size_t>(vk::numel(oshape)));
+  auto xin = test::upload(ctx, in, x);
+  auto out = test::poisoned(ctx, oshape);
+  vk::Tensor rt;
+  if (!res.empty()) rt = test::upload(ctx, oshape, res, "residual");
+  Result r;
+  r.tile = c.winograd_tile();
+  {
+    vk::Recorder rec(ctx);
+    c.record(rec, xin, out, res.empty() ? nullptr : &rt);
+    r.dispatches = rec.dispatches();
+    rec.submit_and_wait();
+  }
+  r.err = test::rel_err(out.download(ctx), ops::conv_reference(p, w, x, in, res.empty() ? nullptr : &res));
+  test::expect_no_validation_messages(ctx);
+  return r;
+}
+
+}  // namespace
+
+// The identity y = AT ((G g) .* (BT d)) = correlation, in double, for every supported (m, r).
+TEST(Winograd1D, TransformsComputeTheCorrelation) {
+  std::mt19937 rng(test::fresh_seed());
+  for (int r = 2; r <= 8; ++r)
+    for (int m = 1; m + r - 1 <= 10; ++m) {
+      const auto t = ops::winograd_1d(m, r);
+      ASSERT_EQ(t.alpha, m + r - 1);
+      std::uniform_real_distribution<double> U(-1, 1);
+      std::vector<double> g(r), d(t.alpha);
+      for (auto& v : g) v = U(rng);
+      for (auto& v : d) v = U(rng);
+      std::vector<double> prod(t.alpha);
+      for (int j = 0; j < t.alpha; ++j) {
+        double gg = 0, dd = 0;
+        for (int k = 0; k < r; ++k) gg += t.g[j * r + k] * g[k];
+        for (int l = 0; l < t.alpha; ++l) dd += t.bt[j * t.alpha + l] * d[l];
+        prod[j] = gg * dd;
+      }
+      for (int i = 0; i < m; ++i) {
+        double y = 0, want = 0;
+        for (int j = 0; j < t.alpha; ++j) y += t.at[i * t.alpha + j] * prod[j];
+        for (int k = 0; k < r; ++k) want += g[k] * d[i + k];
+        EXPECT_NEAR(y, want, 1e-9) << "F(" << m << ", " << r << ") output " << i;
+      }
+    }
+  EXPECT_THROW(ops::winograd_1d(5, 7), Error);  // alpha 11
+  EXPECT_THROW(ops::winograd_1d(0, 3), Error);
+}
+
+// Relative error (L2 over the output) against the double reference, per tile: fp32 through the transforms
+// grows with alpha and with the points' magnitude (F(4, 7) uses +-3/2). Largest seen in three runs on lavapipe
+// (fresh seeds): F(2,3) 2.7e-7, F(4,3) 6.7e-7, F(6,3) 1.3e-6, F(4,5) 1.4e-6, F(2,7) 3.1e-6, F(4,7) 1.2e-5, 2D F(4,3)
+// 4.8e-7 (the direct conv: ~2e-7); the bounds are ~3x those. K = 49 * 32 terms for conv1's 7^3 32 -> 16.
+TEST(ConvWinograd, MatchesTheReferencePerTile) {
+  struct Case {
+    std::string name;
+    ConvParams p;
+    vk::Shape in;
+    double bound;
+  };
+  std::vector<Case> cases = {
+      {"3d k3 F(2,3)", conv(3, 16, 16, 3, 1, 2), {2, 16, 6, 7, 21}, 1e-6},
+      {"3d k3 F(4,3)", conv(3, 16, 16, 3, 1, 4), {2, 16, 6, 7, 21}, 2e-6},
+      {"3d k3 F(6,3) 32->32", conv(3, 32, 32, 3, 1, 6), {1, 32, 5, 6, 26}, 4e-6},
+      {"3d k5 F(4,5)", conv(3, 16, 16, 5, 2, 4), {2, 16, 6, 8, 24}, 5e-6},
+      {"3d k7 F(2,7)", conv(3, 32, 16, 7, 3, 2), {1, 32, 8, 9, 24}, 1e-5},
+      {"3d k7 F(4,7) conv1", conv(3, 32, 16, 7, 3, 4), {1, 32, 8, 9, 48}, 4e-5},
+      {"2d k3 F(4,3) 64->64", conv(2, 64, 64, 3, 1, 4), {2, 64, 13, 30}, 2e-6},
+      {"2d k3 F(4,3) 5->3 odd channels", conv(2, 5, 3, 3, 1, 4), {1, 5, 9, 11}, 2e-6},
+  };
+  cases[1].p.act = Activation::kRelu, cases[1].p.residual = Residual::kBeforeAct;
+  cases[6].p.act = Activation::kSigmoid, cases[6].p.residual = Residual::kAfterAct;
+  for (const auto& c : cases) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(c.name + ", " + test::seed_note(seed));
+    const Result r = run(test::context(), c.p, c.in, seed);
+    EXPECT_EQ(r.tile, c.p.winograd_tile);
+    EXPECT_EQ(r.dispatches, 4u) << "pack, input transform, GEMM, output transform";
+    EXPECT_LE(r.err, c.bound) << c.name;
+  }
+}
+
+// Strides and dilations along y and z (x stays stride 1), dilation along x (residue tiles: V-A's conv3 is 5^3
+// dilated by 2), an output row that is not a whole number of tiles, and a 1-tap z kernel.
+TEST(ConvWinograd, StridesAndDilations) {
+  ConvParams a = conv(3, 8, 12, 3, 1, 4);
+  a.stride = {2, 2, 1};
+  ConvParams b = conv(3, 8, 8, 3, 2, 4);
+  b.dilation = {2, 2, 1};
+  b.pad = {2, 2, 1};
+  ConvParams c = conv(3, 8, 8, 5, 2, 4);
+  c.kernel = {1, 3, 5}, c.pad = {0, 1, 2};
+  ConvParams d = conv(3, 16, 16, 5, 4, 4);
+  d.dilation = {2, 2, 2};
+  ConvParams e = conv(2, 8, 8, 3, 3, 4);
+  e.dilation = {1, 1, 3};
+  for (const auto& [p, in] : std::vector<std::pair<ConvParams, vk::Shape>>{
+           {a, {2, 8, 7, 9, 19}}, {b, {1, 8, 6, 7, 13}}, {c, {1, 8, 3, 5, 17}}, {d, {1, 16, 6, 8, 27}},
+           {e, {2, 8, 5, 22}}}) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(test::seed_note(seed));
+    EXPECT_LE(run(test::context(), p, in, seed).err, 2e-6);
+  }
+}
+
+// A packed layout wider than the layer needs (shared with another conv, as conv1 shares grid_sample's packed
+// input): the transform starts at the layer's own first tap.
+TEST(ConvWinograd, ReadsALayoutThatCoversMore) {
+  auto& ctx = test::context();
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  std::mt19937 rng(seed);
+  const ConvParams p = conv(3, 8, 8, 3, 1, 4);
+  ConvParams wide = p;
+  wide.kernel = {7, 7, 7}, wide.pad = {3, 3, 3};
+  const vk::Shape in{1, 8, 5, 6, 15};
+  const ConvWeights w = random_weights(rng, p, false);
+  const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(in)));
+  ops::Conv c(ctx, p, w, "wino");
+  const auto L = ops::PackedLayout::cover(c.packed_layout(in), ops::conv_packed_layout(wide, in));
+  ASSERT_GT(L.pad[2], 1u);
+  auto packed = test::upload(ctx, L.shape(1), ops::pack_reference(x, in, 3, L), "packed");
+  auto out = test::poisoned(ctx, c.output_shape(in));
+  {
+    vk::Recorder rec(ctx);
+    c.record_packed(rec, packed, L, in, out);
+    rec.submit_and_wait();
+  }
+  EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, x, in)), 1e-5);
+}
+
+// Batches split under a small binding limit (several chunks reuse the transform buffers); samples too large
+// for it fall back to the direct conv, and both stay exact.
+TEST(ConvWinograd, SplitBatchesAndFallBackToDirect) {
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  auto& small = test::small_bind_context();  // 64 KiB bindings
+  const Result split = run(small, conv(3, 4, 4, 3, 1, 4), {6, 4, 3, 4, 16}, seed);  // ~12 KiB of V per sample
+  EXPECT_GT(split.dispatches, 4u);
+  EXPECT_LE(split.err, 2e-6);
+  const Result big = run(small, conv(3, 8, 8, 3, 1, 4), {1, 8, 8, 12, 40}, seed);  // one sample over the limit
+  EXPECT_LE(big.err, 1e-5);
+}
+
+TEST(ConvWinograd, RejectsLayersItCannotRun) {
+  auto& ctx = test::context();
+  ConvParams p = conv(3, 4, 4, 3, 1, 4);
+  p.stride = {1, 1, 2};
+  ConvWeights w;
+  w.weight.assign(4 * 4 * 27, 0.1f);
+  EXPECT_THROW(ops::Conv(ctx, p, w, "strided"), Error);
+  p.stride = {1, 1, 1};
+  p.winograd_tile = 9;  // F(9, 3): alpha 11
+  EXPECT_THROW(ops::Conv(ctx, p, w, "big tile"), Error);
+  p.algo = ConvAlgo::kAuto;
+  p.winograd_tile = 0;
+  p.stride = {1, 1, 2};
+  EXPECT_EQ(ops::Conv(ctx, p, w, "auto strided").winograd_tile(), 0);
+  p.stride = {1, 1, 1};
+  EXPECT_EQ(ops::Conv(ctx, p, w, "auto").winograd_tile(), ops::winograd_default_tile(3));
+}
+
+TEST(ConvWinograd, AlgorithmFromTheEnvironment) {
+  const char* old = std::getenv("SNVC_CONV");
+  const std::string keep = old ? old : "";
+  setenv("SNVC_CONV", "direct", 1);
+  EXPECT_EQ(ops::conv_algo_from_env(), ConvAlgo::kDirect);
+  setenv("SNVC_CONV", "auto", 1);
+  EXPECT_EQ(ops::conv_algo_from_env(), ConvAlgo::kAuto);
+  setenv("SNVC_CONV", "fast", 1);
+  try {
+    ops::conv_algo_from_env();
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("SNVC_CONV"), std::string::npos) << e.what();
+  }
+  if (old) setenv("SNVC_CONV", keep.c_str(), 1); else unsetenv("SNVC_CONV");
+}
+
+// kAuto runs Winograd on rows of at least 4 tiles and the direct conv below (where the transforms cost more than
+// the GEMM saves); both exact.
+TEST(ConvWinograd, AutoKeepsShortRowsDirect) {
+  ConvParams p = conv(3, 8, 8, 3, 1, 0);
+  p.algo = ConvAlgo::kAuto;
+  for (const auto& [w, dispatches] : std::vector<std::pair<int64_t, size_t>>{{15, 2u}, {16, 4u}}) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE("width " + std::to_string(w) + ", " + test::seed_note(seed));
+    const Result r = run(test::context(), p, {1, 8, 3, 4, w}, seed);
+    EXPECT_EQ(r.dispatches, dispatches);
+    EXPECT_LE(r.err, 2e-6);
+  }
+}
