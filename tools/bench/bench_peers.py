@@ -4,7 +4,7 @@
 Peers: the PyTorch reference (tools/snvc_ref, written with the official layer names) on the CPU with
 torch.inference_mode and torch.set_num_threads(cores), and, when `onnxruntime` is importable, ONNX Runtime's CPU
 provider on the same model exported to ONNX (opset 16, grid_sample included). Ours: `snvc bench model`.
-Every engine runs `--rounds` times, alternating (ours, torch, onnx, ours, ...); each round is a fresh
+Every engine runs `--rounds` times, alternating (ours, [ours with direct convs,] torch, onnx, ours, ...); each round is a fresh
 measurement of `--reps` warm runs (median). The ratio ours/peer is reported per round, with its spread.
 Weights are random (same architecture and cost as trained ones); inputs are the crops and grid coordinates of real
 boxes (the bundled sample's Car labels) that `snvc bench model` builds and saves (--save-inputs) in its first round,
@@ -90,9 +90,11 @@ class OnnxPeer:
         return statistics.median(ts) * 1e3
 
 
-def time_snvc(exe, preset_name, batch, reps, extra=()):
+def time_snvc(exe, preset_name, batch, reps, extra=(), conv="auto"):
+    """`snvc bench model`'s median ms of the batch; conv = SNVC_CONV (auto: Winograd where a layer allows it)."""
     out = subprocess.run([exe, "bench", "model", "--preset", preset_name, "--batch", str(batch), "--reps", str(reps),
-                          *extra], check=True, capture_output=True, text=True).stdout
+                          *extra], check=True, capture_output=True, text=True,
+                         env={**os.environ, "SNVC_CONV": conv}).stdout
     for line in out.splitlines():
         f = line.split()
         if len(f) >= 3 and f[0] == str(batch) and re.match(r"^[0-9.]+$", f[2]):
@@ -109,6 +111,8 @@ def main():
     ap.add_argument("--threads", type=int, default=os.cpu_count())
     ap.add_argument("--snvc", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "snvc"))
     ap.add_argument("--no-onnx", action="store_true")
+    ap.add_argument("--with-direct", action="store_true",
+                    help="also time snvc with every conv direct (SNVC_CONV=direct) in each round, as 'snvc-direct'")
     a = ap.parse_args()
     if not os.path.exists(a.snvc):
         sys.exit(f"bench_peers: {a.snvc} not found (build first, or pass --snvc)")
@@ -128,9 +132,11 @@ def main():
     print(f"preset {a.preset}, batch {a.batch}, threads {a.threads}; torch {torch.__version__}"
           + (f", onnxruntime {onnx.version} (ncf rel. difference to torch {onnx.rel_err:.1e})" if onnx else ""),
           flush=True)
-    rows = {"snvc": [], "torch": [], "onnxruntime": []}
+    rows = {"snvc": [], "snvc-direct": [], "torch": [], "onnxruntime": []}
     for r in range(a.rounds):
         rows["snvc"].append(first_snvc if r == 0 else time_snvc(a.snvc, a.preset, a.batch, a.reps) / a.batch)
+        if a.with_direct:
+            rows["snvc-direct"].append(time_snvc(a.snvc, a.preset, a.batch, a.reps, conv="direct") / a.batch)
         rows["torch"].append(time_torch(model, x, a.reps) / a.batch)
         if onnx:
             rows["onnxruntime"].append(onnx.time(a.reps) / a.batch)
