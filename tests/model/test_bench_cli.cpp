@@ -106,3 +106,34 @@ TEST(BenchCli, MainModelTinyWritesConsistentJson) {
   EXPECT_EQ(run("bench model --model other --preset tiny", dir / "l.txt").code, 2);
   fs::remove_all(dir);
 }
+
+// --save-inputs then --load-inputs (the GPU kit's path: no image decoding): the saved proposals come back, and
+// files that do not fit the model or are cut short are errors naming the file.
+TEST(BenchCli, LoadsTheInputsItSaved) {
+  const fs::path dir = test::fresh_dir("snvc_bench_load", "inputs");
+  const fs::path in = dir / "in";
+  CliRun r = run("bench model --preset tiny --batch 2 --reps 1 --save-inputs '" + in.string() + "'", dir / "save.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"left_crops.npy", "right_crops.npy", "left_grid.npy", "right_grid.npy"})
+    EXPECT_TRUE(fs::exists(in / f)) << f;
+  r = run("bench model --preset tiny --batch 3 --reps 1 --load-inputs '" + in.string() + "' --json '" +
+              (dir / "b.json").string() + "'",
+          dir / "load.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream f(dir / "b.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["inputs"]["loaded"], in.string());
+  EXPECT_EQ(j["inputs"]["boxes"], 2);  // two saved, repeated to the batch of 3
+  EXPECT_EQ(j["batches"][0]["batch"], 3);
+
+  r = run("bench model --preset paper --reps 1 --load-inputs '" + in.string() + "'", dir / "paper.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("left_crops.npy must be [N, 3, 512, 512]"), std::string::npos) << r.output;
+  fs::resize_file(in / "right_grid.npy", fs::file_size(in / "right_grid.npy") - 8);
+  r = run("bench model --preset tiny --reps 1 --load-inputs '" + in.string() + "'", dir / "cut.txt");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("right_grid.npy holds"), std::string::npos) << r.output;
+  r = run("bench model --preset tiny --inputs '" + in.string() + "' --load-inputs '" + in.string() + "'",
+          dir / "both.txt");
+  EXPECT_EQ(r.code, 2) << r.output;
+}

@@ -6,13 +6,16 @@
 #include <nlohmann/json.hpp>
 #include <map>
 #include <memory>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <span>
 #include <string>
 #include <type_traits>
 #include <vector>
 
+#include "bench_inputs.hpp"
 #include "command.hpp"
 #include "shipped_files.hpp"
 #include "snvc/error.hpp"
@@ -23,7 +26,6 @@
 #include "snvc/model/weight_file.hpp"
 #include "snvc/model/vernier_net.hpp"
 #include "snvc/ops/conv.hpp"
-#include "snvc/refine/sample_inputs.hpp"
 #include "snvc/util/file_io.hpp"
 #include "snvc/vk/context.hpp"
 
@@ -230,6 +232,75 @@ void write_npy(const std::string& path, std::span<const float> data, const std::
   snvc::util::write_atomically(path, out);
 }
 
+// A float32 C-order .npy file (what write_npy and numpy.save write): its shape and values. Errors name the file.
+std::vector<float> read_npy(const std::string& path, std::vector<size_t>& shape) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw snvc::Error("bench model: cannot open " + path);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0)
+    throw snvc::Error("bench model: " + path + " is not a .npy file");
+  const int major = static_cast<unsigned char>(bytes[6]);
+  const size_t len_bytes = major == 1 ? 2 : 4, start = 8 + len_bytes;
+  if (bytes.size() < start) throw snvc::Error("bench model: " + path + " is truncated");
+  size_t hlen = 0;
+  for (size_t i = 0; i < len_bytes; ++i) hlen |= static_cast<size_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+  if (bytes.size() < start + hlen) throw snvc::Error("bench model: " + path + " is truncated");
+  const std::string header = bytes.substr(start, hlen);
+  if (header.find("'descr': '<f4'") == std::string::npos || header.find("'fortran_order': False") == std::string::npos)
+    throw snvc::Error("bench model: " + path + " is not a little-endian float32 C-order array");
+  const size_t a = header.find("'shape': ("), b = header.find(')', a);
+  if (a == std::string::npos || b == std::string::npos) throw snvc::Error("bench model: " + path + " has no shape");
+  shape.clear();
+  size_t count = 1;
+  for (size_t i = a + 10; i < b;) {
+    while (i < b && (header[i] == ' ' || header[i] == ',')) ++i;
+    if (i >= b) break;
+    size_t used = 0;
+    const unsigned long d = std::stoul(header.substr(i, b - i), &used);
+    shape.push_back(d);
+    count *= d;
+    i += used;
+  }
+  if (bytes.size() - start - hlen != count * sizeof(float))
+    throw snvc::Error("bench model: " + path + " holds " + std::to_string(bytes.size() - start - hlen) +
+                      " data bytes, its shape needs " + std::to_string(count * sizeof(float)));
+  std::vector<float> v(count);
+  std::memcpy(v.data(), bytes.data() + start + hlen, count * sizeof(float));
+  return v;
+}
+
+// The inputs --save-inputs wrote (left/right_crops [N,3,S,S], left/right_grid [N,P,2]), checked against the config
+// and repeated cyclically up to n proposals.
+snvc::refine::SampleInputs load_inputs(const snvc::model::Config& cfg, const std::string& dir, int n) {
+  snvc::refine::SampleInputs in;
+  const size_t S = static_cast<size_t>(cfg.crop), P = static_cast<size_t>(cfg.grid[0]) * cfg.grid[1] * cfg.grid[2];
+  const char* names[2] = {"left", "right"};
+  size_t count = 0;
+  for (int v = 0; v < 2; ++v) {
+    std::vector<size_t> cs, gs;
+    const std::string cp = dir + "/" + names[v] + "_crops.npy", gp = dir + "/" + names[v] + "_grid.npy";
+    auto crops = read_npy(cp, cs);
+    auto grid = read_npy(gp, gs);
+    if (cs.size() != 4 || cs[0] < 1 || cs[1] != 3 || cs[2] != S || cs[3] != S)
+      throw snvc::Error("bench model: " + cp + " must be [N, 3, " + std::to_string(S) + ", " + std::to_string(S) +
+                        "] for this model");
+    if (gs.size() != 3 || gs[0] != cs[0] || gs[1] != P || gs[2] != 2)
+      throw snvc::Error("bench model: " + gp + " must be [" + std::to_string(cs[0]) + ", " + std::to_string(P) + ", 2]");
+    if (v == 1 && cs[0] != count) throw snvc::Error("bench model: the left and right inputs in " + dir + " differ in N");
+    count = cs[0];
+    for (const float x : grid)
+      if (!std::isfinite(x)) throw snvc::Error("bench model: " + gp + " holds a non-finite value");
+    const size_t ce = 3 * S * S, ge = P * 2;
+    for (int i = 0; i < n; ++i) {
+      const size_t k = static_cast<size_t>(i) % count;
+      in.crops[v].insert(in.crops[v].end(), crops.begin() + k * ce, crops.begin() + (k + 1) * ce);
+      in.grids[v].insert(in.grids[v].end(), grid.begin() + k * ge, grid.begin() + (k + 1) * ge);
+    }
+  }
+  in.distinct = static_cast<int>(std::min<size_t>(count, n));
+  return in;
+}
+
 // Device memory the network holds now, per pool (MiB): what its weights, activations and staging buffers take.
 nlohmann::json device_memory(snvc::vk::Context& ctx) {
   using snvc::vk::PoolKind;
@@ -342,7 +413,7 @@ int bench_model(const std::vector<std::string>& args) {
   std::string batches = "1";
   int reps = 3;
   bool per_layer = false;
-  std::string json_path, device, model = "va", sample_data = snvc::cli::shipped_sample_data(), save_inputs;
+  std::string json_path, device, model = "va", sample_data, save_inputs, load_dir;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw UsageError("bench model: " + args[i] + " needs a value");
@@ -365,15 +436,19 @@ int bench_model(const std::vector<std::string>& args) {
     else if (args[i] == "--preset") preset = value();
     else if (args[i] == "--inputs") sample_data = value();
     else if (args[i] == "--save-inputs") save_inputs = value();
+    else if (args[i] == "--load-inputs") load_dir = value();
     else if (args[i] == "--batch") batches = value();
     else if (args[i] == "--reps") reps = std::max(1, parse_int("--reps", value()));
     else if (args[i] == "--per-layer") per_layer = true;
     else throw UsageError("bench model: unknown argument '" + args[i] + "' (see snvc bench --help)");
   }
   if (weights.empty() == preset.empty()) throw UsageError("bench model: give exactly one of --weights FILE or --preset NAME");
+  if (!sample_data.empty() && !load_dir.empty())
+    throw UsageError("bench model: give --inputs DIR or --load-inputs DIR, not both");
   if (model == "main") {
     if (batches != "1") throw UsageError("bench model: --model main runs one frame per run (no --batch)");
-    if (sample_data != snvc::cli::shipped_sample_data()) throw UsageError("bench model: --inputs is for V-A (--model va)");
+    if (!sample_data.empty() || !load_dir.empty() || !save_inputs.empty())
+      throw UsageError("bench model: --inputs, --load-inputs and --save-inputs are for V-A (--model va)");
     return bench_main(weights, preset, reps, per_layer, json_path, device);
   }
   std::unique_ptr<snvc::model::SafeTensors> st;
@@ -389,18 +464,21 @@ int bench_model(const std::vector<std::string>& args) {
   std::printf("%6s %14s %12s %12s %12s %10s %12s %10s\n", "batch", "ms/proposal", "median ms", "min ms", "max ms",
               "GFLOP/s", "arena MiB", "dispatches");
   const auto batch_list = parse_batches(batches);
-  std::vector<std::string> frames;
-  if (!std::filesystem::is_directory(sample_data + "/label_2"))
-    throw snvc::Error("bench model: --inputs " + sample_data + " has no label_2 folder (a KITTI split folder is needed)");
-  for (const auto& e : std::filesystem::directory_iterator(sample_data + "/label_2"))
-    if (e.path().extension() == ".txt") frames.push_back(e.path().stem().string());
-  std::sort(frames.begin(), frames.end());
-  // Real crops and grids (the Car labels of the sample frames, as snvc refine builds them), cycled to the batch.
-  const auto inputs = snvc::refine::sample_inputs(cfg, sample_data, frames,
-                                                  *std::max_element(batch_list.begin(), batch_list.end()));
-  std::printf("inputs: %d Car boxes of %d frames of %s (crops and grids as snvc refine builds them; repeated up to "
-              "the batch)\n", inputs.distinct, inputs.frames, sample_data.c_str());
-  report["inputs"] = {{"folder", sample_data}, {"boxes", inputs.distinct}, {"frames", inputs.frames}};
+  const int most = *std::max_element(batch_list.begin(), batch_list.end());
+  // Real crops and grids (the Car labels of the sample frames, as snvc refine builds them, or what an earlier
+  // --save-inputs wrote), cycled to the batch.
+  snvc::refine::SampleInputs inputs;
+  if (!load_dir.empty()) {
+    inputs = load_inputs(cfg, load_dir, most);
+    std::printf("inputs: %d proposals read from %s (repeated up to the batch)\n", inputs.distinct, load_dir.c_str());
+    report["inputs"] = {{"loaded", load_dir}, {"boxes", inputs.distinct}};
+  } else {
+    if (sample_data.empty()) sample_data = snvc::cli::shipped_sample_data();
+    inputs = snvc::cli::bench_inputs_from_frames(cfg, sample_data, most);
+    std::printf("inputs: %d Car boxes of %d frames of %s (crops and grids as snvc refine builds them; repeated up "
+                "to the batch)\n", inputs.distinct, inputs.frames, sample_data.c_str());
+    report["inputs"] = {{"folder", sample_data}, {"boxes", inputs.distinct}, {"frames", inputs.frames}};
+  }
   if (!save_inputs.empty()) {
     // The peers' benchmark (tools/bench/bench_peers.py) feeds exactly these to PyTorch and ONNX Runtime.
     std::filesystem::create_directories(save_inputs);
@@ -487,7 +565,7 @@ int run_bench(const std::vector<std::string>& args) {
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch] [--conv both|direct|winograd]\n"
         "                      [--winograd-tile M]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
-        "                        [--inputs DIR] [--save-inputs DIR] [--device D] [--json FILE]\n"
+        "                        [--inputs DIR | --load-inputs DIR] [--save-inputs DIR] [--device D] [--json FILE]\n"
         "       snvc bench model --model main (--weights FILE | --preset tiny|S|D) [--reps N] [--per-layer]\n"
         "                        [--device D] [--json FILE]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
@@ -504,7 +582,8 @@ int run_bench(const std::vector<std::string>& args) {
         "dispatch count. Inputs: the crops and grid coordinates of real boxes, the Car labels of the KITTI split\n"
         "folder --inputs DIR (default: the bundled sample, tests/data/sample/training) built as snvc refine builds\n"
         "them, repeated up to the batch; --save-inputs DIR also writes them as .npy (left/right_crops [N,3,S,S],\n"
-        "left/right_grid [N,P,2], N = the largest batch) for the peers' benchmark. --preset\n"
+        "left/right_grid [N,P,2], N = the largest batch) for the peers' benchmark; --load-inputs DIR reads such\n"
+        "files instead (checked against the model; repeated up to the batch). --preset\n"
         "synthesises weights (same cost as real ones). --per-layer adds device timestamps per layer (sorted by\n"
         "time; convolutions with their shape and GFLOP/s, their input re-layout as the .pack row). --device picks the\n"
         "Vulkan device (index or name substring, as SNVC_DEVICE). --json FILE also writes every figure, the runs and\n"
