@@ -1,5 +1,6 @@
 // Helpers shared by the ops tests beyond tests/common/vk_test.hpp.
 #pragma once
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -11,6 +12,13 @@
 #include "snvc/error.hpp"
 
 namespace snvc::test {
+
+// The source tree the fixtures are read from: $SNVC_SOURCE_DIR when set (the GPU kit runs this binary in a copy
+// of the tree elsewhere, tools/device/gpu_bench.sh), else the tree it was built from.
+inline std::string source_dir() {
+  const char* s = std::getenv("SNVC_SOURCE_DIR");
+  return s && *s ? std::string(s) : std::string(SNVC_SOURCE_DIR);
+}
 
 // A second context whose bindable range is lowered to 64 KiB (16384 R32F texels), so that the ops' dispatch
 // splitting runs on small tensors.

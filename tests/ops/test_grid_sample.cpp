@@ -88,7 +88,7 @@ TEST(GridSampleReference, HandComputed) {
 }
 
 TEST(GridSample, MatchesPyTorch) {
-  auto t = test::read_fixture_values(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/grid_sample.txt");
+  auto t = test::read_fixture_values(test::source_dir() + "/tests/ops/fixtures/grid_sample.txt");
   const vk::Shape fs{2, 3, 5, 7};
   ASSERT_EQ(t["feat"].size(), 210u);
   ASSERT_EQ(t["grid"].size(), 96u);

@@ -96,7 +96,7 @@ TEST(GridSample3dReference, HandComputed) {
 }
 
 TEST(GridSample3d, MatchesPyTorch) {
-  auto t = test::read_fixture_values(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/grid_sample_3d.txt");
+  auto t = test::read_fixture_values(test::source_dir() + "/tests/ops/fixtures/grid_sample_3d.txt");
   const vk::Shape vs{2, 3, 4, 5, 6};
   ASSERT_EQ(t["vol"].size(), 720u);
   ASSERT_EQ(t["grid"].size(), 144u);

@@ -57,7 +57,7 @@ TEST(ResizeReference, HandComputed) {
 }
 
 TEST(Resize, MatchesPyTorch) {
-  auto t = test::read_fixture(std::string(SNVC_SOURCE_DIR) + "/tests/ops/fixtures/resize.txt");
+  auto t = test::read_fixture(test::source_dir() + "/tests/ops/fixtures/resize.txt");
   auto& ctx = test::context();
   int cases = 0;
   for (int k = 0;; ++k) {

@@ -40,12 +40,17 @@ def load_inputs(folder):
 
 
 def time_torch(model, x, reps):
+    cuda = x[0].is_cuda
     with torch.inference_mode():
         model(*x)  # warm-up
         ts = []
         for _ in range(reps):
+            if cuda:
+                torch.cuda.synchronize()
             t0 = time.perf_counter()
             model(*x)
+            if cuda:
+                torch.cuda.synchronize()  # the kernels are asynchronous: time until they finish
             ts.append(time.perf_counter() - t0)
     return statistics.median(ts) * 1e3
 
@@ -111,32 +116,50 @@ def main():
     ap.add_argument("--threads", type=int, default=os.cpu_count())
     ap.add_argument("--snvc", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "snvc"))
     ap.add_argument("--no-onnx", action="store_true")
+    ap.add_argument("--inputs", help="read the inputs from this folder (what `snvc bench model --save-inputs` "
+                    "wrote) instead of saving them in snvc's first round; the GPU kit's snvc-kit reads no images")
+    ap.add_argument("--torch-device", default="cpu", help="cpu (default) or cuda (falls back to cpu with a note)")
     ap.add_argument("--with-direct", action="store_true",
                     help="also time snvc with every conv direct (SNVC_CONV=direct) in each round, as 'snvc-direct'")
     a = ap.parse_args()
     if not os.path.exists(a.snvc):
         sys.exit(f"bench_peers: {a.snvc} not found (build first, or pass --snvc)")
     torch.set_num_threads(a.threads)
+    dev = a.torch_device
+    if dev == "cuda" and not torch.cuda.is_available():
+        print("bench_peers: no CUDA device for torch; its rows run on the CPU", file=sys.stderr)
+        dev = "cpu"
     cfg = preset(a.preset)
     model = VernierScale(cfg).eval()
-    tmp = tempfile.mkdtemp(prefix="bench_peers_")
-    first_snvc = time_snvc(a.snvc, a.preset, a.batch, a.reps, ["--save-inputs", tmp]) / a.batch  # round 1's
-    x = load_inputs(tmp)
-    shutil.rmtree(tmp)
+    if a.inputs:
+        first_snvc = time_snvc(a.snvc, a.preset, a.batch, a.reps, ["--load-inputs", a.inputs]) / a.batch
+        x = load_inputs(a.inputs)
+    else:
+        tmp = tempfile.mkdtemp(prefix="bench_peers_")
+        first_snvc = time_snvc(a.snvc, a.preset, a.batch, a.reps, ["--save-inputs", tmp]) / a.batch  # round 1's
+        x = load_inputs(tmp)
+        shutil.rmtree(tmp)
+    # The batch from the saved proposals, repeated as snvc repeats them.
+    reps_needed = -(-a.batch // x[0].shape[0])
+    x = tuple(t.repeat((reps_needed,) + (1,) * (t.dim() - 1))[:a.batch].contiguous() for t in x)
+    extra = ["--load-inputs", a.inputs] if a.inputs else []
     onnx = None
-    if not a.no_onnx:
+    if not a.no_onnx and dev == "cpu":
         try:
             onnx = OnnxPeer(model, x, a.threads)
         except ImportError as e:
             print(f"ONNX Runtime peer skipped: {e}", file=sys.stderr)
-    print(f"preset {a.preset}, batch {a.batch}, threads {a.threads}; torch {torch.__version__}"
+    if dev != "cpu":
+        model = model.to(dev)
+        x = tuple(t.to(dev) for t in x)
+    print(f"preset {a.preset}, batch {a.batch}, threads {a.threads}; torch {torch.__version__} on {dev}"
           + (f", onnxruntime {onnx.version} (ncf rel. difference to torch {onnx.rel_err:.1e})" if onnx else ""),
           flush=True)
     rows = {"snvc": [], "snvc-direct": [], "torch": [], "onnxruntime": []}
     for r in range(a.rounds):
-        rows["snvc"].append(first_snvc if r == 0 else time_snvc(a.snvc, a.preset, a.batch, a.reps) / a.batch)
+        rows["snvc"].append(first_snvc if r == 0 else time_snvc(a.snvc, a.preset, a.batch, a.reps, extra) / a.batch)
         if a.with_direct:
-            rows["snvc-direct"].append(time_snvc(a.snvc, a.preset, a.batch, a.reps, conv="direct") / a.batch)
+            rows["snvc-direct"].append(time_snvc(a.snvc, a.preset, a.batch, a.reps, extra, conv="direct") / a.batch)
         rows["torch"].append(time_torch(model, x, a.reps) / a.batch)
         if onnx:
             rows["onnxruntime"].append(onnx.time(a.reps) / a.batch)

@@ -412,7 +412,7 @@ int bench_model(const std::vector<std::string>& args) {
   std::string weights, preset;
   std::string batches = "1";
   int reps = 3;
-  bool per_layer = false;
+  bool per_layer = false, no_run = false;
   std::string json_path, device, model = "va", sample_data, save_inputs, load_dir;
   for (size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
@@ -437,12 +437,14 @@ int bench_model(const std::vector<std::string>& args) {
     else if (args[i] == "--inputs") sample_data = value();
     else if (args[i] == "--save-inputs") save_inputs = value();
     else if (args[i] == "--load-inputs") load_dir = value();
+    else if (args[i] == "--no-run") no_run = true;
     else if (args[i] == "--batch") batches = value();
     else if (args[i] == "--reps") reps = std::max(1, parse_int("--reps", value()));
     else if (args[i] == "--per-layer") per_layer = true;
     else throw UsageError("bench model: unknown argument '" + args[i] + "' (see snvc bench --help)");
   }
   if (weights.empty() == preset.empty()) throw UsageError("bench model: give exactly one of --weights FILE or --preset NAME");
+  if (no_run && save_inputs.empty()) throw UsageError("bench model: --no-run only goes with --save-inputs DIR");
   if (!sample_data.empty() && !load_dir.empty())
     throw UsageError("bench model: give --inputs DIR or --load-inputs DIR, not both");
   if (model == "main") {
@@ -491,6 +493,7 @@ int bench_model(const std::vector<std::string>& args) {
       write_npy(save_inputs + "/" + names[v] + "_grid.npy", inputs.grids[v], {n, P, 2});
     }
     std::fprintf(stderr, "wrote the inputs of %zu proposals to %s\n", n, save_inputs.c_str());
+    if (no_run) return 0;
   }
   for (int batch : batch_list) {
     const auto tb = std::chrono::steady_clock::now();
@@ -565,7 +568,8 @@ int run_bench(const std::vector<std::string>& args) {
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch] [--conv both|direct|winograd]\n"
         "                      [--winograd-tile M]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
-        "                        [--inputs DIR | --load-inputs DIR] [--save-inputs DIR] [--device D] [--json FILE]\n"
+        "                        [--inputs DIR | --load-inputs DIR] [--save-inputs DIR [--no-run]] [--device D]\n"
+        "                        [--json FILE]\n"
         "       snvc bench model --model main (--weights FILE | --preset tiny|S|D) [--reps N] [--per-layer]\n"
         "                        [--device D] [--json FILE]\n\n"
         "ops: times the model's heavy convolution shapes on the selected device (SNVC_DEVICE) and prints the median\n"
@@ -583,7 +587,7 @@ int run_bench(const std::vector<std::string>& args) {
         "folder --inputs DIR (default: the bundled sample, tests/data/sample/training) built as snvc refine builds\n"
         "them, repeated up to the batch; --save-inputs DIR also writes them as .npy (left/right_crops [N,3,S,S],\n"
         "left/right_grid [N,P,2], N = the largest batch) for the peers' benchmark; --load-inputs DIR reads such\n"
-        "files instead (checked against the model; repeated up to the batch). --preset\n"
+        "files instead (checked against the model; repeated up to the batch); --no-run only writes them. --preset\n"
         "synthesises weights (same cost as real ones). --per-layer adds device timestamps per layer (sorted by\n"
         "time; convolutions with their shape and GFLOP/s, their input re-layout as the .pack row). --device picks the\n"
         "Vulkan device (index or name substring, as SNVC_DEVICE). --json FILE also writes every figure, the runs and\n"
