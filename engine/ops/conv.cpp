@@ -168,6 +168,7 @@ std::array<uint64_t, 3> PackedLayout::strides() const {
 
 PackedLayout PackedLayout::cover(const PackedLayout& a, const PackedLayout& b) {
   if (a.c4 != b.c4) throw Error("PackedLayout::cover: different channel blocks");
+  if (a.xi != 1 || b.xi != 1) throw Error("PackedLayout::cover: a Winograd-transformed layout is one conv's own");
   PackedLayout c;
   c.c4 = a.c4;
   c.slab_major = a.slab_major || b.slab_major;
@@ -179,7 +180,8 @@ PackedLayout PackedLayout::cover(const PackedLayout& a, const PackedLayout& b) {
 }
 
 bool PackedLayout::covers(const PackedLayout& need) const {
-  if (c4 != need.c4) return false;
+  if (c4 != need.c4 || xi != need.xi) return false;
+  if (xi > 1) return pad == need.pad && ext == need.ext;
   for (int i = 0; i < 3; ++i)
     if (pad[i] < need.pad[i] || ext[i] - pad[i] < need.ext[i] - need.pad[i]) return false;
   return true;
@@ -237,10 +239,20 @@ PackedLayout conv_packed_layout(const ConvParams& p, const vk::Shape& in) {
   return L;
 }
 
-PackedLayout Conv::packed_layout(const vk::Shape& in) const {
+PackedLayout Conv::plain_layout(const vk::Shape& in) const {
   PackedLayout L = conv_packed_layout(p_, in);
   // Only a sample too large for one RGBA32F binding changes the texel order (record_slabs binds slabs of it).
   if (L.texels_per_n() > ctx_.max_texels(16)) L.slab_major = true;
+  return L;
+}
+
+PackedLayout Conv::packed_layout(const vk::Shape& in) const {
+  const PackedLayout L = plain_layout(in);
+  if (wino_) {
+    const auto eo = p_.output_extent(spatial_extent(in, p_.dims));
+    const int64_t out_n = static_cast<int64_t>(p_.cout) * eo[0] * eo[1] * eo[2];
+    if (winograd_samples(L, in, out_n) > 0) return winograd_layout(L, in);
+  }
   return L;
 }
 
@@ -285,6 +297,10 @@ void Conv::pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, 
   full[1] = p_.cin;
   const PackedLayout L = packed_layout(full);
   expect_shape(packed, L.shape(N), name_ + " packed input");
+  if (L.xi > 1) {
+    pack_winograd(rec, in, in2, packed, L, full);
+    return;
+  }
   const auto ei = spatial_extent(full, p_.dims);
   const int64_t in_n = in.numel() / N, in2_n = in2 ? in2->numel() / N : 0;
   const int64_t fit = samples_per_dispatch(std::max(in_n, in2_n), 1, L.texels_per_n());
@@ -449,12 +465,18 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
   if ((p_.residual != Residual::kNone) != (residual != nullptr))
     throw Error(name_ + ": residual tensor " + std::string(residual ? "given but the layer has none" : "missing"));
   if (residual) expect_shape(*residual, out.shape(), name_ + " residual");
-  if (!L.covers(packed_layout(in_shape))) throw Error(name_ + ": the packed input's layout does not cover the layer");
   expect_shape(packed, L.shape(N), name_ + " packed input");
+  if (L.xi > 1) {  // this conv's own transformed rows (pack() wrote them)
+    if (!L.covers(packed_layout(in_shape))) throw Error(name_ + ": the transformed input is not this layer's own");
+    const PackedLayout plain = plain_layout(in_shape);
+    record_winograd(rec, packed, plain, in_shape, out, residual, winograd_samples(plain, in_shape, out.numel() / N), true);
+    return;
+  }
+  if (!L.covers(conv_packed_layout(p_, in_shape))) throw Error(name_ + ": the packed input's layout does not cover the layer");
   if (wino_) {
     const int64_t per = winograd_samples(L, in_shape, out.numel() / N);
     if (per > 0) {
-      record_winograd(rec, packed, L, in_shape, out, residual, per);
+      record_winograd(rec, packed, L, in_shape, out, residual, per, false);
       return;
     }
   }

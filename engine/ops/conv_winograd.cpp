@@ -31,6 +31,9 @@ struct InputPush {
 struct OutputPush {
   uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p;
 };
+struct PackPush {
+  uint32_t C, Ca, Di, Hi, Wi, Dp, Hp, pad_d, pad_h, pad_w, Tx, Tq, dil, x0, rows, n_v;
+};
 
 // Tiles of m outputs per row: dil residues along x (a conv dilated by dil is dil interleaved undilated ones),
 // each ceil(ceil(Wo / dil) / m) tiles.
@@ -121,8 +124,47 @@ int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape,
   }
 }
 
+PackedLayout Conv::winograd_layout(const PackedLayout& L, const vk::Shape& in_shape) const {
+  const auto eo = p_.output_extent(spatial_extent(in_shape, p_.dims));
+  PackedLayout T = L;
+  T.xi = static_cast<uint32_t>(wino_->t.alpha);
+  T.ext[2] = static_cast<uint32_t>(p_.dilation[2] * tiles_per_residue(eo[2], p_.dilation[2], wino_->t.m));
+  T.slab_major = false;
+  return T;
+}
+
+void Conv::pack_winograd(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
+                         const PackedLayout& T, const vk::Shape& full) const {
+  const int64_t N = in.dim(0), ca = in.dim(1);
+  const auto ei = spatial_extent(full, p_.dims);
+  const uint32_t m = static_cast<uint32_t>(wino_->t.m), A = static_cast<uint32_t>(wino_->t.alpha);
+  auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
+  const uint32_t Tx = T.ext[2], dil = u(p_.dilation[2]), Tq = Tx / dil;
+  const uint32_t rows = T.c4 * T.ext[0] * T.ext[1];
+  const int64_t n_v = static_cast<int64_t>(T.texels_per_n());
+  const int64_t in_n = in.numel() / N, in2_n = in2 ? in2->numel() / N : 0;
+  const int64_t lim1 = static_cast<int64_t>(ctx_.max_texels(4)), lim4 = static_cast<int64_t>(ctx_.max_texels(16));
+  const int64_t fit = std::min({lim1 / std::max(in_n, in2_n), lim4 / n_v, detail::kMaxGroups});
+  const int64_t per = aligned_samples(std::max<int64_t>(fit, 1), N, {in_n, in2 ? in2_n : 4, n_v * 4}, name_);
+  const auto& pipe = ctx_.pipelines().get({"conv_winograd_pack",
+                                           {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+                                            vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+                                           sizeof(PackPush), {A, m}, 0});
+  PackPush pp{u(p_.cin), u(ca), u(ei[0]), u(ei[1]), u(ei[2]), T.ext[0], T.ext[1], T.pad[0], T.pad[1], T.pad[2],
+              Tx, Tq, dil, T.pad[2] - u(p_.pad[2]), rows, u(n_v)};
+  for (int64_t n0 = 0; n0 < N; n0 += per) {
+    const int64_t cnt = std::min(per, N - n0);
+    const vk::Region a = in.region(n0 * in_n, cnt * in_n);
+    const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
+    rec.dispatch(pipe,
+                 {read_texels(a), read_texels(b), read_texels(wino_->bt),
+                  write_texels(packed.region(n0 * n_v * 4, cnt * n_v * 4), VK_FORMAT_R32G32B32A32_SFLOAT)},
+                 &pp, sizeof pp, groups(static_cast<uint64_t>(rows) * Tx, 64), u(cnt), 1, name_ + ".winograd_pack");
+  }
+}
+
 void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
-                           const vk::Tensor& out, const vk::Tensor* residual, int64_t per) const {
+                           const vk::Tensor& out, const vk::Tensor* residual, int64_t per, bool transformed) const {
   const Winograd& wg = *wino_;
   const int64_t N = in_shape[0];
   const auto eo = p_.output_extent(spatial_extent(in_shape, p_.dims));
@@ -147,7 +189,7 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
     chunk = aligned_samples(chunk, N, {static_cast<int64_t>(T * 4), out_n}, name_, ssbo_align);
   }
   per = chunk;
-  const vk::Tensor v = rec.scratch("conv_winograd.v", static_cast<int64_t>(n_v * 4) * per);
+  const vk::Tensor v = transformed ? packed : rec.scratch("conv_winograd.v", static_cast<int64_t>(n_v * 4) * per);
   const vk::Tensor mt = rec.scratch("conv_winograd.m", static_cast<int64_t>(mt_xi * A) * per);
   // K-block offsets in V's layout [c4][D][H][Tx]: (z, y) taps only, x is in the transform.
   const uint32_t sv1 = L.ext[1] * Tx, sv0 = L.ext[0] * sv1;
@@ -181,16 +223,18 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   const uint32_t x0 = L.pad[2] - static_cast<uint32_t>(p_.pad[2]);  // packed x of output 0's first tap
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
-    const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
-    const vk::Region vr = v.region(0, cnt * static_cast<int64_t>(n_v) * 4);
+    const vk::Region vr = v.region(transformed ? n0 * static_cast<int64_t>(n_v) * 4 : 0, cnt * static_cast<int64_t>(n_v) * 4);
     const vk::Region mr = mt.region(0, cnt * static_cast<int64_t>(mt_xi) * A);
     const vk::Region o = out.region(n0 * out_n, cnt * out_n);
     const vk::Region rr = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
-    InputPush ip{rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(n_v))};
-    rec.dispatch(in_pipe,
-                 {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wg.bt),
-                  write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
-                 &ip, sizeof ip, groups(xi_texels, 64), u(cnt), 1, name_ + ".winograd_input");
+    if (!transformed) {
+      const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
+      InputPush ip{rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(n_v))};
+      rec.dispatch(in_pipe,
+                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wg.bt),
+                    write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                   &ip, sizeof ip, groups(xi_texels, 64), u(cnt), 1, name_ + ".winograd_input");
+    }
     for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
       const uint32_t nt = std::min(tiles - t0, per_dispatch);
       ConvPush cp{Tx, Jy, Jz, tiles_w, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),

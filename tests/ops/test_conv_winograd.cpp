@@ -127,7 +127,7 @@ TEST(ConvWinograd, MatchesTheReferencePerTile) {
     SCOPED_TRACE(c.name + ", " + test::seed_note(seed));
     const Result r = run(test::context(), c.p, c.in, seed);
     EXPECT_EQ(r.tile, c.p.winograd_tile);
-    EXPECT_EQ(r.dispatches, 4u) << "pack, input transform, GEMM, output transform";
+    EXPECT_EQ(r.dispatches, 3u) << "transforming re-layout, GEMM, output transform";
     EXPECT_LE(r.err, c.bound) << c.name;
   }
 }
@@ -169,7 +169,7 @@ TEST(ConvWinograd, ReadsALayoutThatCoversMore) {
   const ConvWeights w = random_weights(rng, p, false);
   const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(in)));
   ops::Conv c(ctx, p, w, "wino");
-  const auto L = ops::PackedLayout::cover(c.packed_layout(in), ops::conv_packed_layout(wide, in));
+  const auto L = ops::PackedLayout::cover(ops::conv_packed_layout(p, in), ops::conv_packed_layout(wide, in));
   ASSERT_GT(L.pad[2], 1u);
   auto packed = test::upload(ctx, L.shape(1), ops::pack_reference(x, in, 3, L), "packed");
   auto out = test::poisoned(ctx, c.output_shape(in));
@@ -188,7 +188,7 @@ TEST(ConvWinograd, SplitBatchesAndFallBackToDirect) {
   SCOPED_TRACE(test::seed_note(seed));
   auto& small = test::small_bind_context();  // 64 KiB bindings
   const Result split = run(small, conv(3, 4, 4, 3, 1, 4), {6, 4, 3, 4, 16}, seed);  // ~12 KiB of V per sample
-  EXPECT_GT(split.dispatches, 4u);
+  EXPECT_GT(split.dispatches, 3u);
   EXPECT_LE(split.err, 2e-6);
   const Result big = run(small, conv(3, 8, 8, 3, 1, 4), {1, 8, 8, 12, 40}, seed);  // one sample over the limit
   EXPECT_LE(big.err, 1e-5);
@@ -234,11 +234,55 @@ TEST(ConvWinograd, AlgorithmFromTheEnvironment) {
 TEST(ConvWinograd, AutoKeepsShortRowsDirect) {
   ConvParams p = conv(3, 8, 8, 3, 1, 0);
   p.algo = ConvAlgo::kAuto;
-  for (const auto& [w, dispatches] : std::vector<std::pair<int64_t, size_t>>{{15, 2u}, {16, 4u}}) {
+  for (const auto& [w, dispatches] : std::vector<std::pair<int64_t, size_t>>{{15, 2u}, {16, 3u}}) {
     const uint32_t seed = test::fresh_seed();
     SCOPED_TRACE("width " + std::to_string(w) + ", " + test::seed_note(seed));
     const Result r = run(test::context(), p, {1, 8, 3, 4, w}, seed);
     EXPECT_EQ(r.dispatches, dispatches);
     EXPECT_LE(r.err, 2e-6);
   }
+}
+
+// The transforming re-layout reads two inputs concatenated along channels (V-A's conv4 reads cat(trunk, gated
+// image features)), the boundary inside a block of 4, and a plain re-layout given to record_packed still works.
+TEST(ConvWinograd, ConcatenatedInputsAndThePlainPath) {
+  auto& ctx = test::context();
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  std::mt19937 rng(seed);
+  const ConvParams p = conv(3, 13, 8, 3, 1, 4);
+  const vk::Shape sa{2, 6, 4, 5, 18}, sb{2, 7, 4, 5, 18}, full{2, 13, 4, 5, 18};
+  const ConvWeights w = random_weights(rng, p, true);
+  const auto xa = test::random_vector(rng, static_cast<size_t>(vk::numel(sa)));
+  const auto xb = test::random_vector(rng, static_cast<size_t>(vk::numel(sb)));
+  std::vector<float> x;  // the concatenation, per sample
+  const size_t va = xa.size() / 2, vb = xb.size() / 2;
+  for (size_t n = 0; n < 2; ++n) {
+    x.insert(x.end(), xa.begin() + n * va, xa.begin() + (n + 1) * va);
+    x.insert(x.end(), xb.begin() + n * vb, xb.begin() + (n + 1) * vb);
+  }
+  ops::Conv c(ctx, p, w, "wino concat");
+  ASSERT_GT(c.packed_layout(full).xi, 1u);
+  auto ta = test::upload(ctx, sa, xa), tb = test::upload(ctx, sb, xb, "b");
+  auto out = test::poisoned(ctx, c.output_shape(full));
+  {
+    vk::Recorder rec(ctx);
+    c.record(rec, ta, out, nullptr, &tb);
+    rec.submit_and_wait();
+  }
+  const auto want = ops::conv_reference(p, w, x, full);
+  EXPECT_LE(test::rel_err(out.download(ctx), want), 2e-6);
+  const auto L = ops::conv_packed_layout(p, full);  // the plain re-layout: transformed by its own dispatch
+  auto packed = test::upload(ctx, L.shape(2), ops::pack_reference(x, full, 3, L), "packed");
+  auto out2 = test::poisoned(ctx, c.output_shape(full));
+  size_t dispatches = 0;
+  {
+    vk::Recorder rec(ctx);
+    c.record_packed(rec, packed, L, full, out2);
+    dispatches = rec.dispatches();
+    rec.submit_and_wait();
+  }
+  EXPECT_EQ(dispatches, 3u) << "input transform, GEMM, output transform";
+  EXPECT_LE(test::rel_err(out2.download(ctx), want), 2e-6);
+  test::expect_no_validation_messages(ctx);
 }

@@ -71,14 +71,17 @@ struct PackedLayout {
   std::array<uint32_t, 3> pad{0, 0, 0}, ext{1, 1, 1};
   uint32_t c4 = 1;  // channel blocks
   bool slab_major = false;
-  uint64_t texels_per_n() const { return static_cast<uint64_t>(c4) * ext[0] * ext[1] * ext[2]; }
+  // > 1: a conv's own Winograd-transformed input (conv_winograd.cpp): xi sets of the rows above, one per
+  // transform point, each row ext[2] tiles long ([xi][c4][D][H][tiles] per sample). Only that conv reads it.
+  uint32_t xi = 1;
+  uint64_t texels_per_n() const { return static_cast<uint64_t>(xi) * c4 * ext[0] * ext[1] * ext[2]; }
   // The tensor shape holding N samples: [N, texels * 4].
   vk::Shape shape(int64_t n) const { return {n, static_cast<int64_t>(texels_per_n() * 4)}; }
   // The spatial axis whose planes are outermost in slab-major order (0: D, 1: H).
   int slab_axis() const { return ext[0] > 1 ? 0 : 1; }
   // Texel strides of a channel block, a D plane and an H row within a sample (the W stride is 1).
   std::array<uint64_t, 3> strides() const;
-  // The smallest layout both a and b can read (same channel blocks; slab-major if either is).
+  // The smallest layout both a and b can read (same channel blocks; slab-major if either is; neither transformed).
   static PackedLayout cover(const PackedLayout& a, const PackedLayout& b);
   // Whether a conv needing `need` can read this layout (pads and extents; the texel order does not matter).
   bool covers(const PackedLayout& need) const;
@@ -102,7 +105,8 @@ class Conv {
   // Re-lays `in` (++ `in2`) into `packed` (shape scratch_shape of the concatenated input): the first half of
   // record(); record_packed() is the second.
   void pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed) const;
-  // This conv's own re-layout of an input of shape `in` (slab-major when one sample exceeds a binding).
+  // This conv's own re-layout of an input of shape `in` (slab-major when one sample exceeds a binding; for a
+  // Winograd conv whose batch fits its bindings, the transformed rows, xi > 1: pack() transforms as it re-lays).
   PackedLayout packed_layout(const vk::Shape& in) const;
   // F(m, r)'s m when this conv runs Winograd along x where it can (record falls back to direct for packed layouts
   // that are slab-major, or samples too large for its bindings), else 0.
@@ -144,8 +148,17 @@ class Conv {
   void init_winograd(const ConvWeights& w);
   // Samples per dispatch of the Winograd path for this input, 0 when it cannot run (then record runs direct).
   int64_t winograd_samples(const PackedLayout& L, const vk::Shape& in_shape, int64_t out_n) const;
+  // `transformed`: `packed` already holds this conv's transformed rows (its own packed_layout, xi > 1); else it is
+  // the plain re-layout L, transformed here.
   void record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
-                       const vk::Tensor& out, const vk::Tensor* residual, int64_t per) const;
+                       const vk::Tensor& out, const vk::Tensor* residual, int64_t per, bool transformed) const;
+  // The plain re-layout of an input of shape `in` (conv_pack's; slab-major when a sample exceeds a binding).
+  PackedLayout plain_layout(const vk::Shape& in) const;
+  // The transformed layout for plain layout L (xi = alpha, ext[2] = tiles per row).
+  PackedLayout winograd_layout(const PackedLayout& L, const vk::Shape& in_shape) const;
+  // pack() for a transformed layout T (conv_winograd_pack.comp: reads NCDHW, writes the transformed rows).
+  void pack_winograd(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
+                     const PackedLayout& T, const vk::Shape& full) const;
 
   // Samples per dispatch of the fast path (whole samples per binding), 0 when one sample does not fit.
   int64_t samples_per_dispatch(int64_t in_n, int64_t out_n, uint64_t texels_per_n) const;
