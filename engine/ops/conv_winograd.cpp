@@ -111,12 +111,18 @@ int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape,
   const int64_t mt_n = A * p_.cout * eo[0] * eo[1] * Tx;
   const int64_t lim4 = static_cast<int64_t>(ctx_.max_texels(16)), lim1 = static_cast<int64_t>(ctx_.max_texels(4));
   const int64_t range = static_cast<int64_t>(ctx_.max_bind_range()) / 4;
-  const int64_t worst1 = std::max(mt_n, out_n);
-  if (T > lim4 || n_v > lim4 || worst1 > std::min(lim1, range)) return 0;
-  const int64_t fit = std::min({lim4 / T, lim4 / n_v, std::min(lim1, range) / worst1, detail::kMaxGroups / A});
+  const int64_t mt_xi = mt_n / A;
+  // The products of one sample are read as one R32F binding by the output transform, and written by the GEMMs
+  // through storage bindings of at most `range`: all alpha sets at once, or (one sample per chunk) in groups of
+  // sets (the paper preset's 3D trunk: 252 MB of products per sample).
+  if (T > lim4 || n_v > lim4 || out_n > std::min(lim1, range) || mt_n > lim1 || mt_xi > range) return 0;
   VkPhysicalDeviceProperties props;
   vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
   const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
+  const bool xi_groups = mt_n > range;
+  if (xi_groups && (static_cast<uint64_t>(mt_xi) * 4) % ssbo_align != 0) return 0;
+  const int64_t fit = xi_groups ? 1 : std::min({lim4 / T, lim4 / n_v, lim1 / mt_n, range / mt_n,
+                                                std::min(lim1, range) / out_n, detail::kMaxGroups / A});
   try {
     return aligned_samples(fit, in_shape[0], {T * 4, n_v * 4, mt_n, out_n}, name_, ssbo_align);
   } catch (const Error&) {
@@ -235,18 +241,28 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
                     write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
                    &ip, sizeof ip, groups(xi_texels, 64), u(cnt), 1, name_ + ".winograd_input");
     }
-    for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
-      const uint32_t nt = std::min(tiles - t0, per_dispatch);
-      ConvPush cp{Tx, Jy, Jz, tiles_w, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
-                  1, u(p_.stride[1]), u(p_.stride[0]), Tx, Jy, Jz, 1, 1, 1, 0, 0, 0};
-      cp.nxi = A;
-      cp.wxi = wg.k4p * 4 * co4p_;
-      rec.dispatch(gemm,
-                   {read_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT),
-                    read_texels(wg.weights, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(koffs, VK_FORMAT_R32_SINT),
-                    read_texels(wg.unit, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(koffs),
-                    vk::Binding{vk::BindKind::kStorage, mr, true}},
-                   &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), u(cnt) * A, name_);
+    // The GEMMs: dispatch z runs over (sample, xi) of the chunk; where one sample's products exceed a storage
+    // binding (winograd_samples then gives chunks of one sample), over groups of g sets.
+    const uint32_t g = static_cast<uint64_t>(cnt) * mt_xi * A * 4 <= ctx_.max_bind_range()
+                           ? A : static_cast<uint32_t>(ctx_.max_bind_range() / (mt_xi * 4));
+    const int64_t wset = static_cast<int64_t>(wg.k4p) * 4 * co4p_ * 4;  // floats per set
+    for (uint32_t xi0 = 0; xi0 < A; xi0 += g) {
+      const uint32_t gn = std::min(g, A - xi0);
+      const vk::Region vg = g == A ? vr : vr.sub(xi0 * xi_texels * 16, gn * xi_texels * 16);
+      const vk::Region mg = g == A ? mr : mt.region(xi0 * static_cast<int64_t>(mt_xi), gn * static_cast<int64_t>(mt_xi));
+      const vk::Region wr = wg.weights.region(xi0 * wset, gn * wset);
+      for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
+        const uint32_t nt = std::min(tiles - t0, per_dispatch);
+        ConvPush cp{Tx, Jy, Jz, tiles_w, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
+                    1, u(p_.stride[1]), u(p_.stride[0]), Tx, Jy, Jz, 1, 1, 1, 0, 0, 0};
+        cp.nxi = gn;
+        cp.wxi = wg.k4p * 4 * co4p_;
+        rec.dispatch(gemm,
+                     {read_texels(vg, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wr, VK_FORMAT_R32G32B32A32_SFLOAT),
+                      read_texels(koffs, VK_FORMAT_R32_SINT), read_texels(wg.unit, VK_FORMAT_R32G32B32A32_SFLOAT),
+                      read_texels(koffs), vk::Binding{vk::BindKind::kStorage, mg, true}},
+                     &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), u(cnt) * gn, name_);
+      }
     }
     OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_};
     rec.dispatch(out_pipe,

@@ -322,8 +322,10 @@ void Context::release() {
 }
 
 uint64_t Context::max_bind_range() const {
-  const uint64_t dev = info_.max_storage_buffer_range;
-  return opts_.max_bind_range ? std::min(dev, opts_.max_bind_range) : dev;
+  uint64_t r = info_.max_storage_buffer_range;
+  if (opts_.max_bind_range) r = std::min(r, opts_.max_bind_range);
+  if (opts_.max_storage_range) r = std::min(r, opts_.max_storage_range);
+  return r;
 }
 
 uint64_t Context::max_texels(uint64_t texel_bytes) const {

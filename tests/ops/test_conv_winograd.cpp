@@ -194,6 +194,17 @@ TEST(ConvWinograd, SplitBatchesAndFallBackToDirect) {
   EXPECT_LE(big.err, 1e-5);
 }
 
+// One sample's products over a storage binding (64 KiB here: 3072 floats per set, 6 sets) while its output fits
+// and texel buffers reach further (as on lavapipe): chunks of one sample, the GEMMs in groups of sets (5 + 1), as
+// the paper preset's 3D trunk needs.
+TEST(ConvWinograd, ProductsOfOneSampleInGroupsOfSets) {
+  const uint32_t seed = test::fresh_seed();
+  SCOPED_TRACE(test::seed_note(seed));
+  const Result r = run(test::small_storage_context(), conv(3, 4, 32, 3, 1, 4), {2, 4, 2, 4, 48}, seed);
+  EXPECT_GE(r.dispatches, 7u) << "per sample: two GEMM groups and the output transform, plus the re-layout";
+  EXPECT_LE(r.err, 2e-6);
+}
+
 TEST(ConvWinograd, RejectsLayersItCannotRun) {
   auto& ctx = test::context();
   ConvParams p = conv(3, 4, 4, 3, 1, 4);

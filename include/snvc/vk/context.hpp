@@ -41,6 +41,8 @@ struct ContextOptions {
   bool timestamps = false;            // per-dispatch timestamp queries
   bool force_staging = false;         // use a staging pool even when device memory is host-visible (tests)
   uint64_t max_bind_range = 0;        // lower the bound-range limit below the device's (tests); 0 = device limit
+  uint64_t max_storage_range = 0;     // lower only the storage-buffer range (tests: where texel buffers reach
+                                      // further, as on lavapipe: 128 M texels against 128 MiB); 0 = as above
   uint64_t pool_block_bytes = 256ull << 20;
   bool persist_pipeline_cache = true;
 };
