@@ -7,7 +7,8 @@
 // are the plane and row strides of the layout's texel order (channel-major: s_c = Dp*Hp*Wp; slab-major, see
 // PackedLayout: planes outermost) and s_c only enters through koff.
 // K is walked in blocks of 4 channels (kb = tap*C4 + c4); koff[kb] is that block's texel offset from a row base.
-// Tile: a subgroup (SG lanes) computes TM consecutive output x positions (shared rows) x SG*4 output channels
+// Tile: a subgroup (SG lanes) computes TM consecutive iteration positions (in (d, h, w) order, so a tile may span
+// rows: short rows waste no lanes) x SG*4 output channels
 // (each lane owns 4 channels, one vec4 column of W). Each lane fetches one input texel per row per K step and
 // the lanes exchange them with constant-index subgroupShuffle (one shufflevector on llvmpipe).
 // With SPLIT defined, the subgroup is two halves of SG/2 lanes: each half covers SG/2*4 channels of its own
@@ -38,8 +39,8 @@ layout(constant_id = 1) const uint ACT = 0;       // 0 none, 1 ReLU, 2 sigmoid
 
 layout(push_constant) uniform PC {
   uint Wj, Hj, Dj;      // iteration extent
-  uint tiles_w;         // ceil(Wj / TM)
-  uint tiles;           // Dj * Hj * tiles_w
+  uint npos;            // Dj * Hj * Wj
+  uint tiles;           // ceil(npos / TM)
   uint tile0;           // first tile of this dispatch
   uint Co, Co4p;        // output channels; texels per W row (padded to whole channel tiles)
   uint K4p;             // K blocks, padded to a multiple of SG
@@ -94,16 +95,31 @@ void main() {
   const uint tile = min(tile_raw, pc.tiles - 1u);
   const uint n = gl_WorkGroupID.z;
   const uint wbase = (n % pc.nxi) * pc.wxi;
-  const uint tw = tile % pc.tiles_w;
-  const uint t2 = tile / pc.tiles_w;
-  const uint oh = t2 % pc.Hj;
-  const uint od = t2 / pc.Hj;
-  const uint ox0 = tw * TM;
-  const int rowbase = int(n * pc.n_in + pc.in0 + od * pc.sz * pc.HpWp + oh * pc.sy * pc.Wp);
+  // The tile's positions, walked from its first (one division each way, then carries); past the last position
+  // the tile repeats it (every lane joins the shuffles) and stores nothing.
+  const uint p0 = tile * TM;
+  uint ox = p0 % pc.Wj;
+  const uint t2 = p0 / pc.Wj;
+  uint oh = t2 % pc.Hj;
+  uint od = t2 / pc.Hj;
+  const int nbase = int(n * pc.n_in + pc.in0);
   int base[TM];
+  uint orow[TM];  // output element offset of each position within a channel
   [[unroll]] for (uint i = 0u; i < TM; i++) {
-    base[i] = rowbase + int(min(ox0 + i, pc.Wj - 1u) * pc.sx);
+    base[i] = nbase + int(od * pc.sz * pc.HpWp + oh * pc.sy * pc.Wp + ox * pc.sx);
+    orow[i] = ((od * pc.osz + pc.az) * pc.Ho + oh * pc.osy + pc.ay) * pc.Wo + ox * pc.osx + pc.ax;
     acc[i] = vec4(0.0);
+    if (p0 + i + 1u < pc.npos) {
+      ox++;
+      if (ox == pc.Wj) {
+        ox = 0u;
+        oh++;
+        if (oh == pc.Hj) {
+          oh = 0u;
+          od++;
+        }
+      }
+    }
   }
   for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += CL) {
     const int off = texelFetch(Koff, int(kb0 + cl)).x;
@@ -123,20 +139,19 @@ void main() {
   const vec4 scale = texelFetch(ScaleShift, int(co4));
   const vec4 shift = texelFetch(ScaleShift, int(pc.Co4p + co4));
   const uint plane = pc.Do * pc.Ho * pc.Wo;
-  const uint row = ((od * pc.osz + pc.az) * pc.Ho + oh * pc.osy + pc.ay) * pc.Wo + pc.ax;
   [[unroll]] for (uint j = 0u; j < 4u; j++) {
     const uint co = co4 * 4u + j;
     if (co >= pc.Co) break;
-    const uint obase = (n * pc.Co + co) * plane + row;
+    const uint obase = (n * pc.Co + co) * plane;
     [[unroll]] for (uint i = 0u; i < TM; i++) {
-      if (ox0 + i >= pc.Wj) break;
-      const uint ox = (ox0 + i) * pc.osx;
+      if (p0 + i >= pc.npos) break;
+      const uint o = obase + orow[i];
       float v = acc[i][j] * scale[j] + shift[j];
-      if (RESIDUAL == 1u) v += texelFetch(Res, int(obase + ox + pc.res0)).x;
+      if (RESIDUAL == 1u) v += texelFetch(Res, int(o + pc.res0)).x;
       if (ACT == 1u) v = max(v, 0.0);
       else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
-      if (RESIDUAL == 2u) v += texelFetch(Res, int(obase + ox + pc.res0)).x;
-      outv[obase + ox + pc.out0] = v;
+      if (RESIDUAL == 2u) v += texelFetch(Res, int(o + pc.res0)).x;
+      outv[o + pc.out0] = v;
     }
   }
 }

@@ -521,14 +521,14 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
       for (int ax = 0; ax < 3; ++ax)
         J[ax] = static_cast<uint32_t>(std::max<int64_t>(0, (eo[ax] - part.phase[ax] + os[ax] - 1) / os[ax]));
       if (J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
-      const uint32_t tm = tile_rows(J[2]);
+      const uint32_t npos = J[0] * J[1] * J[2];
+      const uint32_t tm = tile_rows(npos);
       const auto& conv = conv_pipeline(tm, true);
-      const uint32_t tiles_w = (J[2] + tm - 1) / tm;
-      const uint32_t tiles = J[0] * J[1] * tiles_w;
+      const uint32_t tiles = (npos + tm - 1) / tm;
       const uint32_t per_dispatch = max_gy * ly * tiles_per_sg;
       for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
         const uint32_t nt = std::min(tiles - t0, per_dispatch);
-        ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, row, hw,
+        ConvPush cp{J[2], J[1], J[0], npos, tiles, t0, static_cast<uint32_t>(p_.cout), co4p_, part.k4p, row, hw,
                     static_cast<uint32_t>(texels_per_n), cs[2], cs[1], cs[0],
                     static_cast<uint32_t>(eo[2]), static_cast<uint32_t>(eo[1]), static_cast<uint32_t>(eo[0]),
                     os[2], os[1], os[0], static_cast<uint32_t>(part.phase[2]), static_cast<uint32_t>(part.phase[1]),
@@ -676,12 +676,13 @@ void Conv::record_slabs(vk::Recorder& rec, const vk::Tensor& packed, const Packe
         const int64_t j1 = std::min<int64_t>(q1, J[ax]);
         if (j1 <= q0 || J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
         J[ax] = u(j1 - q0);
-        const uint32_t tm = tile_rows(J[2]);
+        const uint32_t npos = J[0] * J[1] * J[2];
+        const uint32_t tm = tile_rows(npos);
         const auto& conv = conv_pipeline(tm, direct);
-        const uint32_t tiles_w = (J[2] + tm - 1) / tm, tiles = J[0] * J[1] * tiles_w;
+        const uint32_t tiles = (npos + tm - 1) / tm;
         for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
           const uint32_t nt = std::min(tiles - t0, per_dispatch);
-          ConvPush cp{J[2], J[1], J[0], tiles_w, tiles, t0, u(Co), co4p_, part.k4p, u(S[2]), u(S[1]), u(T),
+          ConvPush cp{J[2], J[1], J[0], npos, tiles, t0, u(Co), co4p_, part.k4p, u(S[2]), u(S[1]), u(T),
                       u(cs[2]), u(cs[1]), u(cs[0]), u(eo[2]), Ho, Do, u(os[2]), u(os[1]), u(os[0]),
                       u(part.phase[2]), u(part.phase[1]), u(part.phase[0]), in0, out0, res0};
           rec.dispatch(conv,

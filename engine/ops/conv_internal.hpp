@@ -5,16 +5,16 @@
 
 namespace snvc::ops::detail {
 
-// Output positions per tile (TM in conv_igemm.glsl): 12 is ~10% faster per position than 8 on lavapipe
-// (`snvc bench ops`), 8 wastes less on short rows.
-inline uint32_t tile_rows(uint32_t row_len) {
-  const uint32_t pad8 = (row_len + 7) / 8 * 8, pad12 = (row_len + 11) / 12 * 12;
+// Positions per tile (TM in conv_igemm.glsl) for a dispatch of `positions` iteration positions (tiles span rows):
+// 12 is ~10% faster per position than 8 on lavapipe (`snvc bench ops`), 8 wastes less on tiny dispatches.
+inline uint32_t tile_rows(uint64_t positions) {
+  const uint64_t pad8 = (positions + 7) / 8 * 8, pad12 = (positions + 11) / 12 * 12;
   return pad12 * 9 < pad8 * 10 ? 12 : 8;
 }
 
 // conv_igemm.glsl's push constants.
 struct ConvPush {
-  uint32_t Wj, Hj, Dj, tiles_w, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
+  uint32_t Wj, Hj, Dj, npos, tiles, tile0, Co, Co4p, K4p, Wp, HpWp, n_in, sx, sy, sz;
   uint32_t Wo, Ho, Do, osx, osy, osz, ax, ay, az;
   uint32_t in0 = 0, out0 = 0, res0 = 0;
   uint32_t nxi = 1, wxi = 0;

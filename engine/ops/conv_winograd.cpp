@@ -218,13 +218,13 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
         vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
        sizeof(OutputPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, 0});
-  const uint32_t tm = tile_rows(Tx);
+  const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
+  const uint32_t npos = Jz * Jy * Tx;
+  const uint32_t tm = tile_rows(npos);
   const auto& gemm = conv_pipeline(tm, false);
   const uint32_t ly = 128 / sg_;
   const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
-  const uint32_t tiles_w = (Tx + tm - 1) / tm;
-  const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
-  const uint32_t tiles = Jz * Jy * tiles_w;
+  const uint32_t tiles = (npos + tm - 1) / tm;
   const uint32_t per_dispatch = 65535 * ly * tiles_per_sg;
   const uint32_t x0 = L.pad[2] - static_cast<uint32_t>(p_.pad[2]);  // packed x of output 0's first tap
   for (int64_t n0 = 0; n0 < N; n0 += per) {
@@ -253,7 +253,7 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
       const vk::Region wr = wg.weights.region(xi0 * wset, gn * wset);
       for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
         const uint32_t nt = std::min(tiles - t0, per_dispatch);
-        ConvPush cp{Tx, Jy, Jz, tiles_w, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
+        ConvPush cp{Tx, Jy, Jz, npos, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
                     1, u(p_.stride[1]), u(p_.stride[0]), Tx, Jy, Jz, 1, 1, 1, 0, 0, 0};
         cp.nxi = gn;
         cp.wxi = wg.k4p * 4 * co4p_;
