@@ -1,13 +1,16 @@
-// Winograd F(m, r) along x for forward convs (ConvAlgo::kWinograd): three dispatches per batch chunk instead of
-// conv_igemm's one,
-//   1. conv_winograd_input:  V[n][xi] = BT applied to every packed input row, one texel per tile of m outputs;
+// Winograd F(m, r) along x for forward convs (ConvAlgo::kWinograd): per batch chunk,
+//   1. the transformed rows V[n][xi] = BT applied to every zero-padded input row, one RGBA32F texel (4 channels)
+//      per tile of m outputs: written by pack() itself from the NCDHW input (conv_winograd_pack.comp, the conv's
+//      own layout, PackedLayout::xi > 1), or, for an input re-laid by someone else (conv1 reads grid sampling's
+//      layout), by conv_winograd_input.comp from that layout into a scratch buffer;
 //   2. conv_igemm, once per (sample, xi): Mt[n][xi] = the conv over the (z, y) taps of V[n][xi] with weights
 //      U[xi] = G applied along x to the layer's weights (K = taps_z * taps_y * Cin instead of the direct conv's
-//      taps_z * taps_y * r * Cin, for alpha / m of the positions);
+//      taps_z * taps_y * r * Cin, for alpha / m of the positions); where one sample's products exceed a storage
+//      binding, in groups of xi;
 //   3. conv_winograd_output: out = AT applied to Mt's alpha products of each tile, with the layer's epilogue.
 // So each output costs alpha / m GEMM columns instead of r: F(4, 3) 1.5 vs 3, F(4, 5) 2 vs 5, F(4, 7) 2.5 vs 7.
-// The transformed input and products live in memory the recorder keeps (alpha / m times the packed input's row
-// length, and alpha / m times the output).
+// Scratch (Recorder::scratch, shared by the recording's Winograd convs): the products, and V where step 1 runs
+// as its own dispatch.
 #include <algorithm>
 #include <cstdlib>
 #include <string>
@@ -192,7 +195,8 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
     const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
-    chunk = aligned_samples(chunk, N, {static_cast<int64_t>(T * 4), out_n}, name_, ssbo_align);
+    chunk = aligned_samples(chunk, N, {static_cast<int64_t>(T * 4), static_cast<int64_t>(n_v * 4), out_n}, name_,
+                            ssbo_align);
   }
   per = chunk;
   const vk::Tensor v = transformed ? packed : rec.scratch("conv_winograd.v", static_cast<int64_t>(n_v * 4) * per);
