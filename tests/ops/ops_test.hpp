@@ -20,26 +20,26 @@ inline std::string source_dir() {
   return s && *s ? std::string(s) : std::string(SNVC_SOURCE_DIR);
 }
 
+// A context whose binding limits are lowered (0: the device's): `bind` for every binding, `storage` for storage
+// buffers only.
+inline std::unique_ptr<vk::Context> limited_context(uint64_t bind, uint64_t storage) {
+  vk::ContextOptions o = test_options();
+  o.max_bind_range = bind;
+  o.max_storage_range = storage;
+  o.pool_block_bytes = 16ull << 20;
+  return make_context(o);
+}
+
 // A context whose storage-buffer range alone is lowered to 64 KiB (texel buffers keep the device's reach).
 inline vk::Context& small_storage_context() {
-  static std::unique_ptr<vk::Context> ctx = [] {
-    vk::ContextOptions o = test_options();
-    o.max_storage_range = 64 * 1024;
-    o.pool_block_bytes = 16ull << 20;
-    return make_context(o);
-  }();
+  static std::unique_ptr<vk::Context> ctx = limited_context(0, 64 * 1024);
   return *ctx;
 }
 
 // A second context whose bindable range is lowered to 64 KiB (16384 R32F texels), so that the ops' dispatch
 // splitting runs on small tensors.
 inline vk::Context& small_bind_context() {
-  static std::unique_ptr<vk::Context> ctx = [] {
-    vk::ContextOptions o = test_options();
-    o.max_bind_range = 64 * 1024;
-    o.pool_block_bytes = 16ull << 20;
-    return make_context(o);
-  }();
+  static std::unique_ptr<vk::Context> ctx = limited_context(64 * 1024, 0);
   return *ctx;
 }
 
