@@ -97,7 +97,10 @@ def visible_face_points(box, P, band=(0.15, 0.55), margin=0.1, stride=2.0):
                     q = n_obj * half
                     q[across], q[1] = a, yy
                     corners.append(R @ q + centre)
-            cu, cv = project(P, np.array(corners))
+            corners = np.array(corners)
+            if np.any(corners @ P[2, :3] + P[2, 3] <= 0.1):  # a corner behind the camera: no image box
+                continue
+            cu, cv = project(P, corners)
             us = np.arange(math.floor(cu.min()), math.ceil(cu.max()) + 1, stride)
             vs = np.arange(math.floor(cv.min()), math.ceil(cv.max()) + 1, stride)
             if len(us) * len(vs) > MAX_POINTS_PER_FACE:  # a face filling the image: a coarser grid, same extent
@@ -116,17 +119,18 @@ def visible_face_points(box, P, band=(0.15, 0.55), margin=0.1, stride=2.0):
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 
-def align_along_ray(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02):
-    """-> (lam, u): the offset in metres along the unit ray u (left camera centre -> box centre) that best aligns
-    the box's visible faces in the two grey images; lam 0 when the box shows fewer than 20 points."""
+def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02):
+    """-> (offsets, costs, u): the mean absolute grey-level difference of the box's visible-face points between
+    the two images for each offset (metres) along the unit ray u (left camera centre -> box centre); inf where
+    fewer than 30 % of the points fall inside both images, all inf when the box shows fewer than 20 points."""
     centre = np.array([box[0], box[1] - box[3] / 2, box[2]])
     C = camera_centre(P2)
     u = (centre - C) / np.linalg.norm(centre - C)
-    pts = visible_face_points(box, P2, band)
-    if len(pts) < 20:
-        return 0.0, u
     lams = np.arange(-search, search + step / 2, step)
     costs = np.full(len(lams), np.inf)
+    pts = visible_face_points(box, P2, band)
+    if len(pts) < 20:
+        return lams, costs, u
     for i, lam in enumerate(lams):
         p = pts + lam * u
         if np.any(p[:, 2] < 0.5):
@@ -138,6 +142,13 @@ def align_along_ray(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, ste
         both = in_a & in_b
         if both.sum() >= 0.3 * len(p):
             costs[i] = np.mean(np.abs(a[both] - b[both]))
+    return lams, costs, u
+
+
+def align_along_ray(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02):
+    """-> (lam, u): the offset in metres along the unit ray u (left camera centre -> box centre) that best aligns
+    the box's visible faces in the two grey images; lam 0 when no offset has a cost."""
+    lams, costs, u = cost_curve(box, P2, P3, left, right, band, search, step)
     k = int(np.argmin(costs))
     if not np.isfinite(costs[k]):
         return 0.0, u

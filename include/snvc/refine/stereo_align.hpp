@@ -1,0 +1,73 @@
+// Photometric stereo alignment of 3D boxes along the viewing ray: a Vernier stage without a network (the cascade's
+// `--refine align`; docs/cascade.md, docs/vernier_error_budget.md). M's error is depth along the ray, and depth is
+// what the stereo pair measures: each box moves along the ray from the left camera's centre through its centre
+// to where the left and right images agree best on its visible faces (the dense alignment of Stereo R-CNN, Li et
+// al., CVPR 2019).
+//
+// Per box (KITTI camera frame: x right, y down, z forward, metres; y = bottom centre; ry about -y):
+// - points: where the left camera's pixel rays, every stride_px, hit the cuboid's vertical faces that face the
+//   camera (convex: none hides another), within heights [band_lo, band_hi] of h above the bottom (the body; the
+//   wheels' gaps and the narrower cabin left out) and the inner (1 - 2 margin) of each face's width;
+// - the cost of each offset (ops/stereo_cost: the mean |left - right| grey level of the moved points, bilinear);
+// - the offset at the minimum, refined by a parabola through it and its neighbours. x and z move by offset * ray;
+//   y, the size, the rotation and the score stay (the policy decides how much of the move a box takes).
+// tools/stereo_align.py is the same algorithm in numpy (the prototype it was measured with).
+#pragma once
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+#include "snvc/geometry/roi.hpp"
+#include "snvc/kitti/calib.hpp"
+#include "snvc/vk/context.hpp"
+
+namespace snvc::refine {
+
+struct StereoAlignOptions {
+  double band_lo = 0.15, band_hi = 0.55;  // heights used, fractions of h above the box's bottom
+  double margin = 0.1;                     // share of each face's width left out at either end
+  double stride_px = 2.0;                  // left-image pixel step between rays
+  int max_points_per_face = 40000;         // a face filling the image gets a coarser grid of the same extent
+  double search_m = 2.0, step_m = 0.02;    // offsets -search_m .. +search_m along the ray
+  size_t min_points = 20;                  // fewer visible points: the box is not aligned
+  double min_inside = 0.3;                 // an offset counts when this share of the points is inside both images
+};
+
+// The sample points of `box` seen by camera P (3x4), camera frame.
+std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, const Eigen::Matrix<double, 3, 4>& P,
+                                                 const StereoAlignOptions& o = {});
+
+// The centre of camera P: -P[:, :3]^-1 P[:, 3].
+Eigen::Vector3d camera_centre(const Eigen::Matrix<double, 3, 4>& P);
+
+// The offset of the least cost (lam0 + k * step), refined by the parabola through it and its neighbours when both
+// have a cost; costs < 0 mean "no cost". nullopt when no offset has one.
+std::optional<double> best_offset(const float* costs, int n, double lam0, double step);
+
+struct AlignedBox {
+  bool aligned = false;    // false: fewer than min_points visible points or no offset with a cost; offset is 0
+  double offset = 0;       // metres along ray
+  Eigen::Vector3d ray{0, 0, 1};  // unit, the left camera's centre -> the box's centre
+  size_t points = 0;
+  // The box moved by offset along the ray (x and z; the rest unchanged).
+  geometry::Box3d moved(const geometry::Box3d& b) const;
+};
+
+// Runs ops::stereo_cost on a device; one call per frame with all its boxes.
+class StereoAligner {
+ public:
+  explicit StereoAligner(vk::Context& ctx, const StereoAlignOptions& o = {});
+  // left, right: CV_8UC1 grey images of the same size; calib: P2 and P3 of the pair.
+  std::vector<AlignedBox> align(const cv::Mat& left_grey, const cv::Mat& right_grey, const kitti::Calib& calib,
+                                const std::vector<geometry::Box3d>& boxes);
+  const StereoAlignOptions& options() const { return opt_; }
+  double seconds() const { return seconds_; }  // time spent in align(), all calls
+
+ private:
+  vk::Context& ctx_;
+  StereoAlignOptions opt_;
+  double seconds_ = 0;
+};
+
+}  // namespace snvc::refine

@@ -1,0 +1,158 @@
+// refine/stereo_align against an independent renderer: a textured cuboid ray-traced into a rectified stereo pair
+// (KITTI's intrinsics and baseline) in front of a textured wall. The box's true position is known, so the aligned
+// offset is checked against it, not against the aligner's own output. Also: the face sampling and best_offset.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "common/vk_test.hpp"
+#include "snvc/error.hpp"
+#include "snvc/refine/stereo_align.hpp"
+
+using namespace snvc;
+
+namespace {
+
+constexpr double kF = 721.5377, kCu = 609.5593, kCv = 172.854, kBase = 0.54;
+constexpr int kW = 1242, kH = 375;
+
+kitti::Calib pair_calib() {
+  kitti::Calib c;
+  for (auto& P : c.P) P << kF, 0, kCu, 0, 0, kF, kCv, 0, 0, 0, 1, 0;
+  c.P[3](0, 3) = -kF * kBase;  // the right camera sits kBase metres to the right
+  return c;
+}
+
+Eigen::Matrix3d rot(double ry) {
+  Eigen::Matrix3d R;
+  R << std::cos(ry), 0, std::sin(ry), 0, 1, 0, -std::sin(ry), 0, std::cos(ry);
+  return R;
+}
+
+// The grey level of a surface point in the box's frame: stripes at several scales, the same from either camera.
+double texture(const Eigen::Vector3d& p) {
+  return 128 + 40 * std::sin(7.0 * p.x() + 3.0 * p.y()) + 35 * std::sin(11.0 * p.z() - 5.0 * p.y()) +
+         25 * std::sin(17.0 * (p.x() + p.z()));
+}
+
+// Ray-trace the cuboid (slab test in its frame) and a wall at z = 60 m seen by camera P, 2 x 2 samples per pixel.
+cv::Mat render(const Eigen::Matrix<double, 3, 4>& P, const geometry::Box3d& b) {
+  const Eigen::Matrix3d R = rot(b.ry), Kinv = P.leftCols<3>().inverse();
+  const Eigen::Vector3d centre(b.x, b.y - b.h / 2, b.z), half(b.l / 2, b.h / 2, b.w / 2);
+  const Eigen::Vector3d C = refine::camera_centre(P), o = R.transpose() * (C - centre);
+  cv::Mat img(kH, kW, CV_8UC1);
+  for (int v = 0; v < kH; ++v)
+    for (int u = 0; u < kW; ++u) {
+      double acc = 0;
+      for (int s = 0; s < 4; ++s) {
+        const Eigen::Vector3d ray = Kinv * Eigen::Vector3d(u - 0.25 + 0.5 * (s % 2), v - 0.25 + 0.5 * (s / 2), 1);
+        const Eigen::Vector3d d = R.transpose() * ray;
+        double tn = -INFINITY, tf = INFINITY;
+        for (int a = 0; a < 3; ++a) {
+          const double t1 = (-half[a] - o[a]) / d[a], t2 = (half[a] - o[a]) / d[a];
+          tn = std::max(tn, std::min(t1, t2)), tf = std::min(tf, std::max(t1, t2));
+        }
+        if (tn <= tf && tn > 0) {
+          acc += texture(o + tn * d);
+        } else {
+          const Eigen::Vector3d w = C + (60.0 - C.z()) / ray.z() * ray;
+          acc += 100 + 60 * std::sin(0.9 * w.x()) * std::cos(1.3 * w.y());
+        }
+      }
+      img.at<uint8_t>(v, u) = static_cast<uint8_t>(std::clamp(std::lround(acc / 4), 0L, 255L));
+    }
+  return img;
+}
+
+geometry::Box3d along_ray(geometry::Box3d b, double lam) {
+  const Eigen::Vector3d u = Eigen::Vector3d(b.x, b.y - b.h / 2, b.z).normalized();  // P2's centre is the origin
+  b.x += lam * u.x(), b.z += lam * u.z();
+  return b;
+}
+
+geometry::Box3d box(double x, double z, double l, double ry) {
+  geometry::Box3d b;
+  b.h = 1.5, b.w = 1.7, b.l = l, b.x = x, b.y = 1.65, b.z = z, b.ry = ry;
+  return b;
+}
+
+}  // namespace
+
+TEST(StereoAlign, PointsLieOnTheFacesThatFaceTheCameraWithinTheBand) {
+  const auto b = box(2.0, 12.0, 4.0, 0.6);
+  const auto pts = refine::visible_face_points(b, pair_calib().P[2]);
+  ASSERT_GT(pts.size(), 500u);
+  const Eigen::Matrix3d R = rot(b.ry);
+  const Eigen::Vector3d centre(b.x, b.y - b.h / 2, b.z);
+  std::set<long> ends, sides;
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = R.transpose() * (p - centre);
+    const bool end = std::abs(std::abs(q.x()) - b.l / 2) < 1e-9, side = std::abs(std::abs(q.z()) - b.w / 2) < 1e-9;
+    ASSERT_TRUE(end || side);
+    EXPECT_LE(q.y(), b.h / 2 - 0.15 * b.h + 1e-9);
+    EXPECT_GE(q.y(), b.h / 2 - 0.55 * b.h - 1e-9);
+    if (end) ends.insert(std::lround(q.x() * 1e6));
+    if (side) sides.insert(std::lround(q.z() * 1e6));
+    EXPECT_LE(std::abs(end ? q.z() : q.x()), (end ? b.w : b.l) / 2 * 0.8 + 1e-9);  // the inner 80 %
+  }
+  // One end face and one side face: those whose outward normal points to the camera.
+  ASSERT_EQ(ends.size(), 1u);
+  ASSERT_EQ(sides.size(), 1u);
+  const Eigen::Vector3d end_centre = R * Eigen::Vector3d(*ends.begin() * 1e-6, 0, 0) + centre;
+  EXPECT_LT(end_centre.norm(), (R * Eigen::Vector3d(-*ends.begin() * 1e-6, 0, 0) + centre).norm());
+}
+
+TEST(StereoAlign, BestOffsetIsTheParabolasVertex) {
+  // Costs of a parabola with its vertex at 0.013 between samples: recovered exactly (to float rounding).
+  std::vector<float> c(11);
+  for (int k = 0; k < 11; ++k) c[k] = static_cast<float>(3 + 50 * std::pow(-0.1 + 0.02 * k - 0.013, 2));
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02), 0.013, 1e-5);
+  c[6] = -1;  // the neighbour has no cost: the sample itself
+  c[7] = 0;
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02), 0.04, 1e-12);
+  std::vector<float> none(5, -1.0f);
+  EXPECT_FALSE(refine::best_offset(none.data(), 5, 0, 1).has_value());
+}
+
+TEST(StereoAlign, RecoversTheTrueDepthOfARayTracedCar) {
+  auto& ctx = test::context();
+  const auto calib = pair_calib();
+  refine::StereoAligner aligner(ctx);
+  for (const auto& truth : {box(1.5, 9.0, 4.0, 1.45), box(-3.0, 15.0, 4.2, 0.7)}) {
+    const cv::Mat left = render(calib.P[2], truth), right = render(calib.P[3], truth);
+    std::vector<geometry::Box3d> in;
+    const double displaced[] = {-0.45, 0.0, 0.3, 0.6};
+    for (double e : displaced) in.push_back(along_ray(truth, e));
+    in.push_back(box(40.0, 5.0, 4.0, 0.0));  // outside the image: left alone
+    const auto out = aligner.align(left, right, calib, in);
+    ASSERT_EQ(out.size(), in.size());
+    for (size_t i = 0; i < 4; ++i) {
+      SCOPED_TRACE("z " + std::to_string(truth.z) + ", displaced " + std::to_string(displaced[i]) + " m");
+      ASSERT_TRUE(out[i].aligned);
+      // The numpy prototype comes back to within 2 mm on these scenes; 0.01 m is far below M's residuals
+      // (0.16-0.22 m along the ray below 20 m) and leaves room for fp32 costs.
+      const auto m = out[i].moved(in[i]);
+      EXPECT_NEAR(m.x, truth.x, 0.01);
+      EXPECT_NEAR(m.z, truth.z, 0.01);
+      EXPECT_EQ(m.y, in[i].y);
+      EXPECT_EQ(m.ry, in[i].ry);
+    }
+    EXPECT_FALSE(out[4].aligned);
+    EXPECT_EQ(out[4].offset, 0.0);
+  }
+  EXPECT_GT(aligner.seconds(), 0.0);
+  test::expect_no_validation_messages(ctx);
+}
+
+TEST(StereoAlign, InputErrors) {
+  auto& ctx = test::context();
+  refine::StereoAligner aligner(ctx);
+  const cv::Mat grey(10, 20, CV_8UC1, cv::Scalar(0)), colour(10, 20, CV_8UC3), smaller(10, 19, CV_8UC1);
+  const std::vector<geometry::Box3d> boxes{box(0, 10, 4, 0)};
+  EXPECT_THROW(aligner.align(colour, grey, pair_calib(), boxes), Error);
+  EXPECT_THROW(aligner.align(grey, smaller, pair_calib(), boxes), Error);
+  refine::StereoAlignOptions o;
+  o.band_lo = 0.6;
+  EXPECT_THROW(refine::StereoAligner(ctx, o), Error);
+}
