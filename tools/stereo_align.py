@@ -45,6 +45,7 @@ from snvc_train.kitti import DataError, read_calib, read_labels, read_split  # n
 
 X, Y, Z, RY, H, W, L, SCORE, ALPHA = 10, 11, 12, 13, 7, 8, 9, 14, 2  # indices in the 15 numbers after the type
 MAX_POINTS_PER_FACE = 40000
+MAX_POINTS = 2500  # per box: a near car's faces at 2 px would give up to ~50,000 points; a coarser grid then
 
 
 def project(P, pts):
@@ -70,9 +71,18 @@ def camera_centre(P):
     return -np.linalg.solve(P[:, :3], P[:, 3])
 
 
-def visible_face_points(box, P, band=(0.15, 0.55), margin=0.1, stride=2.0):
+def visible_face_points(box, P, band=(0.15, 0.55), margin=0.1, stride=2.0, max_points=None):
     """Points where camera P's pixel rays (every `stride` px) hit the visible vertical faces of `box` (x, y, z, h, w,
-    l, ry), within heights `band` and the faces' inner (1 - 2 margin) width. -> (N, 3)."""
+    l, ry), within heights `band` and the faces' inner (1 - 2 margin) width; more than max_points (default
+    MAX_POINTS, 0: no limit) -> the grid once more at stride * sqrt(N / max_points). -> (N, 3)."""
+    cap = MAX_POINTS if max_points is None else max_points
+    pts = face_grid_points(box, P, band, margin, stride)
+    if cap and len(pts) > cap:
+        pts = face_grid_points(box, P, band, margin, stride * math.sqrt(len(pts) / cap))
+    return pts
+
+
+def face_grid_points(box, P, band, margin, stride):
     x, y, z, h, w, l, ry = box
     c, s = math.cos(ry), math.sin(ry)
     R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # object -> camera; object x along l, z along w

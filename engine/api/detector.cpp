@@ -14,6 +14,7 @@
 #include "snvc/geometry/roi.hpp"
 #include "snvc/model/main_net.hpp"
 #include "snvc/refine/box_refiner.hpp"
+#include "snvc/refine/stereo_align.hpp"
 #include "snvc/snvc.hpp"
 #include "snvc/vk/context.hpp"
 
@@ -50,6 +51,7 @@ struct Detector::Impl {
   vk::Context ctx;
   std::unique_ptr<model::MainNet> net;
   std::unique_ptr<refine::BoxRefiner> refiner;
+  std::unique_ptr<refine::StereoAligner> aligner;
   detect::CascadePolicy policy;
   std::string policy_text;
   bool depth = false;
@@ -83,17 +85,28 @@ struct Detector::Impl {
   }
   void build_refiner(const DetectorOptions& o, const model::WeightFile* v) {
     if (v) refiner = std::make_unique<refine::BoxRefiner>(ctx, *v, o.refine_batch, net.get());
+    if (o.refine_align) aligner = std::make_unique<refine::StereoAligner>(ctx);
   }
 
+  std::vector<size_t> select(const std::vector<kitti::Object>& boxes);
   void refine_boxes(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const kitti::Calib& calib,
                     std::vector<kitti::Object>& boxes);
+  void align_boxes(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const kitti::Calib& calib,
+                   std::vector<kitti::Object>& boxes);
 };
 
-// The cascade on one frame: the boxes (descending score) the policy's budget selects go through V; x, z, ry, alpha
-// (and with a rescoring policy the score) of the refined ones become what the policy makes of M's and V's box (M's
-// 2D box is kept, as snvc refine keeps a proposal's); then the boxes are put back in descending score order.
-void Detector::Impl::refine_boxes(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const kitti::Calib& calib,
-                                  std::vector<kitti::Object>& boxes) {
+namespace {
+
+void sort_by_score(std::vector<kitti::Object>& boxes) {
+  std::stable_sort(boxes.begin(), boxes.end(), [](const kitti::Object& a, const kitti::Object& b) {
+    return a.score.value_or(0) > b.score.value_or(0);
+  });
+}
+
+}  // namespace
+
+// The boxes (descending score) the policy's budget selects and whose V result the policy would use.
+std::vector<size_t> Detector::Impl::select(const std::vector<kitti::Object>& boxes) {
   using detect::RefineBudget;
   const RefineBudget& budget = policy.budget;
   std::vector<size_t> chosen;
@@ -113,6 +126,45 @@ void Detector::Impl::refine_boxes(const cv::Mat& left_bgr, const cv::Mat& right_
     }
     chosen.push_back(b);
   }
+  return chosen;
+}
+
+// The cascade with stereo alignment as V: every selected box of the frame in one device run (a time budget has
+// nothing to split: the frame's alignment is one dispatch). A box with too few visible points passes through.
+void Detector::Impl::align_boxes(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const kitti::Calib& calib,
+                                 std::vector<kitti::Object>& boxes) {
+  const std::vector<size_t> chosen = select(boxes);
+  if (chosen.empty()) return;
+  cv::Mat left, right;
+  cv::cvtColor(left_bgr, left, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(right_bgr, right, cv::COLOR_BGR2GRAY);
+  std::vector<geometry::Box3d> in;
+  for (size_t b : chosen) in.push_back(geometry::box_of(boxes[b]));
+  const auto res = aligner->align(left, right, calib, in);
+  for (size_t c = 0; c < chosen.size(); ++c) {
+    kitti::Object& o = boxes[chosen[c]];
+    if (!res[c].aligned) {
+      ++stats.not_seen;
+      continue;
+    }
+    const geometry::Box3d m = res[c].moved(in[c]);
+    kitti::Object v = o;
+    v.x = m.x, v.z = m.z;
+    o = policy.apply(o, v);
+    ++stats.refined;
+  }
+  stats.refine_seconds = aligner->seconds();
+  sort_by_score(boxes);
+}
+
+// The cascade on one frame: the boxes (descending score) the policy's budget selects go through V; x, z, ry, alpha
+// (and with a rescoring policy the score) of the refined ones become what the policy makes of M's and V's box (M's
+// 2D box is kept, as snvc refine keeps a proposal's); then the boxes are put back in descending score order.
+void Detector::Impl::refine_boxes(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const kitti::Calib& calib,
+                                  std::vector<kitti::Object>& boxes) {
+  using detect::RefineBudget;
+  const RefineBudget& budget = policy.budget;
+  const std::vector<size_t> chosen = select(boxes);
   if (chosen.empty()) return;
   const bool vs = refiner->config().sampled();  // V-S samples M's volume, not the images
   cv::Mat left, right;
@@ -148,17 +200,18 @@ void Detector::Impl::refine_boxes(const cv::Mat& left_bgr, const cv::Mat& right_
     }
   }
   stats.refine_seconds = refiner->network_seconds();
-  std::stable_sort(boxes.begin(), boxes.end(), [](const kitti::Object& a, const kitti::Object& b) {
-    return a.score.value_or(0) > b.score.value_or(0);
-  });
+  sort_by_score(boxes);
 }
 
 namespace {
 
 // The V weights of the cascade, checked against M before anything is built.
 std::unique_ptr<model::WeightFile> open_refine_weights(const DetectorOptions& o) {
+  if (o.refine_align && !o.refine_weights.empty())
+    throw Error("the cascade takes one V: refine_weights or refine_align, not both");
   if (o.refine_weights.empty()) {
-    if (!o.refine_policy.empty()) throw Error("a cascade policy needs V weights (refine_weights)");
+    if (!o.refine_policy.empty() && !o.refine_align)
+      throw Error("a cascade policy needs a V (refine_weights or refine_align)");
     return nullptr;
   }
   auto v = std::make_unique<model::WeightFile>(model::open_weights(o.refine_weights));
@@ -206,6 +259,7 @@ std::vector<Box> Detector::detect(const cv::Mat& left_bgr, const cv::Mat& right_
   auto boxes = detect::postprocess(d.cfg, cls.data(), reg.data(), calib.P[2], f.width, f.height);
   if (d.depth) d.last_depth = depth_png(d.net->read("depth"), d.cfg, f);
   if (d.refiner) d.refine_boxes(left_bgr, right_bgr, calib, boxes);
+  if (d.aligner) d.align_boxes(left_bgr, right_bgr, calib, boxes);
   ++d.stats.frames;
   d.stats.boxes += boxes.size();
   return boxes;

@@ -15,8 +15,10 @@ Eigen::Vector3d camera_centre(const Eigen::Matrix<double, 3, 4>& P) {
   return -P.leftCols<3>().partialPivLu().solve(P.col(3));
 }
 
-std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, const Eigen::Matrix<double, 3, 4>& P,
-                                                 const StereoAlignOptions& o) {
+namespace {
+
+std::vector<Eigen::Vector3d> face_grid_points(const geometry::Box3d& box, const Eigen::Matrix<double, 3, 4>& P,
+                                              const StereoAlignOptions& o, double stride) {
   const double c = std::cos(box.ry), s = std::sin(box.ry);
   Eigen::Matrix3d R;  // object -> camera; object x along l, z along w, y down
   R << c, 0, s, 0, 1, 0, -s, 0, c;
@@ -54,8 +56,8 @@ std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, con
       auto grid = [&](double lo, double hi) {
         const double start = std::floor(lo), stop = std::ceil(hi) + 1;
         std::vector<double> g;
-        for (int64_t i = 0; start + static_cast<double>(i) * o.stride_px < stop; ++i)
-          g.push_back(start + static_cast<double>(i) * o.stride_px);
+        for (int64_t i = 0; start + static_cast<double>(i) * stride < stop; ++i)
+          g.push_back(start + static_cast<double>(i) * stride);
         return g;
       };
       std::vector<double> us = grid(umin, umax), vs = grid(vmin, vmax);
@@ -84,6 +86,16 @@ std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, con
     }
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, const Eigen::Matrix<double, 3, 4>& P,
+                                                 const StereoAlignOptions& o) {
+  auto pts = face_grid_points(box, P, o, o.stride_px);
+  if (o.max_points && pts.size() > o.max_points)
+    pts = face_grid_points(box, P, o, o.stride_px * std::sqrt(static_cast<double>(pts.size()) / o.max_points));
+  return pts;
 }
 
 std::optional<double> best_offset(const float* costs, int n, double lam0, double step) {

@@ -107,6 +107,9 @@ struct DetectorOptions {
   // "beyond:METRES", "top:K", "time:MILLISECONDS") and an optional policy file that replaces the budget and blends
   // M's and V's boxes (docs/cascade.md).
   std::string refine_weights;
+  // The cascade's V without weights: photometric stereo alignment of the boxes along the viewing ray
+  // (refine/stereo_align.hpp); excludes refine_weights, takes the same budget and policy.
+  bool refine_align = false;
   int refine_batch = 4;
   std::string refine_budget = "all";
   std::string refine_policy;

@@ -335,3 +335,55 @@ TEST(DetectCascade, V_SRefinesFromM_sVolume) {
   EXPECT_NE(wrong2.output.find("holds V-S, not V-A"), std::string::npos) << wrong2.output;
   EXPECT_FALSE(fs::exists(d / "w" / "000000.txt"));
 }
+
+// Stereo alignment as the cascade's V (refine/stereo_align.hpp) on the sample frame: only the budget's boxes, and
+// only their alpha, x and z, change; a moved box moved along its viewing ray; the counts add up; weights are
+// refused. With the shipped M and no budget, the shipped alignment policy is the default.
+TEST(DetectCascade, StereoAlignmentMovesTheBudgetsBoxesAlongTheirRays) {
+  const fs::path d = fresh_dir("cascade_align");
+  std::ofstream(d / "split.txt") << "000000\n";
+  const std::string common = "--data '" + kSample + "' --random-weights 1 --split '" + (d / "split.txt").string() + "'";
+  ASSERT_EQ(run(common + " --out '" + (d / "none").string() + "'", d / "log.txt").code, 0);
+  const CliRun top = run(common + " --out '" + (d / "top").string() + "' --refine align --refine-budget top:3",
+                         d / "l2.txt");
+  ASSERT_EQ(top.code, 0) << top.output;
+  const auto a = token_lines(d / "none" / "000000.txt"), b = token_lines(d / "top" / "000000.txt");
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 3u);
+  size_t moved = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].size(), 16u);
+    for (size_t k = 0; k < 16; ++k) {
+      const bool may_change = i < 3 && (k == 3 || k == 11 || k == 13);
+      if (!may_change) {
+        EXPECT_EQ(a[i][k], b[i][k]) << "line " << i << " field " << k;
+      }
+    }
+    const double dx = std::stod(b[i][11]) - std::stod(a[i][11]), dz = std::stod(b[i][13]) - std::stod(a[i][13]);
+    const double move = std::hypot(dx, dz);
+    if (move > 0.2) {
+      // The ray from the left camera's centre (x = -P2[0,3] / fx = -0.062 m in the sample's calibration) through
+      // the box; the files' 2 decimals leave the direction uncertain by ~0.014 / move.
+      const double rx = std::stod(a[i][11]) + 0.062, rz = std::stod(a[i][13]);
+      EXPECT_LT(std::abs(dx * rz - dz * rx) / (move * std::hypot(rx, rz)), 0.02 / move + 1e-3) << "line " << i;
+      ++moved;
+    }
+  }
+  size_t R = 0, F = 0, P = 0, S = 0;
+  const size_t at = top.output.find("refined ", top.output.find("stereo alignment (budget"));
+  ASSERT_NE(at, std::string::npos) << top.output;
+  ASSERT_EQ(std::sscanf(top.output.c_str() + at,
+                        "refined %zu (%zu kept by the filter, %zu with too few visible points, %zu outside", &R, &F, &P,
+                        &S),
+            4)
+      << top.output;
+  EXPECT_EQ(R + F + P, 3u);
+  EXPECT_EQ(S, a.size() - 3);
+  EXPECT_GT(R, 0u);
+  EXPECT_EQ(run(common + " --out x --refine align --refine-weights w.safetensors", d / "l3.txt").code, 2);
+
+  const std::string shipped = "--data '" + kSample + "' --split '" + (d / "split.txt").string() + "'";
+  const CliRun def = run(shipped + " --out '" + (d / "def").string() + "' --refine align", d / "l4.txt");
+  ASSERT_EQ(def.code, 0) << def.output;
+  EXPECT_NE(def.output.find("stereo alignment (policy: budget"), std::string::npos) << def.output;
+}

@@ -18,7 +18,7 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc detect --data DIR --out DIR [--weights FILE | --random-weights SEED [--preset tiny|S|D]]
                    [--split FILE] [--score S] [--max-boxes N] [--depth-out DIR] [--bev-out DIR] [--device D]
-                   [--refine none|va|vs] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
+                   [--refine none|va|vs|align] [--refine-weights FILE] [--refine-budget POLICY] [--refine-batch N]
                    [--refine-policy FILE|none]
 
 Detects 3D boxes in KITTI stereo frames with the main-scale network M (DSGN-style: a plane-sweep volume, a
@@ -48,26 +48,30 @@ options:
   --bev-out DIR       also write <id>_bev.png: a bird's-eye view with the detections (yellow) and the ground truth
                       (green, when label_2/ exists)
   --device D          Vulkan device: an index from `snvc devices` or a substring of its name
-  --refine none|va|vs the cascade: the detections are refined in the same run (one device, no files in between;
+  --refine none|va|vs|align
+                      the cascade: the detections are refined in the same run (one device, no files in between;
                       x, z, rotation_y and alpha of a refined box change) by the Vernier network V-A (va: from crops
-                      of both images) or V-S (vs: from M's own geometric volume, no second image network; boxes
-                      centred outside M's volume pass through). Default none
+                      of both images), V-S (vs: from M's own geometric volume, no second image network; boxes
+                      centred outside M's volume pass through) or by photometric stereo alignment (align: no
+                      network, no weights; each box moves along its viewing ray to where both images agree on its
+                      visible faces; x and z change; boxes showing under 20 points pass through). Default none
   --refine-weights FILE
                       V weights. Default for va: SNVC_WEIGHTS, else the shipped
                       weights/snvc-va-tiny-synthetic.safetensors; for vs: SNVC_VS_WEIGHTS, else the shipped
                       weights/snvc-vs-tiny-synthetic.safetensors (trained on the shipped M's volume). Both are
-                      synthetic-domain models
+                      synthetic-domain models. Not with --refine align
   --refine-budget POLICY
                       which detections are refined, highest score first: all (the default without a policy),
                       beyond:M (depth z > M metres), top:K (the K best), time:MS (batches while the frame's V time
                       stays under MS milliseconds; the first batch always runs)
-  --refine-batch N    proposals per V run (default 4)
+  --refine-batch N    proposals per V run (default 4; --refine align runs a frame's boxes at once)
   --refine-policy FILE|none
                       a cascade policy calibrated on held-out frames (tools/cascade_policy.py; docs/cascade.md):
                       its budget, which share of V's move each box takes (by M's score and depth) and how V's
-                      disagreement with M lowers the box's score. Default with --refine va and both default
-                      weight files and no --refine-budget: the shipped weights/cascade-policy-va-tiny.json;
-                      otherwise none (every box the budget selects takes V's box, scores unchanged). A policy
+                      disagreement with M lowers the box's score. Default with no --refine-budget and the default
+                      M weights: for --refine va with the default V-A weights the shipped
+                      weights/cascade-policy-va-tiny.json, for --refine align the shipped
+                      weights/cascade-policy-align-tiny.json; otherwise none (every box the budget selects takes V's box, scores unchanged). A policy
                       file and --refine-budget exclude each other
   -h, --help          this text
 
@@ -82,6 +86,7 @@ constexpr const char* kShippedM = "snvc-m-tiny-synthetic.safetensors";
 constexpr const char* kShippedVA = "snvc-va-tiny-synthetic.safetensors";
 constexpr const char* kShippedVS = "snvc-vs-tiny-synthetic.safetensors";
 constexpr const char* kShippedPolicy = "cascade-policy-va-tiny.json";
+constexpr const char* kShippedAlignPolicy = "cascade-policy-align-tiny.json";
 
 int usage_error(const std::string& m) { return snvc::cli::usage_error("detect", m); }
 
@@ -120,7 +125,8 @@ int run_detect(const std::vector<std::string>& args) {
     else if (a == "--device")
       o.device = v;
     else if (a == "--refine") {
-      if (v != "none" && v != "va" && v != "vs") return usage_error("--refine: '" + v + "' is not none, va or vs");
+      if (v != "none" && v != "va" && v != "vs" && v != "align")
+        return usage_error("--refine: '" + v + "' is not none, va, vs or align");
       o.refine = v;
     } else if (a == "--refine-weights")
       o.refine_weights = v;
@@ -159,11 +165,13 @@ int run_detect(const std::vector<std::string>& args) {
     return usage_error("give one of --weights FILE and --random-weights SEED, not both");
   using snvc::cli::default_weights;
   if (!o.random_weights && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "detect", "--weights")) return 2;
-  if (o.refine != "none" &&
+  if (o.refine == "align" && !o.refine_weights.empty())
+    return usage_error("--refine-weights goes with --refine va|vs (align has no weights)");
+  if (o.refine != "none" && o.refine != "align" &&
       !default_weights(o.refine_weights, o.refine == "va" ? "SNVC_WEIGHTS" : "SNVC_VS_WEIGHTS",
                        o.refine == "va" ? kShippedVA : kShippedVS, "detect", "--refine-weights"))
     return 2;
-  if (!policy_arg.empty() && o.refine == "none") return usage_error("--refine-policy goes with --refine va|vs");
+  if (!policy_arg.empty() && o.refine == "none") return usage_error("--refine-policy goes with --refine va|vs|align");
   if (!policy_arg.empty() && policy_arg != "none" && budget_given)
     return usage_error("give --refine-budget or --refine-policy, not both (a policy has its own budget)");
   // The shipped policy belongs to the shipped M and V-A: it is the default only when both are the defaults.
@@ -171,6 +179,10 @@ int run_detect(const std::vector<std::string>& args) {
   if (policy_arg.empty() && o.refine == "va" && !budget_given && o.weights == snvc::cli::shipped_weights(kShippedM) &&
       o.refine_weights == snvc::cli::shipped_weights(kShippedVA) && std::filesystem::exists(shipped_policy))
     policy_arg = shipped_policy;
+  const std::string shipped_align = snvc::cli::shipped_weights(kShippedAlignPolicy);
+  if (policy_arg.empty() && o.refine == "align" && !budget_given && !o.random_weights &&
+      o.weights == snvc::cli::shipped_weights(kShippedM) && std::filesystem::exists(shipped_align))
+    policy_arg = shipped_align;
   if (policy_arg != "none") o.refine_policy = policy_arg;
   if (preset_given && !o.random_weights) return usage_error("--preset goes with --random-weights (a weight file has its own config)");
 
@@ -199,8 +211,12 @@ int run_detect(const std::vector<std::string>& args) {
     std::snprintf(buf, sizeof buf,
                   "; %s (%s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget%s) "
                   "in %.2f s, %.1f ms per refined proposal",
-                  o.refine == "va" ? "V-A" : "V-S", how.c_str(), s.refined, s.refine_filtered, s.refine_passed,
-                  o.refine == "va" ? "outside a view" : "outside M's volume", s.refine_skipped, kept.c_str(),
+                  o.refine == "va" ? "V-A" : o.refine == "vs" ? "V-S" : "stereo alignment", how.c_str(), s.refined,
+                  s.refine_filtered, s.refine_passed,
+                  o.refine == "va"   ? "outside a view"
+                  : o.refine == "vs" ? "outside M's volume"
+                                     : "with too few visible points",
+                  s.refine_skipped, kept.c_str(),
                   s.refine_seconds,
                   s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);
     cascade = buf;

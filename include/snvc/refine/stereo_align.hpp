@@ -7,7 +7,8 @@
 // Per box (KITTI camera frame: x right, y down, z forward, metres; y = bottom centre; ry about -y):
 // - points: where the left camera's pixel rays, every stride_px, hit the cuboid's vertical faces that face the
 //   camera (convex: none hides another), within heights [band_lo, band_hi] of h above the bottom (the body; the
-//   wheels' gaps and the narrower cabin left out) and the inner (1 - 2 margin) of each face's width;
+//   wheels' gaps and the narrower cabin left out) and the inner (1 - 2 margin) of each face's width; a coarser
+//   grid where a box would show more than max_points;
 // - the cost of each offset (ops/stereo_cost: the mean |left - right| grey level of the moved points, bilinear);
 // - the offset at the minimum, refined by a parabola through it and its neighbours. x and z move by offset * ray;
 //   y, the size, the rotation and the score stay (the policy decides how much of the move a box takes).
@@ -29,6 +30,8 @@ struct StereoAlignOptions {
   double margin = 0.1;                     // share of each face's width left out at either end
   double stride_px = 2.0;                  // left-image pixel step between rays
   int max_points_per_face = 40000;         // a face filling the image gets a coarser grid of the same extent
+  size_t max_points = 2500;                // more per box (a near car: up to ~50,000): the grid once more at
+                                           // stride_px * sqrt(N / max_points); 0: no limit
   double search_m = 2.0, step_m = 0.02;    // offsets -search_m .. +search_m along the ray
   size_t min_points = 20;                  // fewer visible points: the box is not aligned
   double min_inside = 0.3;                 // an offset counts when this share of the points is inside both images

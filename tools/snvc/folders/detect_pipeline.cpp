@@ -66,7 +66,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   for (const auto& d : {opt.out, opt.depth_out, opt.bev_out})
     if (!d.empty()) util::prepare_output_dir(d, longest_id + 8);
 
-  // ---- 2. the networks (snvc::Detector: M, and V with --refine va|vs)
+  // ---- 2. the networks (snvc::Detector: M, and V with --refine va|vs|align)
   DetectorOptions dopt;
   dopt.device = opt.device;
   dopt.score = opt.score;
@@ -83,8 +83,13 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     dopt.refine_batch = opt.refine_batch;
     dopt.refine_budget = opt.budget.spec();
     dopt.refine_policy = opt.refine_policy;
+  } else if (opt.refine == "align") {
+    if (!opt.refine_weights.empty()) throw Error("--refine align takes no weights (--refine-weights)");
+    dopt.refine_align = true;
+    dopt.refine_budget = opt.budget.spec();
+    dopt.refine_policy = opt.refine_policy;
   } else if (opt.refine != "none") {
-    throw Error("--refine '" + opt.refine + "' is not none, va or vs");
+    throw Error("--refine '" + opt.refine + "' is not none, va, vs or align");
   }
   if (!opt.random_weights && opt.weights.empty())
     throw Error("no weight file given (--weights FILE, or --random-weights SEED)");

@@ -34,8 +34,9 @@ struct Options {
   std::string depth_out;                   // optional folder for <id>.png depth maps
   std::string bev_out;                     // optional folder for <id>_bev.png pictures
   std::string device;
-  // The cascade: "none" (M's boxes as they are), "va" (refined by V-A from the images) or "vs" (by V-S from M's
-  // geometric volume), in the same run on the same device, no files in between.
+  // The cascade: "none" (M's boxes as they are), "va" (refined by V-A from the images), "vs" (by V-S from M's
+  // geometric volume) or "align" (photometric stereo alignment along the viewing ray, no weights), in the same run
+  // on the same device, no files in between.
   std::string refine = "none";
   std::string refine_weights;  // snvc-va / snvc-vs weight file (required with refine = "va" / "vs")
   int refine_batch = 4;        // proposals per V run
@@ -53,10 +54,10 @@ struct Progress {
 struct Summary {
   size_t frames = 0, boxes = 0;
   double seconds = 0, network_seconds = 0;
-  size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine = "va" or "vs"
+  size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine != "none"
   std::string policy;         // the cascade policy in words (CascadePolicy::str), with refine_policy
   size_t policy_kept = 0;     // boxes in the budget that the policy keeps as M's without running V
-  double refine_seconds = 0;  // V's network time
+  double refine_seconds = 0;  // V's time (network, or alignment on the device and its host work)
   uint64_t activation_bytes = 0;  // the activation arena (liveness-shared)
   std::string device, preset;
 };
