@@ -238,17 +238,18 @@ PYBIND11_MODULE(_snvc, m) {
   py::class_<PyDetector>(m, "Detector")
       .def(py::init([](const std::string& weights, const std::string& device, std::optional<double> score,
                        std::optional<int> max_boxes, const std::string& refine_weights, int refine_batch,
-                       const std::string& refine_budget, const std::string& refine_policy, bool depth_map) {
+                       const std::string& refine_budget, const std::string& refine_policy, bool depth_map,
+                       bool refine_align) {
              snvc::DetectorOptions o;
              o.device = device, o.score = score, o.max_boxes = max_boxes, o.depth_map = depth_map;
-             o.refine_weights = refine_weights, o.refine_batch = refine_batch;
+             o.refine_weights = refine_weights, o.refine_batch = refine_batch, o.refine_align = refine_align;
              o.refine_budget = refine_budget, o.refine_policy = refine_policy;
              py::gil_scoped_release nogil;
              return std::make_unique<PyDetector>(weights, o);
            }),
            py::arg("weights"), py::arg("device") = "", py::arg("score") = py::none(), py::arg("max_boxes") = py::none(),
            py::arg("refine_weights") = "", py::arg("refine_batch") = 4, py::arg("refine_budget") = "all",
-           py::arg("refine_policy") = "", py::arg("depth_map") = false)
+           py::arg("refine_policy") = "", py::arg("depth_map") = false, py::arg("refine_align") = false)
       .def("detect",
            [](PyDetector& self, const py::handle& left, const py::handle& right, const py::handle& calib,
               const std::string& channels) {

@@ -18,7 +18,7 @@ so the cross-fitted AP is measured on frames its policy never saw. The policy wr
 frames (its in-sample AP is printed too, and labelled as such).
 
 usage: /usr/bin/python3 tools/cascade_policy.py --gt DIR/label_2 --m OUT/m --v OUT/v --split FILE --out POLICY.json
-       [--budget top:6] [--folds 2] [--eval build/snvc] [--m-weights FILE --v-weights FILE] [--report FILE.md]
+       [--budget top:6] [--folds 2] [--eval build/snvc] [--m-weights FILE --v-weights FILE] [--v-name TEXT] [--report FILE.md]
 
 --m: M's boxes (`snvc detect`, no --refine). --v: V's refinement of the budget's boxes, one file per frame with the
 first lines of --m in the same order (`snvc refine` or tools/refine_reference.py on the budget's proposals: see
@@ -199,6 +199,8 @@ def main(argv=None):
     ap.add_argument("--out", help="write the policy fitted on all frames here (JSON)")
     ap.add_argument("--m-weights", help="M's weight file (its SHA-256 goes into the policy)")
     ap.add_argument("--v-weights", help="V's weight file (its SHA-256 goes into the policy)")
+    ap.add_argument("--v-name", help="what V is, in words, for the policy's calibration record (e.g. a V without "
+                                     "weights: 'stereo alignment (snvc detect --refine align)')")
     ap.add_argument("--write-budget", metavar="DIR",
                     help="only write the budget's boxes of --m as proposal files into DIR (what V must refine), "
                          "then exit")
@@ -263,6 +265,8 @@ def main(argv=None):
             doc = {"format": "snvc-cascade-policy", "version": 1, "budget": a.budget, **p_all,
                    "calibration": {"frames": len(ids), "split": os.path.basename(a.split),
                                    "table": {name: r for name, r in rows}}}
+            if a.v_name:
+                doc["calibration"]["v"] = a.v_name
             if a.m_weights:
                 doc["m_sha256"] = file_sha256(a.m_weights)
             if a.v_weights:

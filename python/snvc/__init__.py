@@ -24,11 +24,13 @@ __all__ = ["Detector", "Error", "Refiner", "evaluate", "format_label", "read_cal
            "shipped_weights"]
 
 _SHIPPED = {"m": "snvc-m-tiny-synthetic.safetensors", "va": "snvc-va-tiny-synthetic.safetensors",
-            "vs": "snvc-vs-tiny-synthetic.safetensors", "policy": "cascade-policy-va-tiny.json"}
+            "vs": "snvc-vs-tiny-synthetic.safetensors", "policy": "cascade-policy-va-tiny.json",
+            "policy-align": "cascade-policy-align-tiny.json"}
 
 
 def shipped_weights(kind):
-    """Path of a shipped file: kind "m", "va", "vs" or "policy". Looked up in $SNVC_WEIGHTS_DIR, then next to the
+    """Path of a shipped file: kind "m", "va", "vs", "policy" (M + V-A) or "policy-align" (M + stereo alignment,
+    with refine_align=True). Looked up in $SNVC_WEIGHTS_DIR, then next to the
     package (an installed wheel), then in the source tree the module was built from."""
     if kind not in _SHIPPED:
         raise ValueError("kind must be one of %s, got %r" % (", ".join(sorted(_SHIPPED)), kind))

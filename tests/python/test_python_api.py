@@ -179,6 +179,24 @@ class DetectorTest(unittest.TestCase):
             snvc.Detector(snvc.shipped_weights("m"), refine_weights=snvc.shipped_weights("va"), refine_budget="top:0")
         self.assertIn("top:0", str(cm.exception))
 
+    def test_stereo_alignment_cascade_is_snvc_detect_refine_align(self):
+        left, right, calib, _ = frame()
+        det = snvc.Detector(snvc.shipped_weights("m"), refine_align=True,
+                            refine_policy=snvc.shipped_weights("policy-align"))
+        boxes = det.detect(left, right, calib)
+        with tempfile.TemporaryDirectory() as d:
+            with open(os.path.join(d, "split.txt"), "w") as f:
+                f.write("000000\n")
+            run_snvc("detect", "--data", SAMPLE, "--split", os.path.join(d, "split.txt"), "--out",
+                     os.path.join(d, "o"), "--refine", "align")  # the shipped M and its shipped policy
+            with open(os.path.join(d, "o", "000000.txt")) as f:
+                cli = f.read()
+        self.assertEqual("".join(snvc.format_label(b) + "\n" for b in boxes), cli)
+        self.assertGreater(det.stats["refined"], 0)
+        with self.assertRaises(snvc.Error) as cm:
+            snvc.Detector(snvc.shipped_weights("m"), refine_align=True, refine_weights=snvc.shipped_weights("va"))
+        self.assertIn("not both", str(cm.exception))
+
 
 class EvaluateTest(unittest.TestCase):
     def test_evaluate_is_snvc_eval(self):

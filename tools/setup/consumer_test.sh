@@ -11,7 +11,8 @@ trap 'rm -rf "$WORK"' EXIT
 P="$WORK/prefix"
 cmake --install "$BUILD" --prefix "$P" >"$WORK/install.log"
 for f in bin/snvc bin/snvc-synth include/snvc/snvc.hpp include/snvc/refine/box_refiner.hpp share/snvc/weights/snvc-va-tiny-synthetic.safetensors \
-         share/snvc/weights/cascade-policy-va-tiny.json share/snvc/sample/training/calib/000000.txt; do
+         share/snvc/weights/cascade-policy-va-tiny.json share/snvc/weights/cascade-policy-align-tiny.json \
+         share/snvc/sample/training/calib/000000.txt; do
   [[ -e "$P/$f" ]] || { echo "consumer_test: $P/$f was not installed" >&2; exit 1; }
 done
 LIBDIR="$(dirname "$(find "$P" -name snvcConfig.cmake -print -quit)")"

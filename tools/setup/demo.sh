@@ -4,7 +4,8 @@
 # proposals and the refined boxes with the KITTI metrics, and draws a bird's-eye view per frame and the left image
 # of frame 000000 with the boxes projected; then the cascade on the same frames: the main-scale network M alone and
 # M + V-A under the shipped cascade policy (weights/cascade-policy-va-tiny.json: the 6 best boxes of each frame
-# refined, V's box taken beyond 15 m, M's kept nearer), both evaluated, with a bird's-eye view per frame.
+# refined, V's box taken beyond 15 m, M's kept nearer) and M + stereo alignment under its shipped policy
+# (weights/cascade-policy-align-tiny.json), all evaluated, with a bird's-eye view per frame.
 # Last, snvc track on the bundled sequence (tests/data/sample_sequence), its tracking metrics and an MP4 video.
 # Everything it writes goes to build/demo/.
 set -euo pipefail
@@ -28,12 +29,15 @@ echo
   --out "$OUT/pictures" --left 000000
 echo "pictures: $OUT/pictures/<id>_bev.png (green ground truth, yellow proposal, red refined) and $OUT/pictures/000000_left.png"
 echo
-echo "== the cascade: M alone, then M + V-A under the shipped cascade policy, shipped weights"
+echo "== the cascade: M alone, then M + V-A and M + stereo alignment under their shipped cascade policies"
 ./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m"
 ./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m_va" --refine va --bev-out "$OUT/cascade"
+./build/snvc detect --data "$SAMPLE/training" --out "$OUT/m_align" --refine align --bev-out "$OUT/cascade_align"
 evaluate "M alone" "$OUT/m"
 evaluate "M + V-A (cascade policy)" "$OUT/m_va"
-echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-A)"
+evaluate "M + stereo alignment (cascade policy)" "$OUT/m_align"
+echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-A), $OUT/cascade_align/<id>_bev.png"
+echo "(yellow M + stereo alignment)"
 echo "8 frames are too few to show the cascade's gain (the devkit's AP needs >= 40 matches per difficulty); the"
 echo "323-frame calibration and its cross-fitted gain: docs/cascade.md"
 echo
