@@ -106,13 +106,14 @@ class Calibration(unittest.TestCase):
             out = os.path.join(d, "policy.json")
             self.assertEqual(CP.main(["--gt", os.path.join(d, "gt"), "--m", os.path.join(d, "m"), "--v",
                                       os.path.join(d, "v"), "--split", self._split(d, ids), "--budget", "top:2",
-                                      "--folds", "1", "--eval", SNVC, "--out", out]), 0)
+                                      "--folds", "1", "--eval", SNVC, "--out", out, "--v-name", "a V in words"]), 0)
             import json
             with open(out) as f:
                 doc = json.load(f)
             self.assertEqual(doc["format"], "snvc-cascade-policy")
             self.assertEqual((doc["blend_certain"], doc["blend_uncertain"]), (0.0, 1.0))
             self.assertLessEqual(doc["depth_beyond"], 25.0)
+            self.assertEqual(doc["calibration"]["v"], "a V in words")
 
     @staticmethod
     def _split(d, ids):
