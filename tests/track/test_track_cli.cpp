@@ -106,6 +106,38 @@ TEST(TrackCli, ShippedNetworksOnTheFirstFrames) {
   EXPECT_EQ(per_frame.size(), 3u);  // V-A kept tracks on the frame between the key frames
 }
 
+// Stereo alignment between key frames, from the ground truth's boxes of the key frames: each live track's predicted
+// box is aligned on the frames between; the tracks score higher than with motion alone, and the summary counts
+// alignment proposals.
+TEST(TrackCli, StereoAlignmentFollowsTheTracksBetweenKeyFrames) {
+  const fs::path d = fresh_dir("align");
+  write_gt_detections(d / "det");
+  const CliRun r = run("--data '" + kSeq + "' --out '" + (d / "out").string() + "' --detections '" +
+                           (d / "det").string() + "' --refine align --key-every 5",
+                       d / "log.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  size_t props = 0, failed = 0;
+  const size_t at = r.output.find("key frames (detections read");
+  ASSERT_NE(at, std::string::npos) << r.output;
+  ASSERT_EQ(std::sscanf(r.output.c_str() + r.output.find("), ", at) + 3, "%zu alignment proposals (%zu failed", &props,
+                        &failed),
+            2)
+      << r.output;
+  EXPECT_GT(props, 20u);
+  EXPECT_LT(failed, props);
+  const CliRun m = run("--data '" + kSeq + "' --out '" + (d / "motion").string() + "' --detections '" +
+                           (d / "det").string() + "' --refine none --key-every 5",
+                       d / "log5.txt");
+  ASSERT_EQ(m.code, 0) << m.output;
+  // 3D HOTA on this sequence (2026-12-24): aligned 0.415, motion only 0.247; the rows the alignment keeps are
+  // where they should be.
+  const auto aligned = score(d / "out"), motion = score(d / "motion");
+  EXPECT_GT(aligned.hota, motion.hota + 0.05) << aligned.hota << " vs " << motion.hota;
+  EXPECT_EQ(run("--data '" + kSeq + "' --out '" + (d / "x").string() + "' --refine align --refine-weights w.safetensors",
+                d / "log6.txt").code,
+            2);
+}
+
 TEST(TrackCli, UsageErrorsExitTwo) {
   const fs::path d = fresh_dir("usage");
   const std::string io = "--data '" + kSeq + "' --out '" + (d / "out").string() + "' ";

@@ -18,7 +18,7 @@ namespace {
 
 constexpr const char* kUsage =
     R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
-                  [--refine va|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
+                  [--refine va|align|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
                   [--refine-above M] [--refine-depth-noise F] [--min-confidence C] [--birth-score S]
                   [--min-score S] [--detections DIR] [--detections-out DIR] [--device D]
 
@@ -40,7 +40,10 @@ options:
   --max-frames N      only the first N frames of each sequence
   --key-every K       M on frames 0, K, 2K, ... (and on the frame after V failed on a track); 1: M on every frame.
                       Default 5
-  --refine va|none    va (default): V-A follows the tracks between key frames; none: they follow their motion model
+  --refine va|align|none
+                      va (default): V-A follows the tracks between key frames; align: photometric stereo alignment
+                      moves each track's predicted box along its viewing ray (no weights; a box showing under 20
+                      points is a V failure); none: they follow their motion model
   --weights FILE      M's weights (model "snvc-m"). Default: SNVC_M_WEIGHTS, else the shipped
                       weights/snvc-m-tiny-synthetic.safetensors (synthetic scenes only)
   --refine-weights FILE
@@ -125,7 +128,8 @@ int run_track(const std::vector<std::string>& args) {
       if (!integer(1, 1e6)) return usage_error("--key-every: '" + v + "' is not a positive integer");
       o.key_every = static_cast<int>(d);
     } else if (a == "--refine") {
-      if (v != "va" && v != "none") return usage_error("--refine: '" + v + "' is not va or none");
+      if (v != "va" && v != "align" && v != "none")
+        return usage_error("--refine: '" + v + "' is not va, align or none");
       o.refine = v;
     } else if (a == "--refine-batch") {
       if (!integer(1, 4096)) return usage_error("--refine-batch: '" + v + "' is not an integer in 1..4096");
@@ -154,9 +158,9 @@ int run_track(const std::vector<std::string>& args) {
   if (!o.detections.empty() && !o.weights.empty()) return usage_error("give --weights or --detections, not both");
   if (!o.detections.empty() && !o.detections_out.empty())
     return usage_error("--detections-out writes M's boxes; with --detections M does not run");
-  if (o.refine == "none" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
-  if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va");
-  if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va");
+  if (o.refine != "va" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
+  if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va|align");
+  if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va|align");
   using snvc::cli::default_weights;
   if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "track", "--weights")) return 2;
   if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "track", "--refine-weights"))
@@ -180,12 +184,13 @@ int run_track(const std::vector<std::string>& args) {
   }
   if (shown) std::fprintf(stderr, "\n");
   const double per_frame = s.frames ? 1e3 / static_cast<double>(s.frames) : 0.0;
+  const char* v = o.refine == "align" ? "alignment" : "V-A";
   std::printf("tracked %zu sequence%s, %zu frames (%.2f frames/s): %zu tracks, %zu rows; %zu key frames (%s, "
-              "%.0f ms per frame in M), %zu V-A proposals (%zu failed, %.0f ms per frame in V-A); %.0f ms per frame "
+              "%.0f ms per frame in M), %zu %s proposals (%zu failed, %.0f ms per frame in %s); %.0f ms per frame "
               "in the networks%s%s\n",
               s.sequences, s.sequences == 1 ? "" : "s", s.frames, s.seconds > 0 ? s.frames / s.seconds : 0.0, s.tracks,
               s.rows, s.detector_runs, o.detections.empty() ? "M" : "detections read", per_frame * s.detector_seconds,
-              s.refined + s.refine_failed, s.refine_failed, per_frame * s.refine_seconds,
+              s.refined + s.refine_failed, v, s.refine_failed, per_frame * s.refine_seconds, v,
               per_frame * (s.detector_seconds + s.refine_seconds), s.device.empty() ? "" : ", on ",
               s.device.c_str());
   return 0;

@@ -11,10 +11,15 @@
 #include "snvc/kitti/calib.hpp"
 #include "snvc/kitti/label.hpp"
 #include "snvc/kitti/tracking.hpp"
+#include "snvc/geometry/roi.hpp"
 #include "snvc/model/weight_file.hpp"
+#include "snvc/refine/stereo_align.hpp"
 #include "snvc/snvc.hpp"
 #include "snvc/util/file_io.hpp"
 #include "snvc/util/image_io.hpp"
+#include "snvc/vk/context.hpp"
+
+#include <opencv2/imgproc.hpp>
 
 namespace snvc::track {
 
@@ -65,7 +70,8 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       throw InputError((root / sub).string(), 0,
                        "folder not found (--data is a KITTI tracking split folder with image_02/, image_03/, calib/)");
   if (opt.key_every < 1) throw Error("--key-every must be at least 1");
-  if (opt.refine != "va" && opt.refine != "none") throw Error("--refine '" + opt.refine + "' is not va or none");
+  if (opt.refine != "va" && opt.refine != "align" && opt.refine != "none")
+    throw Error("--refine '" + opt.refine + "' is not va, align or none");
   if (opt.max_frames && *opt.max_frames < 1) throw Error("--max-frames must be at least 1");
   std::vector<std::string> names = opt.sequences;
   if (names.empty()) {
@@ -122,6 +128,8 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   // ---- 2. the networks
   std::unique_ptr<Detector> det;
   std::unique_ptr<Refiner> ref;
+  std::unique_ptr<vk::Context> align_ctx;  // the stereo alignment's own device context (Detector keeps its own)
+  std::unique_ptr<refine::StereoAligner> aligner;
   if (opt.refine == "va") {
     if (opt.refine_weights.empty()) throw Error("--refine va needs V-A weights (--refine-weights FILE)");
     model::require_kind(model::open_weights(opt.refine_weights), model::WeightKind::kVernierA, "--refine va");
@@ -140,6 +148,13 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     ropt.batch = opt.refine_batch;
     ref = std::make_unique<Refiner>(opt.refine_weights, ropt);
     sum.device = ref->device();
+  }
+  if (opt.refine == "align") {
+    vk::ContextOptions co;
+    co.device = opt.device;
+    align_ctx = std::make_unique<vk::Context>(co);
+    aligner = std::make_unique<refine::StereoAligner>(*align_ctx);
+    sum.device = align_ctx->info().name;
   }
 
   // ---- 3. sequences
@@ -161,7 +176,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
         bool key = f % opt.key_every == 0 || asked;
         if (key && !det && !s.detections[f]) key = false;  // asked, but no file
         cv::Mat left, right;
-        if ((key && det) || (!key && ref)) {
+        if ((key && det) || (!key && (ref || aligner))) {
           left = util::read_bgr(lp);
           right = util::read_bgr((rd / (frame_name(f) + ".png")).string());
         }
@@ -201,6 +216,32 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
             }
             tracker.add_refined(track_ids, meas);
           }
+        } else if (aligner) {
+          const std::vector<kitti::Object> props = tracker.predicted_boxes(&track_ids, opt.refine_above);
+          if (!props.empty()) {
+            cv::Mat lg, rg;
+            cv::cvtColor(left, lg, cv::COLOR_BGR2GRAY);
+            cv::cvtColor(right, rg, cv::COLOR_BGR2GRAY);
+            std::vector<geometry::Box3d> boxes;
+            for (const auto& p : props) boxes.push_back(geometry::box_of(p));
+            std::vector<refine::AlignedBox> res;
+            try {
+              res = aligner->align(lg, rg, s.calib, boxes);
+            } catch (const Error& e) {
+              throw Error(lp + ": " + e.what());
+            }
+            std::vector<std::optional<kitti::Object>> meas(res.size());
+            for (size_t i = 0; i < res.size(); ++i) {
+              if (res[i].aligned) {
+                const geometry::Box3d m = res[i].moved(boxes[i]);
+                kitti::Object o = props[i];
+                o.x = m.x, o.z = m.z;
+                meas[i] = o;
+              }
+              res[i].aligned ? ++sum.refined : ++sum.refine_failed;
+            }
+            tracker.add_refined(track_ids, meas);
+          }
         }
         for (auto& r : tracker.frame_output()) {
           max_id = std::max(max_id, r.track_id);
@@ -224,6 +265,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   }
   if (det) sum.detector_seconds = det->stats().network_seconds;
   if (ref) sum.refine_seconds = ref->network_seconds();
+  if (aligner) sum.refine_seconds = aligner->seconds();
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }

@@ -23,7 +23,8 @@ struct Options {
   std::vector<std::string> sequences;  // empty: every image_02/ folder
   std::optional<int> max_frames;       // only the first N frames of each sequence
   int key_every = 5;                   // M on frames 0, k, 2k, ... (1: every frame)
-  std::string refine = "va";           // "va": V-A follows the tracks between key frames; "none": motion only
+  std::string refine = "va";  // "va": V-A follows the tracks between key frames; "align": stereo alignment of each
+                              // track's predicted box (refine/stereo_align.hpp); "none": motion only
   std::string weights;                 // M (snvc-m); unused with detections
   std::string refine_weights;          // V-A (snvc-va)
   int refine_batch = 1;  // a frame has a few tracks, and on lavapipe a batch costs its size whether full or not
