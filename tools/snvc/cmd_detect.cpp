@@ -71,8 +71,8 @@ options:
                       disagreement with M lowers the box's score. Default with no --refine-budget and the default
                       M weights: for --refine va with the default V-A weights the shipped
                       weights/cascade-policy-va-tiny.json, for --refine align the shipped
-                      weights/cascade-policy-align-tiny.json; otherwise none (every box the budget selects takes V's box, scores unchanged). A policy
-                      file and --refine-budget exclude each other
+                      weights/cascade-policy-align-tiny.json; otherwise none (every box the budget selects
+                      takes V's box, scores unchanged). A policy file and --refine-budget exclude each other
   -h, --help          this text
 
 Files are written under a temporary name and renamed; on any error the files this run wrote are removed.
