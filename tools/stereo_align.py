@@ -42,6 +42,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from snvc_train.kitti import DataError, read_calib, read_labels, read_split  # noqa: E402
+from cascade_policy import budget_count  # noqa: E402
 
 X, Y, Z, RY, H, W, L, SCORE, ALPHA = 10, 11, 12, 13, 7, 8, 9, 14, 2  # indices in the 15 numbers after the type
 MAX_POINTS_PER_FACE = 40000
@@ -185,12 +186,6 @@ def read_frame(data, fid):
         raise DataError(f"{os.path.join(data, 'image_3', fid + '.png')}: {right.shape[1]}x{right.shape[0]}, the "
                         f"left image is {left.shape[1]}x{left.shape[0]}")
     return cal["P2"], cal["P3"], left, right
-
-
-def budget_count(budget, n):
-    if budget == "all":
-        return n
-    return min(n, int(budget[4:]))
 
 
 def refine_lines(lines, P2, P3, left, right, band):
