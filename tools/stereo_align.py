@@ -17,8 +17,13 @@ Per box (KITTI camera frame, x right, y down, z forward, metres; box y = bottom 
   left camera's centre to the box centre, are projected with P2 and P3, and the cost is the mean absolute
   difference of the bilinearly sampled grey levels (0-255); points outside either image do not count, an offset
   where fewer than 30 % remain is not a candidate;
-- the minimum is refined by a parabola through it and its neighbours; x and z move by lam·u (y, the size, the
-  rotation and the score stay M's, as V's refinements do); alpha is recomputed.
+- points that another of the frame's detections (score >= 0.2) hides in the left or the right view are left out
+  (the segment from the camera's centre to the point enters that box more than 0.3 m before the point; a box
+  whose centre lies within half the sum of both longest sides is the same car, not an occluder);
+- the minimum among |lam| <= 0.4 + 0.06 z (z the box's depth; about twice M's depth error there, so a better
+  match metres away cannot pull a box M had right; --floor searches all of it) is refined by a parabola through
+  it and its neighbours; x and z move by lam·u (y, the size, the rotation and the score stay M's, as V's
+  refinements do); alpha is recomputed.
 
 Outputs are V refinement files: one per frame, the first K lines of M's file (the budget, highest score first) in
 M's order, so tools/cascade_policy.py and tools/cascade_oracle.py take them as --v.
@@ -46,6 +51,8 @@ from cascade_policy import budget_count  # noqa: E402
 
 X, Y, Z, RY, H, W, L, SCORE, ALPHA = 10, 11, 12, 13, 7, 8, 9, 14, 2  # indices in the 15 numbers after the type
 MAX_POINTS_PER_FACE = 40000
+WINDOW = (0.4, 0.06)  # candidates |offset| <= 0.4 + 0.06 z m: ~2x M's depth error at z (as the engine's default)
+OCCLUDER_MIN_SCORE, OCCLUDER_CLEAR = 0.2, 0.3  # detections that can hide others; metres before a point let through
 MAX_POINTS = 2500  # per box: a near car's faces at 2 px would give up to ~50,000 points; a coarser grid then
 
 
@@ -130,7 +137,38 @@ def face_grid_points(box, P, band, margin, stride):
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 
-def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02):
+def hidden_by(C, pts, box, clear=OCCLUDER_CLEAR):
+    """Which of pts (N, 3) the cuboid box hides from camera centre C: the segment C -> point enters it more than
+    `clear` metres before the point (slab test in the box's frame)."""
+    x, y, z, h, w, l, ry = box
+    c, s = math.cos(ry), math.sin(ry)
+    R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    o = (C - np.array([x, y - h / 2, z])) @ R
+    d = (pts - C) @ R
+    length = np.linalg.norm(d, axis=1)
+    half = np.array([l / 2, h / 2, w / 2])
+    tn = np.zeros(len(pts))
+    tf = 1 - clear / np.maximum(length, 1e-9)
+    out = np.zeros(len(pts), bool)  # a slab the segment runs parallel to and outside of
+    for a in range(3):
+        par = np.abs(d[:, a]) < 1e-12
+        out |= par & (abs(o[a]) > half[a])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1 = np.where(par, -np.inf, (-half[a] - o[a]) / d[:, a])
+            t2 = np.where(par, np.inf, (half[a] - o[a]) / d[:, a])
+        tn = np.maximum(tn, np.minimum(t1, t2))
+        tf = np.minimum(tf, np.maximum(t1, t2))
+    return (length > clear) & ~out & (tn <= tf)
+
+
+def may_occlude(occluder, box):
+    """False when the BEV centres are closer than half the sum of the longest sides (the same car, or another
+    hypothesis of it: cars do not overlap)."""
+    return math.hypot(occluder[0] - box[0], occluder[2] - box[2]) > (max(occluder[4], occluder[5]) +
+                                                                     max(box[4], box[5])) / 2
+
+
+def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02, occluders=()):
     """-> (offsets, costs, u): the mean absolute grey-level difference of the box's visible-face points between
     the two images for each offset (metres) along the unit ray u (left camera centre -> box centre); inf where
     fewer than 30 % of the points fall inside both images, all inf when the box shows fewer than 20 points."""
@@ -140,6 +178,9 @@ def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.0
     lams = np.arange(-search, search + step / 2, step)
     costs = np.full(len(lams), np.inf)
     pts = visible_face_points(box, P2, band)
+    for occ in occluders:
+        if len(pts) and may_occlude(occ, box):
+            pts = pts[~(hidden_by(C, pts, occ) | hidden_by(camera_centre(P3), pts, occ))]
     if len(pts) < 20:
         return lams, costs, u
     for i, lam in enumerate(lams):
@@ -156,10 +197,14 @@ def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.0
     return lams, costs, u
 
 
-def align_along_ray(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02):
+def align_along_ray(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02, window=None,
+                    occluders=()):
     """-> (lam, u): the offset in metres along the unit ray u (left camera centre -> box centre) that best aligns
-    the box's visible faces in the two grey images; lam 0 when no offset has a cost."""
-    lams, costs, u = cost_curve(box, P2, P3, left, right, band, search, step)
+    the box's visible faces in the two grey images, among |lam| <= window[0] + window[1] * z (z the box's depth;
+    None: all of +-search); lam 0 when no candidate has a cost."""
+    lams, costs, u = cost_curve(box, P2, P3, left, right, band, search, step, occluders)
+    if window is not None:
+        costs = np.where(np.abs(lams) <= window[0] + window[1] * max(box[2], 0.0) + 1e-9, costs, np.inf)
     k = int(np.argmin(costs))
     if not np.isfinite(costs[k]):
         return 0.0, u
@@ -188,14 +233,24 @@ def read_frame(data, fid):
     return cal["P2"], cal["P3"], left, right
 
 
-def refine_lines(lines, P2, P3, left, right, band):
-    """M's detection lines (highest score first) -> the same lines with x, z (and alpha) aligned."""
+def box_of(v):
+    return (v[X], v[Y], v[Z], v[H], v[W], v[L], v[RY])
+
+
+def refine_lines(lines, P2, P3, left, right, band, window=WINDOW, frame_lines=None):
+    """M's detection lines (highest score first) -> the same lines with x, z (and alpha) aligned. frame_lines: all
+    of the frame's detections (default `lines`); those scoring >= OCCLUDER_MIN_SCORE can hide the others' faces."""
+    occluders = []
+    for text in (lines if frame_lines is None else frame_lines):
+        v = [float(t) for t in text.split()[1:]]
+        if v[SCORE] >= OCCLUDER_MIN_SCORE:
+            occluders.append(box_of(v))
     out = []
     for text in lines:
         p = text.split()
         v = [float(t) for t in p[1:]]
-        box = (v[X], v[Y], v[Z], v[H], v[W], v[L], v[RY])
-        lam, u = align_along_ray(box, P2, P3, left, right, band)
+        box = box_of(v)
+        lam, u = align_along_ray(box, P2, P3, left, right, band, window=window, occluders=occluders)
         v[X] += lam * u[0]
         v[Z] += lam * u[2]
         v[ALPHA] = math.atan2(math.sin(v[RY] - math.atan2(v[X], v[Z])), math.cos(v[RY] - math.atan2(v[X], v[Z])))
@@ -231,19 +286,22 @@ def write_atomic(path, lines):
 
 
 def floor(data, ids, seed, band):
-    """The precision floor on ground-truth Cars displaced along the ray; prints the table, returns the rows."""
+    """The precision floor on ground-truth Cars displaced along the ray (all of +-2 m searched; the frame's other
+    labelled objects as the occluders); prints the table, returns the rows."""
     rng = np.random.default_rng(seed)
     rows = []
     for fid in ids:
         P2, P3, left, right = read_frame(data, fid)
-        for g in read_labels(os.path.join(data, "label_2", fid + ".txt")):
+        labels = [g for g in read_labels(os.path.join(data, "label_2", fid + ".txt")) if g["type"] != "DontCare"]
+        others = [(g["x"], g["y"], g["z"], g["h"], g["w"], g["l"], g["ry"]) for g in labels]  # the true occluders
+        for g in labels:
             if g["type"] != "Car" or not 2.0 <= g["z"] <= 50.0:
                 continue
             centre = np.array([g["x"], g["y"] - g["h"] / 2, g["z"]])
             u = (centre - camera_centre(P2)) / np.linalg.norm(centre - camera_centre(P2))
             e = rng.normal(0.0, 0.3 + 0.02 * g["z"])
             box = (g["x"] + e * u[0], g["y"], g["z"] + e * u[2], g["h"], g["w"], g["l"], g["ry"])
-            lam, _ = align_along_ray(box, P2, P3, left, right, band)
+            lam, _ = align_along_ray(box, P2, P3, left, right, band, occluders=others)
             rows.append((g["z"], g["occluded"], abs(e), abs(e + lam)))
     r = np.array(rows).reshape(-1, 4)
     print("| depth | occlusion | boxes | median displacement | median error after alignment | within 0.1 m |")
@@ -296,12 +354,13 @@ def main(argv=None):
             for sub, ext in (("calib", ".txt"), ("image_2", ".png"), ("image_3", ".png")):
                 if not os.path.isfile(os.path.join(a.data, sub, fid + ext)):
                     raise DataError(f"{os.path.join(a.data, sub, fid + ext)}: missing")
-            jobs.append((fid, lines[:budget_count(a.budget, len(lines))]))
+            jobs.append((fid, lines[:budget_count(a.budget, len(lines))], lines))
         os.makedirs(a.out, exist_ok=True)
         boxes = 0
-        for n, (fid, lines) in enumerate(jobs, 1):
+        for n, (fid, lines, frame_lines) in enumerate(jobs, 1):
             P2, P3, left, right = read_frame(a.data, fid)
-            write_atomic(os.path.join(a.out, fid + ".txt"), refine_lines(lines, P2, P3, left, right, band))
+            write_atomic(os.path.join(a.out, fid + ".txt"),
+                         refine_lines(lines, P2, P3, left, right, band, frame_lines=frame_lines))
             boxes += len(lines)
             if n % 50 == 0 or n == len(jobs):
                 print(f"stereo_align: {n}/{len(jobs)} frames, {boxes} boxes", flush=True)

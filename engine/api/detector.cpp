@@ -138,9 +138,11 @@ void Detector::Impl::align_boxes(const cv::Mat& left_bgr, const cv::Mat& right_b
   cv::Mat left, right;
   cv::cvtColor(left_bgr, left, cv::COLOR_BGR2GRAY);
   cv::cvtColor(right_bgr, right, cv::COLOR_BGR2GRAY);
-  std::vector<geometry::Box3d> in;
+  std::vector<geometry::Box3d> in, occluders;
   for (size_t b : chosen) in.push_back(geometry::box_of(boxes[b]));
-  const auto res = aligner->align(left, right, calib, in);
+  for (const auto& o : boxes)
+    if (o.score >= aligner->options().occluder_min_score) occluders.push_back(geometry::box_of(o));
+  const auto res = aligner->align(left, right, calib, in, occluders);
   for (size_t c = 0; c < chosen.size(); ++c) {
     kitti::Object& o = boxes[chosen[c]];
     if (!res[c].aligned) {

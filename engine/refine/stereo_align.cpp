@@ -1,5 +1,6 @@
 #include "snvc/refine/stereo_align.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <Eigen/Dense>
@@ -98,13 +99,40 @@ std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, con
   return pts;
 }
 
-std::optional<double> best_offset(const float* costs, int n, double lam0, double step) {
+bool hidden_by(const Eigen::Vector3d& from, const Eigen::Vector3d& point, const geometry::Box3d& b, double clear_m) {
+  const double c = std::cos(b.ry), s = std::sin(b.ry);
+  Eigen::Matrix3d R;  // object -> camera, as in face_grid_points
+  R << c, 0, s, 0, 1, 0, -s, 0, c;
+  const Eigen::Vector3d centre(b.x, b.y - b.h / 2, b.z), half(b.l / 2, b.h / 2, b.w / 2);
+  const Eigen::Vector3d o = R.transpose() * (from - centre), d = R.transpose() * (point - from);
+  const double len = d.norm();
+  if (!(len > clear_m)) return false;
+  double tn = 0, tf = 1 - clear_m / len;  // segment parameters; t = 1 is the point
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-12) {
+      if (std::abs(o[a]) > half[a]) return false;
+      continue;
+    }
+    const double t1 = (-half[a] - o[a]) / d[a], t2 = (half[a] - o[a]) / d[a];
+    tn = std::max(tn, std::min(t1, t2)), tf = std::min(tf, std::max(t1, t2));
+  }
+  return tn <= tf;
+}
+
+bool may_occlude(const geometry::Box3d& occluder, const geometry::Box3d& box) {
+  return std::hypot(occluder.x - box.x, occluder.z - box.z) >
+         (std::max(occluder.l, occluder.w) + std::max(box.l, box.w)) / 2;
+}
+
+std::optional<double> best_offset(const float* costs, int n, double lam0, double step, double max_abs) {
+  // 1e-9: an offset on the window's edge is in, whatever the rounding of lam0 + i * step
+  const auto candidate = [&](int i) { return costs[i] >= 0 && std::abs(lam0 + i * step) <= max_abs + 1e-9; };
   int k = -1;
   for (int i = 0; i < n; ++i)
-    if (costs[i] >= 0 && (k < 0 || costs[i] < costs[k])) k = i;
+    if (candidate(i) && (k < 0 || costs[i] < costs[k])) k = i;
   if (k < 0) return std::nullopt;
   double lam = lam0 + k * step;
-  if (k > 0 && k < n - 1 && costs[k - 1] >= 0 && costs[k + 1] >= 0) {
+  if (k > 0 && k < n - 1 && candidate(k - 1) && candidate(k + 1)) {
     const double a = costs[k - 1], b = costs[k], c = costs[k + 1], curv = a - 2 * b + c;
     if (curv > 0) lam += step * 0.5 * (a - c) / curv;
   }
@@ -120,18 +148,24 @@ geometry::Box3d AlignedBox::moved(const geometry::Box3d& b) const {
 
 StereoAligner::StereoAligner(vk::Context& ctx, const StereoAlignOptions& o) : ctx_(ctx), opt_(o) {
   if (!(o.band_lo >= 0 && o.band_lo < o.band_hi && o.band_hi <= 1) || !(o.margin >= 0 && o.margin < 0.5) ||
-      !(o.stride_px > 0) || !(o.search_m > 0) || !(o.step_m > 0) || o.max_points_per_face < 4)
+      !(o.stride_px > 0) || !(o.search_m > 0) || !(o.step_m > 0) || o.max_points_per_face < 4 ||
+      !(o.window_per_m >= 0) || !std::isfinite(o.window_m))
     throw Error("stereo alignment: options out of range (band 0 <= lo < hi <= 1, margin in [0, 0.5), positive "
-                "stride, search and step)");
+                "stride, search and step, a finite window, window_per_m >= 0)");
 }
 
 std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv::Mat& right_grey,
-                                             const kitti::Calib& calib, const std::vector<geometry::Box3d>& boxes) {
+                                             const kitti::Calib& calib, const std::vector<geometry::Box3d>& boxes,
+                                             const std::vector<geometry::Box3d>& occluders) {
   if (left_grey.type() != CV_8UC1 || right_grey.type() != CV_8UC1 || left_grey.size() != right_grey.size() ||
       left_grey.empty())
     throw Error("stereo alignment: needs two 8-bit grey images of one size");
   const auto t0 = std::chrono::steady_clock::now();
-  const Eigen::Vector3d C = camera_centre(calib.P[2]);
+  const Eigen::Vector3d C = camera_centre(calib.P[2]), C3 = camera_centre(calib.P[3]);
+  const auto window = [&](double z) {
+    return opt_.window_m > 0 ? std::min(opt_.search_m, opt_.window_m + opt_.window_per_m * std::max(z, 0.0))
+                             : opt_.search_m;
+  };
   std::vector<AlignedBox> res(boxes.size());
   std::vector<float> pts, rows;
   std::vector<size_t> which;  // the boxes with enough points, in the order of rows
@@ -139,7 +173,13 @@ std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv:
     const auto& box = boxes[b];
     const Eigen::Vector3d centre(box.x, box.y - box.h / 2, box.z);
     res[b].ray = (centre - C).normalized();
-    const auto p = visible_face_points(box, calib.P[2], opt_);
+    auto p = visible_face_points(box, calib.P[2], opt_);
+    for (const auto& occ : occluders) {
+      if (!may_occlude(occ, box)) continue;
+      std::erase_if(p, [&](const Eigen::Vector3d& q) {
+        return hidden_by(C, q, occ, opt_.occluder_clear_m) || hidden_by(C3, q, occ, opt_.occluder_clear_m);
+      });
+    }
     res[b].points = p.size();
     if (p.size() < opt_.min_points) continue;
     const size_t first = pts.size() / 4;
@@ -177,7 +217,8 @@ std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv:
     rec.submit_and_wait();
     const auto cost = tc.download(ctx_);
     for (size_t i = 0; i < which.size(); ++i)
-      if (const auto lam = best_offset(cost.data() + i * g.offsets, g.offsets, g.lam0, g.step)) {
+      if (const auto lam = best_offset(cost.data() + i * g.offsets, g.offsets, g.lam0, g.step,
+                                       window(boxes[which[i]].z))) {
         res[which[i]].aligned = true;
         res[which[i]].offset = *lam;
       }

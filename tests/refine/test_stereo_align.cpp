@@ -36,25 +36,31 @@ double texture(const Eigen::Vector3d& p) {
          25 * std::sin(17.0 * (p.x() + p.z()));
 }
 
-// Ray-trace the cuboid (slab test in its frame) and a wall at z = 60 m seen by camera P, 2 x 2 samples per pixel.
-cv::Mat render(const Eigen::Matrix<double, 3, 4>& P, const geometry::Box3d& b) {
-  const Eigen::Matrix3d R = rot(b.ry), Kinv = P.leftCols<3>().inverse();
-  const Eigen::Vector3d centre(b.x, b.y - b.h / 2, b.z), half(b.l / 2, b.h / 2, b.w / 2);
-  const Eigen::Vector3d C = refine::camera_centre(P), o = R.transpose() * (C - centre);
+// Ray-trace the cuboids (slab test in each one's frame; the nearest hit is seen) and a wall at z = 60 m seen by
+// camera P, 2 x 2 samples per pixel.
+cv::Mat render(const Eigen::Matrix<double, 3, 4>& P, const std::vector<geometry::Box3d>& boxes) {
+  const Eigen::Matrix3d Kinv = P.leftCols<3>().inverse();
+  const Eigen::Vector3d C = refine::camera_centre(P);
   cv::Mat img(kH, kW, CV_8UC1);
   for (int v = 0; v < kH; ++v)
     for (int u = 0; u < kW; ++u) {
       double acc = 0;
       for (int s = 0; s < 4; ++s) {
         const Eigen::Vector3d ray = Kinv * Eigen::Vector3d(u - 0.25 + 0.5 * (s % 2), v - 0.25 + 0.5 * (s / 2), 1);
-        const Eigen::Vector3d d = R.transpose() * ray;
-        double tn = -INFINITY, tf = INFINITY;
-        for (int a = 0; a < 3; ++a) {
-          const double t1 = (-half[a] - o[a]) / d[a], t2 = (half[a] - o[a]) / d[a];
-          tn = std::max(tn, std::min(t1, t2)), tf = std::min(tf, std::max(t1, t2));
+        double best = INFINITY, grey = 0;
+        for (const auto& b : boxes) {
+          const Eigen::Matrix3d R = rot(b.ry);
+          const Eigen::Vector3d centre(b.x, b.y - b.h / 2, b.z), half(b.l / 2, b.h / 2, b.w / 2);
+          const Eigen::Vector3d o = R.transpose() * (C - centre), d = R.transpose() * ray;
+          double tn = -INFINITY, tf = INFINITY;
+          for (int a = 0; a < 3; ++a) {
+            const double t1 = (-half[a] - o[a]) / d[a], t2 = (half[a] - o[a]) / d[a];
+            tn = std::max(tn, std::min(t1, t2)), tf = std::min(tf, std::max(t1, t2));
+          }
+          if (tn <= tf && tn > 0 && tn < best) best = tn, grey = texture(o + tn * d);
         }
-        if (tn <= tf && tn > 0) {
-          acc += texture(o + tn * d);
+        if (std::isfinite(best)) {
+          acc += grey;
         } else {
           const Eigen::Vector3d w = C + (60.0 - C.z()) / ray.z() * ray;
           acc += 100 + 60 * std::sin(0.9 * w.x()) * std::cos(1.3 * w.y());
@@ -63,6 +69,9 @@ cv::Mat render(const Eigen::Matrix<double, 3, 4>& P, const geometry::Box3d& b) {
       img.at<uint8_t>(v, u) = static_cast<uint8_t>(std::clamp(std::lround(acc / 4), 0L, 255L));
     }
   return img;
+}
+cv::Mat render(const Eigen::Matrix<double, 3, 4>& P, const geometry::Box3d& b) {
+  return render(P, std::vector<geometry::Box3d>{b});
 }
 
 geometry::Box3d along_ray(geometry::Box3d b, double lam) {
@@ -115,6 +124,24 @@ TEST(StereoAlign, BestOffsetIsTheParabolasVertex) {
   EXPECT_FALSE(refine::best_offset(none.data(), 5, 0, 1).has_value());
 }
 
+TEST(StereoAlign, BestOffsetKeepsToTheWindow) {
+  // Offsets -0.1 .. 0.1: the deepest cost at +0.08 lies outside |offset| <= 0.05, so the best inside wins; at the
+  // window's edge the neighbour outside is no candidate, so no parabola.
+  std::vector<float> c(11, 10.0f);
+  c[9] = 1;      // +0.08
+  c[3] = 4;      // -0.04, inside
+  c[2] = c[4] = 6;
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02), 0.08, 1e-12);
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02, 0.05), -0.04, 1e-12);
+  c[2] = 3;      // -0.06, the least cost but outside
+  c[3] = 4, c[4] = 5;
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02, 0.05), -0.04, 1e-12);
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02, 0.04), -0.04, 1e-12);  // on the edge: in
+  EXPECT_NEAR(*refine::best_offset(c.data(), 11, -0.1, 0.02, 0.01), 0.0, 1e-12);  // the only candidate
+  c[5] = -1;
+  EXPECT_FALSE(refine::best_offset(c.data(), 11, -0.1, 0.02, 0.01).has_value());
+}
+
 TEST(StereoAlign, RecoversTheTrueDepthOfARayTracedCar) {
   auto& ctx = test::context();
   const auto calib = pair_calib();
@@ -142,6 +169,71 @@ TEST(StereoAlign, RecoversTheTrueDepthOfARayTracedCar) {
     EXPECT_EQ(out[4].offset, 0.0);
   }
   EXPECT_GT(aligner.seconds(), 0.0);
+  test::expect_no_validation_messages(ctx);
+}
+
+TEST(StereoAlign, AMoveBeyondTheWindowIsNotTaken) {
+  // A box 1.5 m off along its ray at z ~ 10.4 m: the default window (0.4 + 0.06 z ~ 1.02 m) stops the move at its
+  // edge; with the window off the true depth comes back.
+  auto& ctx = test::context();
+  const auto calib = pair_calib();
+  const auto truth = box(1.5, 9.0, 4.0, 1.45);
+  const cv::Mat left = render(calib.P[2], truth), right = render(calib.P[3], truth);
+  const std::vector<geometry::Box3d> in{along_ray(truth, 1.5)};
+  refine::StereoAligner windowed(ctx);
+  const auto w = windowed.align(left, right, calib, in);
+  ASSERT_TRUE(w[0].aligned);
+  const double limit = windowed.options().window_m + windowed.options().window_per_m * in[0].z;
+  EXPECT_LE(std::abs(w[0].offset), limit + 1e-9);
+  EXPECT_GT(std::abs(w[0].moved(in[0]).z - truth.z), 0.3);
+  refine::StereoAlignOptions o;
+  o.window_m = 0;
+  refine::StereoAligner open(ctx, o);
+  const auto m = open.align(left, right, calib, in)[0].moved(in[0]);
+  EXPECT_NEAR(m.x, truth.x, 0.01);
+  EXPECT_NEAR(m.z, truth.z, 0.01);
+  test::expect_no_validation_messages(ctx);
+}
+
+TEST(StereoAlign, HiddenByAndMayOcclude) {
+  const auto occ = box(0.0, 10.0, 4.0, 0.0);  // x -2..2, z 9.15..10.85, y 0.15..1.65
+  const Eigen::Vector3d C(0, 0, 0);
+  EXPECT_TRUE(refine::hidden_by(C, {0, 1.0, 20}, occ, 0.3));     // straight through
+  EXPECT_FALSE(refine::hidden_by(C, {5.0, 1.0, 20}, occ, 0.3));  // beside it (x 2.29 at z 9.15)
+  EXPECT_FALSE(refine::hidden_by(C, {0, 1.0, 8}, occ, 0.3));     // in front of it
+  EXPECT_FALSE(refine::hidden_by(C, {0, 1.0, 9.3}, occ, 0.3));   // enters it within the last 0.3 m
+  EXPECT_TRUE(refine::hidden_by(C, {0, 1.0, 9.6}, occ, 0.3));    // enters it 0.45 m before the point
+  EXPECT_FALSE(refine::hidden_by(C, {0, -2.0, 20}, occ, 0.3));   // over its roof
+  const auto turned = box(0.0, 10.0, 4.0, M_PI / 2);  // length along z: x -0.85..0.85, z 8..12
+  EXPECT_FALSE(refine::hidden_by(C, {3.0, 1.0, 20}, turned, 0.3));  // x 1.2 at z 8: beside the turned box
+  EXPECT_TRUE(refine::hidden_by(C, {3.0, 1.0, 20}, occ, 0.3));      // x 1.37 at z 9.15: through the other
+  EXPECT_FALSE(refine::may_occlude(occ, occ));
+  EXPECT_FALSE(refine::may_occlude(box(1.0, 12.5, 4.0, 0.0), occ));  // 2.7 m apart: overlapping hypotheses
+  EXPECT_TRUE(refine::may_occlude(box(0.0, 25.0, 4.0, 0.0), occ));
+}
+
+TEST(StereoAlign, ACarBehindAnotherAlignsOnItsVisibleFaces) {
+  // A car at 16 m mostly hidden behind one at 9 m (the ray-traced pair shows the nearer one in front). With the
+  // nearer car as an occluder, the far car's points on it are left out and its displaced box comes back; the
+  // nearer car is ignored for itself.
+  auto& ctx = test::context();
+  const auto calib = pair_calib();
+  const auto near = box(-0.8, 9.0, 4.0, 0.1), far = box(0.6, 16.0, 4.2, 0.3);
+  const cv::Mat left = render(calib.P[2], {near, far}), right = render(calib.P[3], {near, far});
+  refine::StereoAligner aligner(ctx);
+  const std::vector<geometry::Box3d> in{along_ray(far, 0.5), along_ray(near, -0.3)};
+  const auto open = aligner.align(left, right, calib, in);
+  const auto masked = aligner.align(left, right, calib, in, {near, far});
+  ASSERT_TRUE(masked[0].aligned);
+  ASSERT_TRUE(masked[1].aligned);
+  EXPECT_LT(masked[0].points, open[0].points * 3 / 4);
+  EXPECT_GE(masked[0].points, 20u);
+  EXPECT_EQ(masked[1].points, open[1].points);
+  EXPECT_GT(std::abs(open[0].moved(in[0]).z - far.z), 0.3);  // unmasked, the nearer car's texture wins
+  const auto m = masked[0].moved(in[0]);
+  EXPECT_NEAR(m.x, far.x, 0.02);
+  EXPECT_NEAR(m.z, far.z, 0.02);
+  EXPECT_NEAR(masked[1].moved(in[1]).z, near.z, 0.01);
   test::expect_no_validation_messages(ctx);
 }
 

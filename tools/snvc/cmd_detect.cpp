@@ -53,8 +53,9 @@ options:
                       x, z, rotation_y and alpha of a refined box change) by the Vernier network V-A (va: from crops
                       of both images), V-S (vs: from M's own geometric volume, no second image network; boxes
                       centred outside M's volume pass through) or by photometric stereo alignment (align: no
-                      network, no weights; each box moves along its viewing ray to where both images agree on its
-                      visible faces; x and z change; boxes showing under 20 points pass through). Default none
+                      network, no weights; each box moves along its viewing ray, by at most 0.4 + 0.06 z metres,
+                      to where both images agree on its visible faces, leaving out what the frame's other
+                      detections hide; x and z change; boxes showing under 20 points pass through). Default none
   --refine-weights FILE
                       V weights. Default for va: SNVC_WEIGHTS, else the shipped
                       weights/snvc-va-tiny-synthetic.safetensors; for vs: SNVC_VS_WEIGHTS, else the shipped

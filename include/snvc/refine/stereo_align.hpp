@@ -8,13 +8,16 @@
 // - points: where the left camera's pixel rays, every stride_px, hit the cuboid's vertical faces that face the
 //   camera (convex: none hides another), within heights [band_lo, band_hi] of h above the bottom (the body; the
 //   wheels' gaps and the narrower cabin left out) and the inner (1 - 2 margin) of each face's width; a coarser
-//   grid where a box would show more than max_points;
+//   grid where a box would show more than max_points; points another car hides in the left or the right view
+//   (the frame's other detections) left out;
 // - the cost of each offset (ops/stereo_cost: the mean |left - right| grey level of the moved points, bilinear);
-// - the offset at the minimum, refined by a parabola through it and its neighbours. x and z move by offset * ray;
+// - the offset at the minimum within a window of M's depth error, refined by a parabola through it and its
+//   neighbours. x and z move by offset * ray;
 //   y, the size, the rotation and the score stay (the policy decides how much of the move a box takes).
 // tools/stereo_align.py is the same algorithm in numpy (the prototype it was measured with).
 #pragma once
 #include <Eigen/Core>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
@@ -33,7 +36,16 @@ struct StereoAlignOptions {
   size_t max_points = 2500;                // more per box (a near car: up to ~50,000): the grid once more at
                                            // stride_px * sqrt(N / max_points); 0: no limit
   double search_m = 2.0, step_m = 0.02;    // offsets -search_m .. +search_m along the ray
+  // Only offsets with |offset| <= window_m + window_per_m * z (z: the box's depth, m; at most search_m) are
+  // candidates: about twice M's depth error at z (σ ≈ 0.2 + 0.03 z m), so a better match of the texture metres
+  // away does not pull a box M had right (chosen on the calibration frames; docs/cascade.md). window_m <= 0: none.
+  double window_m = 0.4, window_per_m = 0.06;
   size_t min_points = 20;                  // fewer visible points: the box is not aligned
+  // Occlusion: a point is left out when the segment from the left or the right camera's centre to it enters an
+  // occluder before its last occluder_clear_m metres. The callers pass the frame's other detections with a
+  // score >= occluder_min_score as occluders (chosen on the calibration frames; docs/cascade.md).
+  double occluder_clear_m = 0.3;
+  double occluder_min_score = 0.2;
   double min_inside = 0.3;                 // an offset counts when this share of the points is inside both images
 };
 
@@ -44,15 +56,26 @@ std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, con
 // The centre of camera P: -P[:, :3]^-1 P[:, 3].
 Eigen::Vector3d camera_centre(const Eigen::Matrix<double, 3, 4>& P);
 
-// The offset of the least cost (lam0 + k * step), refined by the parabola through it and its neighbours when both
-// have a cost; costs < 0 mean "no cost". nullopt when no offset has one.
-std::optional<double> best_offset(const float* costs, int n, double lam0, double step);
+// Whether the segment from `from` to `point` enters the cuboid `occluder` more than clear_m metres before `point`
+// (slab test in the cuboid's frame).
+bool hidden_by(const Eigen::Vector3d& from, const Eigen::Vector3d& point, const geometry::Box3d& occluder,
+               double clear_m);
+
+// Whether `occluder` can hide parts of `box`: false when their bird's-eye-view centres are closer than half the
+// sum of their longest sides (cars do not overlap: it is the same car or another hypothesis of it).
+bool may_occlude(const geometry::Box3d& occluder, const geometry::Box3d& box);
+
+// The offset of the least cost (lam0 + k * step) among those with |offset| <= max_abs, refined by the parabola
+// through it and its neighbours when both are candidates with a cost; costs < 0 mean "no cost". nullopt when no
+// candidate has one.
+std::optional<double> best_offset(const float* costs, int n, double lam0, double step,
+                                  double max_abs = std::numeric_limits<double>::infinity());
 
 struct AlignedBox {
   bool aligned = false;    // false: fewer than min_points visible points or no offset with a cost; offset is 0
   double offset = 0;       // metres along ray
   Eigen::Vector3d ray{0, 0, 1};  // unit, the left camera's centre -> the box's centre
-  size_t points = 0;
+  size_t points = 0;       // the visible points the cost used (after occlusion)
   // The box moved by offset along the ray (x and z; the rest unchanged).
   geometry::Box3d moved(const geometry::Box3d& b) const;
 };
@@ -61,9 +84,11 @@ struct AlignedBox {
 class StereoAligner {
  public:
   explicit StereoAligner(vk::Context& ctx, const StereoAlignOptions& o = {});
-  // left, right: CV_8UC1 grey images of the same size; calib: P2 and P3 of the pair.
+  // left, right: CV_8UC1 grey images of the same size; calib: P2 and P3 of the pair. occluders: boxes that can
+  // hide the faces of `boxes` in either view (see may_occlude; a box among them is ignored for itself).
   std::vector<AlignedBox> align(const cv::Mat& left_grey, const cv::Mat& right_grey, const kitti::Calib& calib,
-                                const std::vector<geometry::Box3d>& boxes);
+                                const std::vector<geometry::Box3d>& boxes,
+                                const std::vector<geometry::Box3d>& occluders = {});
   const StereoAlignOptions& options() const { return opt_; }
   double seconds() const { return seconds_; }  // time spent in align(), all calls
 
