@@ -8,7 +8,10 @@ Policy (a JSON file `snvc detect --refine-policy` reads; the same arithmetic in 
   - blend: x = x_M + w (x_V - x_M), z likewise, rotation_y = ry_M + w wrap_pi(ry_V - ry_M), with w = blend_certain
     or blend_uncertain (0 keeps M's box, 1 takes V's); alpha is recomputed from the result;
   - rescore: score = score_M * exp(-(d / rescore_tau)^2), d = the BEV distance between M's and V's centres
-    (metres; V moving a box far says M's box is off); rescore_tau = 0 leaves the score.
+    (metres; V moving a box far says M's box is off); rescore_tau = 0 leaves the score;
+  - hidden_score (stereo alignment only): the score factor of a box the frame's other detections hide from both
+    cameras. V's files do not say which boxes were hidden, so this tool does not fit it: --hidden-score writes a
+    value chosen elsewhere (docs/cascade.md) and the tables below are without it.
 Boxes outside the budget, and those V passed through or filtered, keep M's box and score.
 
 Calibration: an exhaustive search over a grid of (score_below, depth_beyond, blend_certain, blend_uncertain), then
@@ -201,6 +204,9 @@ def main(argv=None):
     ap.add_argument("--v-weights", help="V's weight file (its SHA-256 goes into the policy)")
     ap.add_argument("--v-name", help="what V is, in words, for the policy's calibration record (e.g. a V without "
                                      "weights: 'stereo alignment (snvc detect --refine align)')")
+    ap.add_argument("--hidden-score", type=float, default=1.0,
+                    help="with stereo alignment as V: the policy's hidden_score, written as given, not fitted "
+                         "(default 1: not written)")
     ap.add_argument("--write-budget", metavar="DIR",
                     help="only write the budget's boxes of --m as proposal files into DIR (what V must refine), "
                          "then exit")
@@ -221,6 +227,8 @@ def main(argv=None):
             ap.error("--v is required (unless --write-budget)")
         if a.folds not in (1, 2):
             ap.error("--folds must be 1 or 2")
+        if not 0.0 <= a.hidden_score <= 1.0:
+            ap.error(f"--hidden-score {a.hidden_score:g}: expected a factor in [0, 1]")
         frames = load(a.m, a.v, ids, a.budget)
         work = tempfile.mkdtemp(prefix="cascade_policy_")
         try:
@@ -265,6 +273,8 @@ def main(argv=None):
             doc = {"format": "snvc-cascade-policy", "version": 1, "budget": a.budget, **p_all,
                    "calibration": {"frames": len(ids), "split": os.path.basename(a.split),
                                    "table": {name: r for name, r in rows}}}
+            if a.hidden_score != 1.0:
+                doc["hidden_score"] = a.hidden_score
             if a.v_name:
                 doc["calibration"]["v"] = a.v_name
             if a.m_weights:

@@ -19,7 +19,9 @@ Per box (KITTI camera frame, x right, y down, z forward, metres; box y = bottom 
   where fewer than 30 % remain is not a candidate;
 - points that another of the frame's detections (score >= 0.2) hides in the left or the right view are left out
   (the segment from the camera's centre to the point enters that box more than 0.3 m before the point; a box
-  whose centre lies within half the sum of both longest sides is the same car, not an occluder);
+  whose centre lies within half the sum of both longest sides is the same car, not an occluder); a box left with
+  fewer than 20 points that had enough is not aligned and its score is halved (most often a false detection
+  behind a nearer car);
 - the minimum among |lam| <= 0.4 + 0.06 z (z the box's depth; about twice M's depth error there, so a better
   match metres away cannot pull a box M had right; --floor searches all of it) is refined by a parabola through
   it and its neighbours; x and z move by lam·u (y, the size, the rotation and the score stay M's, as V's
@@ -53,6 +55,8 @@ X, Y, Z, RY, H, W, L, SCORE, ALPHA = 10, 11, 12, 13, 7, 8, 9, 14, 2  # indices i
 MAX_POINTS_PER_FACE = 40000
 WINDOW = (0.4, 0.06)  # candidates |offset| <= 0.4 + 0.06 z m: ~2x M's depth error at z (as the engine's default)
 OCCLUDER_MIN_SCORE, OCCLUDER_CLEAR = 0.2, 0.3  # detections that can hide others; metres before a point let through
+HIDDEN_SCORE_FACTOR = 0.5  # the score of a box the occluders hide (fewer than MIN_POINTS left of enough)
+MIN_POINTS = 20  # fewer visible points: the box is not aligned
 MAX_POINTS = 2500  # per box: a near car's faces at 2 px would give up to ~50,000 points; a coarser grid then
 
 
@@ -168,6 +172,16 @@ def may_occlude(occluder, box):
                                                                      max(box[4], box[5])) / 2
 
 
+def unhidden_points(box, P2, P3, band, occluders):
+    """-> (the visible face points no occluder hides in either view, how many there were before the occluders)."""
+    pts = visible_face_points(box, P2, band)
+    unmasked = len(pts)
+    for occ in occluders:
+        if len(pts) and may_occlude(occ, box):
+            pts = pts[~(hidden_by(camera_centre(P2), pts, occ) | hidden_by(camera_centre(P3), pts, occ))]
+    return pts, unmasked
+
+
 def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02, occluders=()):
     """-> (offsets, costs, u): the mean absolute grey-level difference of the box's visible-face points between
     the two images for each offset (metres) along the unit ray u (left camera centre -> box centre); inf where
@@ -177,11 +191,8 @@ def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.0
     u = (centre - C) / np.linalg.norm(centre - C)
     lams = np.arange(-search, search + step / 2, step)
     costs = np.full(len(lams), np.inf)
-    pts = visible_face_points(box, P2, band)
-    for occ in occluders:
-        if len(pts) and may_occlude(occ, box):
-            pts = pts[~(hidden_by(C, pts, occ) | hidden_by(camera_centre(P3), pts, occ))]
-    if len(pts) < 20:
+    pts, _ = unhidden_points(box, P2, P3, band, occluders)
+    if len(pts) < MIN_POINTS:
         return lams, costs, u
     for i, lam in enumerate(lams):
         p = pts + lam * u
@@ -251,6 +262,9 @@ def refine_lines(lines, P2, P3, left, right, band, window=WINDOW, frame_lines=No
         v = [float(t) for t in p[1:]]
         box = box_of(v)
         lam, u = align_along_ray(box, P2, P3, left, right, band, window=window, occluders=occluders)
+        pts, unmasked = unhidden_points(box, P2, P3, band, occluders)
+        if unmasked >= MIN_POINTS > len(pts):  # hidden by nearer detections: most often a false one
+            v[SCORE] *= HIDDEN_SCORE_FACTOR
         v[X] += lam * u[0]
         v[Z] += lam * u[2]
         v[ALPHA] = math.atan2(math.sin(v[RY] - math.atan2(v[X], v[Z])), math.cos(v[RY] - math.atan2(v[X], v[Z])))

@@ -130,7 +130,8 @@ std::vector<size_t> Detector::Impl::select(const std::vector<kitti::Object>& box
 }
 
 // The cascade with stereo alignment as V: every selected box of the frame in one device run (a time budget has
-// nothing to split: the frame's alignment is one dispatch). A box with too few visible points passes through.
+// nothing to split: the frame's alignment is one dispatch). A box with too few visible points passes through;
+// one that the frame's other detections hide also gets a lower score.
 void Detector::Impl::align_boxes(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const kitti::Calib& calib,
                                  std::vector<kitti::Object>& boxes) {
   const std::vector<size_t> chosen = select(boxes);
@@ -141,12 +142,16 @@ void Detector::Impl::align_boxes(const cv::Mat& left_bgr, const cv::Mat& right_b
   std::vector<geometry::Box3d> in, occluders;
   for (size_t b : chosen) in.push_back(geometry::box_of(boxes[b]));
   for (const auto& o : boxes)
-    if (o.score >= aligner->options().occluder_min_score) occluders.push_back(geometry::box_of(o));
+    if (o.score && *o.score >= aligner->options().occluder_min_score) occluders.push_back(geometry::box_of(o));
   const auto res = aligner->align(left, right, calib, in, occluders);
   for (size_t c = 0; c < chosen.size(); ++c) {
     kitti::Object& o = boxes[chosen[c]];
     if (!res[c].aligned) {
       ++stats.not_seen;
+      if (res[c].hidden) {
+        if (o.score) *o.score *= policy.hidden_score;
+        ++stats.hidden;
+      }
       continue;
     }
     const geometry::Box3d m = res[c].moved(in[c]);

@@ -89,6 +89,7 @@ CascadePolicy CascadePolicy::read(const std::string& path) {
   r.get("blend_certain", p.blend_certain);
   r.get("blend_uncertain", p.blend_uncertain);
   r.get("rescore_tau", p.rescore_tau);
+  if (r.has("hidden_score")) r.get("hidden_score", p.hidden_score);
   if (r.has("m_weights")) r.get("m_weights", p.m_weights);
   if (r.has("v_weights")) r.get("v_weights", p.v_weights);
   for (const char* k : {"calibration", "m_sha256", "v_sha256"}) r.ignore(k);
@@ -101,6 +102,7 @@ CascadePolicy CascadePolicy::read(const std::string& path) {
   if (!(p.blend_certain >= 0 && p.blend_certain <= 1)) bad("blend_certain", "is not in [0, 1]");
   if (!(p.blend_uncertain >= 0 && p.blend_uncertain <= 1)) bad("blend_uncertain", "is not in [0, 1]");
   if (!(p.rescore_tau >= 0 && std::isfinite(p.rescore_tau))) bad("rescore_tau", "is not a finite number >= 0");
+  if (!(p.hidden_score >= 0 && p.hidden_score <= 1)) bad("hidden_score", "is not in [0, 1]");
   return p;
 }
 
@@ -111,7 +113,8 @@ bool uncertain(const CascadePolicy& p, const kitti::Object& m) {
 }  // namespace
 
 bool CascadePolicy::needs_v(const kitti::Object& m) const {
-  return (uncertain(*this, m) ? blend_uncertain : blend_certain) > 0 || (rescore_tau > 0 && m.score);
+  return (uncertain(*this, m) ? blend_uncertain : blend_certain) > 0 || (rescore_tau > 0 && m.score) ||
+         (hidden_score < 1 && m.score);
 }
 
 kitti::Object CascadePolicy::apply(const kitti::Object& m, const kitti::Object& v) const {
@@ -129,10 +132,15 @@ kitti::Object CascadePolicy::apply(const kitti::Object& m, const kitti::Object& 
 }
 
 std::string CascadePolicy::str() const {
-  char buf[256];
+  char buf[320];
   std::snprintf(buf, sizeof buf, "budget %s, uncertain below score %g or beyond %g m, blend %g / %g, rescore tau %g m",
                 budget.str().c_str(), score_below, depth_beyond, blend_certain, blend_uncertain, rescore_tau);
-  return buf;
+  std::string s = buf;
+  if (hidden_score != 1) {
+    std::snprintf(buf, sizeof buf, ", hidden boxes' score x %g", hidden_score);
+    s += buf;
+  }
+  return s;
 }
 
 }  // namespace snvc::detect

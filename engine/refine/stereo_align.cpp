@@ -99,24 +99,41 @@ std::vector<Eigen::Vector3d> visible_face_points(const geometry::Box3d& box, con
   return pts;
 }
 
-bool hidden_by(const Eigen::Vector3d& from, const Eigen::Vector3d& point, const geometry::Box3d& b, double clear_m) {
-  const double c = std::cos(b.ry), s = std::sin(b.ry);
-  Eigen::Matrix3d R;  // object -> camera, as in face_grid_points
-  R << c, 0, s, 0, 1, 0, -s, 0, c;
-  const Eigen::Vector3d centre(b.x, b.y - b.h / 2, b.z), half(b.l / 2, b.h / 2, b.w / 2);
-  const Eigen::Vector3d o = R.transpose() * (from - centre), d = R.transpose() * (point - from);
-  const double len = d.norm();
-  if (!(len > clear_m)) return false;
-  double tn = 0, tf = 1 - clear_m / len;  // segment parameters; t = 1 is the point
-  for (int a = 0; a < 3; ++a) {
-    if (std::abs(d[a]) < 1e-12) {
-      if (std::abs(o[a]) > half[a]) return false;
-      continue;
-    }
-    const double t1 = (-half[a] - o[a]) / d[a], t2 = (half[a] - o[a]) / d[a];
-    tn = std::max(tn, std::min(t1, t2)), tf = std::min(tf, std::max(t1, t2));
+namespace {
+
+// A cuboid in its own frame, for many segment tests: p_box = Rt (p - centre).
+struct Cuboid {
+  Eigen::Matrix3d Rt;
+  Eigen::Vector3d centre, half;
+  explicit Cuboid(const geometry::Box3d& b) : centre(b.x, b.y - b.h / 2, b.z), half(b.l / 2, b.h / 2, b.w / 2) {
+    const double c = std::cos(b.ry), s = std::sin(b.ry);
+    Rt << c, 0, -s, 0, 1, 0, s, 0, c;  // the transpose of face_grid_points' object -> camera rotation
   }
-  return tn <= tf;
+  // from_box: the segment's start in the box frame (Rt (from - centre)).
+  bool hides(const Eigen::Vector3d& from_box, const Eigen::Vector3d& from, const Eigen::Vector3d& point,
+             double clear_m) const {
+    const Eigen::Vector3d d = Rt * (point - from);
+    const double len = d.norm();
+    if (!(len > clear_m)) return false;
+    double tn = 0, tf = 1 - clear_m / len;  // segment parameters; t = 1 is the point
+    for (int a = 0; a < 3; ++a) {
+      if (std::abs(d[a]) < 1e-12) {
+        if (std::abs(from_box[a]) > half[a]) return false;
+        continue;
+      }
+      const double t1 = (-half[a] - from_box[a]) / d[a], t2 = (half[a] - from_box[a]) / d[a];
+      tn = std::max(tn, std::min(t1, t2)), tf = std::min(tf, std::max(t1, t2));
+      if (tn > tf) return false;
+    }
+    return true;
+  }
+};
+
+}  // namespace
+
+bool hidden_by(const Eigen::Vector3d& from, const Eigen::Vector3d& point, const geometry::Box3d& b, double clear_m) {
+  const Cuboid c(b);
+  return c.hides(c.Rt * (from - c.centre), from, point, clear_m);
 }
 
 bool may_occlude(const geometry::Box3d& occluder, const geometry::Box3d& box) {
@@ -166,6 +183,8 @@ std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv:
     return opt_.window_m > 0 ? std::min(opt_.search_m, opt_.window_m + opt_.window_per_m * std::max(z, 0.0))
                              : opt_.search_m;
   };
+  std::vector<Cuboid> cubes;
+  for (const auto& o : occluders) cubes.emplace_back(o);
   std::vector<AlignedBox> res(boxes.size());
   std::vector<float> pts, rows;
   std::vector<size_t> which;  // the boxes with enough points, in the order of rows
@@ -174,13 +193,20 @@ std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv:
     const Eigen::Vector3d centre(box.x, box.y - box.h / 2, box.z);
     res[b].ray = (centre - C).normalized();
     auto p = visible_face_points(box, calib.P[2], opt_);
-    for (const auto& occ : occluders) {
-      if (!may_occlude(occ, box)) continue;
+    const size_t unmasked = p.size();
+    const double reach = (centre - C).norm() + std::hypot(box.l, box.w, box.h) / 2;  // no point is farther
+    for (size_t k = 0; k < occluders.size(); ++k) {
+      const auto& occ = occluders[k];
+      // nearer than every point of the box, and not the same car
+      if ((cubes[k].centre - C).norm() - std::hypot(occ.l, occ.w, occ.h) / 2 >= reach || !may_occlude(occ, box))
+        continue;
+      const Eigen::Vector3d from2 = cubes[k].Rt * (C - cubes[k].centre), from3 = cubes[k].Rt * (C3 - cubes[k].centre);
       std::erase_if(p, [&](const Eigen::Vector3d& q) {
-        return hidden_by(C, q, occ, opt_.occluder_clear_m) || hidden_by(C3, q, occ, opt_.occluder_clear_m);
+        return cubes[k].hides(from2, C, q, opt_.occluder_clear_m) || cubes[k].hides(from3, C3, q, opt_.occluder_clear_m);
       });
     }
     res[b].points = p.size();
+    res[b].hidden = unmasked >= opt_.min_points && p.size() < opt_.min_points;
     if (p.size() < opt_.min_points) continue;
     const size_t first = pts.size() / 4;
     if (first + p.size() >= (1u << 24)) throw Error("stereo alignment: more than 2^24 points in one frame");

@@ -119,6 +119,7 @@ struct DetectorOptions {
 struct DetectorStats {
   size_t frames = 0, boxes = 0;
   size_t refined = 0, filtered = 0, not_seen = 0, outside_budget = 0, kept_by_policy = 0;
+  size_t hidden = 0;  // --refine align: of not_seen, the boxes other detections hide (policy: hidden_score)
   double network_seconds = 0, refine_seconds = 0;
 };
 

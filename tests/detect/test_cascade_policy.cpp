@@ -96,6 +96,13 @@ TEST(CascadePolicy, ReadsAValidFile) {
   EXPECT_DOUBLE_EQ(p.blend_certain, 0);
   EXPECT_DOUBLE_EQ(p.blend_uncertain, 0.5);
   EXPECT_DOUBLE_EQ(p.rescore_tau, 0.2);
+  EXPECT_DOUBLE_EQ(p.hidden_score, 1.0);  // optional: scores of hidden boxes kept
+  std::string with_hidden = kValid;
+  with_hidden.replace(with_hidden.find(R"("rescore_tau": 0.2,)"), 19, R"("rescore_tau": 0.2, "hidden_score": 0.5,)");
+  const auto h = detect::CascadePolicy::read(write("hidden", with_hidden));
+  EXPECT_DOUBLE_EQ(h.hidden_score, 0.5);
+  EXPECT_NE(h.str().find("hidden boxes' score x 0.5"), std::string::npos) << h.str();
+  EXPECT_EQ(p.str().find("hidden"), std::string::npos);
 }
 
 TEST(CascadePolicy, RejectsBadFiles) {
@@ -113,6 +120,9 @@ TEST(CascadePolicy, RejectsBadFiles) {
   EXPECT_NE(err("range", edit(R"("blend_uncertain": 0.5)", R"("blend_uncertain": 1.5)")).find("not in [0, 1]"),
             std::string::npos);
   EXPECT_NE(err("tau", edit(R"("rescore_tau": 0.2)", R"("rescore_tau": -1)")).find("rescore_tau"), std::string::npos);
+  EXPECT_NE(err("hidden", edit(R"("rescore_tau": 0.2)", R"("rescore_tau": 0.2, "hidden_score": 1.5)"))
+                .find("\"hidden_score\" is not in [0, 1]"),
+            std::string::npos);
   EXPECT_NE(err("format", edit("snvc-cascade-policy", "something")).find("not \"snvc-cascade-policy\""),
             std::string::npos);
   EXPECT_NE(err("version", edit(R"("version": 1)", R"("version": 2)")).find("version 2"), std::string::npos);
@@ -133,4 +143,7 @@ TEST(CascadePolicy, NeedsVOnlyWhereItsResultCounts) {
   EXPECT_TRUE(p.needs_v(box(1, 20, 0, 0.8)));   // beyond 15 m
   EXPECT_TRUE(p.needs_v(box(1, 10, 0, 0.3)));   // below score 0.4
   EXPECT_TRUE(policy(0.4, 15.0, 0.0, 1.0, 0.2).needs_v(box(1, 10, 0, 0.8)));  // rescoring reads V's move
+  auto h = p;
+  h.hidden_score = 0.5;
+  EXPECT_TRUE(h.needs_v(box(1, 10, 0, 0.8)));  // whether the box is hidden is V's to say
 }

@@ -6,11 +6,13 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -369,15 +371,17 @@ TEST(DetectCascade, StereoAlignmentMovesTheBudgetsBoxesAlongTheirRays) {
       ++moved;
     }
   }
-  size_t R = 0, F = 0, P = 0, S = 0;
+  size_t R = 0, F = 0, P = 0, H = 0, S = 0;
   const size_t at = top.output.find("refined ", top.output.find("stereo alignment (budget"));
   ASSERT_NE(at, std::string::npos) << top.output;
   ASSERT_EQ(std::sscanf(top.output.c_str() + at,
-                        "refined %zu (%zu kept by the filter, %zu with too few visible points, %zu outside", &R, &F, &P,
-                        &S),
-            4)
+                        "refined %zu (%zu kept by the filter, %zu with too few visible points, %zu of them hidden by "
+                        "other detections, %zu outside",
+                        &R, &F, &P, &H, &S),
+            5)
       << top.output;
   EXPECT_EQ(R + F + P, 3u);
+  EXPECT_LE(H, P);
   EXPECT_EQ(S, a.size() - 3);
   EXPECT_GT(R, 0u);
   EXPECT_EQ(run(common + " --out x --refine align --refine-weights w.safetensors", d / "l3.txt").code, 2);
@@ -386,4 +390,37 @@ TEST(DetectCascade, StereoAlignmentMovesTheBudgetsBoxesAlongTheirRays) {
   const CliRun def = run(shipped + " --out '" + (d / "def").string() + "' --refine align", d / "l4.txt");
   ASSERT_EQ(def.code, 0) << def.output;
   EXPECT_NE(def.output.find("stereo alignment (policy: budget"), std::string::npos) << def.output;
+
+  // The shipped policy halves the score of the boxes other detections hide: the same policy without
+  // "hidden_score" gives the same boxes, and exactly the ones the summary counts as hidden differ, in the score.
+  const std::string policy_path = std::string(SNVC_SOURCE_DIR) + "/weights/cascade-policy-align-tiny.json";
+  std::ifstream in(policy_path);
+  std::string policy((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key = "\"hidden_score\": 0.5,";
+  ASSERT_NE(policy.find(key), std::string::npos) << policy_path;
+  policy.erase(policy.find(key), key.size());
+  std::ofstream(d / "keep.json") << policy;
+  const CliRun keep = run(shipped + " --out '" + (d / "keep").string() + "' --refine align --refine-policy '" +
+                              (d / "keep.json").string() + "'",
+                          d / "l5.txt");
+  ASSERT_EQ(keep.code, 0) << keep.output;
+  size_t hidden = 0;
+  const size_t h_at = def.output.find("with too few visible points, ");
+  ASSERT_NE(h_at, std::string::npos) << def.output;
+  ASSERT_EQ(std::sscanf(def.output.c_str() + h_at, "with too few visible points, %zu of them hidden", &hidden), 1);
+  EXPECT_GT(hidden, 0u);  // the sample frame has false detections behind nearer cars
+  auto kd = token_lines(d / "keep" / "000000.txt"), dd = token_lines(d / "def" / "000000.txt");
+  ASSERT_EQ(kd.size(), dd.size());
+  size_t lowered = 0;
+  for (const auto& k : kd) {
+    const auto same_box = [&](const std::vector<std::string>& t) { return std::equal(t.begin(), t.end() - 1, k.begin()); };
+    const auto it = std::find_if(dd.begin(), dd.end(), same_box);
+    ASSERT_NE(it, dd.end()) << "a box of the policy without hidden_score is missing";
+    if ((*it)[15] != k[15]) {
+      EXPECT_NEAR(std::stod((*it)[15]), 0.5 * std::stod(k[15]), 1e-4);
+      ++lowered;
+    }
+    dd.erase(it);
+  }
+  EXPECT_EQ(lowered, hidden);
 }

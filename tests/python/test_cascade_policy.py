@@ -1,6 +1,8 @@
 """tools/cascade_policy.py: the policy arithmetic on the cases tests/detect/test_cascade_policy.cpp checks in the
 engine (results by hand from the formulas), the check that V's files refine M's, and the calibration on a
 hand-made world where V is right exactly where M is wrong (beyond 20 m): the search must find that."""
+import contextlib
+import io
 import math
 import os
 import sys
@@ -106,7 +108,8 @@ class Calibration(unittest.TestCase):
             out = os.path.join(d, "policy.json")
             self.assertEqual(CP.main(["--gt", os.path.join(d, "gt"), "--m", os.path.join(d, "m"), "--v",
                                       os.path.join(d, "v"), "--split", self._split(d, ids), "--budget", "top:2",
-                                      "--folds", "1", "--eval", SNVC, "--out", out, "--v-name", "a V in words"]), 0)
+                                      "--folds", "1", "--eval", SNVC, "--out", out, "--v-name", "a V in words",
+                                      "--hidden-score", "0.5"]), 0)
             import json
             with open(out) as f:
                 doc = json.load(f)
@@ -114,6 +117,10 @@ class Calibration(unittest.TestCase):
             self.assertEqual((doc["blend_certain"], doc["blend_uncertain"]), (0.0, 1.0))
             self.assertLessEqual(doc["depth_beyond"], 25.0)
             self.assertEqual(doc["calibration"]["v"], "a V in words")
+            self.assertEqual(doc["hidden_score"], 0.5)  # written as given
+            with self.assertRaises(SystemExit) as e, contextlib.redirect_stderr(io.StringIO()):
+                CP.main(["--gt", d, "--m", d, "--v", d, "--split", self._split(d, ids), "--hidden-score", "2"])
+            self.assertEqual(e.exception.code, 2)
 
     @staticmethod
     def _split(d, ids):

@@ -106,6 +106,34 @@ class Alignment(unittest.TestCase):
         self.assertEqual(lam, 0.0)
 
 
+class Occlusion(unittest.TestCase):
+    def test_hidden_by_and_may_occlude(self):
+        occ = (0.0, 1.65, 10.0, 1.5, 1.7, 4.0, 0.0)  # x -2..2, z 9.15..10.85, y 0.15..1.65
+        C = np.zeros(3)
+        pts = np.array([[0, 1.0, 20], [5.0, 1.0, 20], [0, 1.0, 8], [0, 1.0, 9.3], [0, 1.0, 9.6], [0, -2.0, 20]])
+        self.assertEqual(list(SA.hidden_by(C, pts, occ)), [True, False, False, False, True, False])
+        turned = (0.0, 1.65, 10.0, 1.5, 1.7, 4.0, math.pi / 2)  # x -0.85..0.85, z 8..12
+        self.assertEqual(list(SA.hidden_by(C, np.array([[3.0, 1.0, 20]]), turned)), [False])
+        self.assertEqual(list(SA.hidden_by(C, np.array([[3.0, 1.0, 20]]), occ)), [True])
+        self.assertFalse(SA.may_occlude(occ, occ))
+        self.assertFalse(SA.may_occlude((1.0, 1.65, 12.5, 1.5, 1.7, 4.0, 0.0), occ))
+        self.assertTrue(SA.may_occlude((0.0, 1.65, 25.0, 1.5, 1.7, 4.0, 0.0), occ))
+
+    def test_a_box_behind_a_nearer_detection_keeps_its_place_and_loses_score(self):
+        car = (1.5, 1.65, 9.0, 1.5, 1.7, 4.0, 1.45)
+        behind = (3.3, 1.65, 20.0, 1.5, 1.7, 4.0, 0.0)  # inside the car's shadow in both views
+        left, right = render(P2, car), render(P3, car)
+        out = SA.refine_lines([line(along_ray(car, 0.3), 0.9), line(behind, 0.5)], P2, P3, left, right,
+                              (0.15, 0.55))
+        a, b = [[float(t) for t in ln.split()[1:]] for ln in out]
+        self.assertAlmostEqual(math.hypot(a[SA.X] - car[0], a[SA.Z] - car[2]), 0.0, delta=0.01)
+        self.assertEqual(a[SA.SCORE], 0.9)
+        self.assertEqual((b[SA.X], b[SA.Z]), (3.3, 20.0))
+        self.assertAlmostEqual(b[SA.SCORE], 0.5 * SA.HIDDEN_SCORE_FACTOR)
+        alone = SA.refine_lines([line(behind, 0.5)], P2, P3, left, right, (0.15, 0.55))  # nothing hides it
+        self.assertEqual(float(alone[0].split()[16 - 1]), 0.5)
+
+
 def line(box, score):
     x, y, z, h, w, l, ry = box
     alpha = ry - math.atan2(x, z)

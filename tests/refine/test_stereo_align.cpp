@@ -221,9 +221,15 @@ TEST(StereoAlign, ACarBehindAnotherAlignsOnItsVisibleFaces) {
   const auto near = box(-0.8, 9.0, 4.0, 0.1), far = box(0.6, 16.0, 4.2, 0.3);
   const cv::Mat left = render(calib.P[2], {near, far}), right = render(calib.P[3], {near, far});
   refine::StereoAligner aligner(ctx);
-  const std::vector<geometry::Box3d> in{along_ray(far, 0.5), along_ray(near, -0.3)};
+  // in[2]: a box entirely in the nearer car's shadow in both views (a false detection behind it)
+  const std::vector<geometry::Box3d> in{along_ray(far, 0.5), along_ray(near, -0.3), box(-1.6, 20.0, 4.0, 0.0)};
   const auto open = aligner.align(left, right, calib, in);
   const auto masked = aligner.align(left, right, calib, in, {near, far});
+  EXPECT_TRUE(open[2].aligned);
+  EXPECT_FALSE(open[2].hidden);
+  EXPECT_FALSE(masked[2].aligned);
+  EXPECT_TRUE(masked[2].hidden);
+  EXPECT_FALSE(masked[0].hidden);
   ASSERT_TRUE(masked[0].aligned);
   ASSERT_TRUE(masked[1].aligned);
   EXPECT_LT(masked[0].points, open[0].points * 3 / 4);

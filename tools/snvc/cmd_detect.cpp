@@ -208,6 +208,8 @@ int run_detect(const std::vector<std::string>& args) {
   if (o.refine != "none") {
     const std::string how = s.policy.empty() ? "budget " + o.budget.str() : "policy: " + s.policy;
     const std::string kept = s.policy.empty() ? "" : ", " + std::to_string(s.policy_kept) + " kept as M's by the policy";
+    const std::string hidden = "with too few visible points, " + std::to_string(s.refine_hidden) +
+                               " of them hidden by other detections";
     char buf[768];
     std::snprintf(buf, sizeof buf,
                   "; %s (%s) refined %zu (%zu kept by the filter, %zu %s, %zu outside the budget%s) "
@@ -216,7 +218,7 @@ int run_detect(const std::vector<std::string>& args) {
                   s.refine_filtered, s.refine_passed,
                   o.refine == "va"   ? "outside a view"
                   : o.refine == "vs" ? "outside M's volume"
-                                     : "with too few visible points",
+                                     : hidden.c_str(),
                   s.refine_skipped, kept.c_str(),
                   s.refine_seconds,
                   s.refined + s.refine_filtered ? 1e3 * s.refine_seconds / (s.refined + s.refine_filtered) : 0.0);

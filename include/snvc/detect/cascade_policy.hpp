@@ -4,7 +4,9 @@
 //   - x = x_M + w (x_V - x_M), z likewise, ry = wrap_pi(ry_M + w wrap_pi(ry_V - ry_M)), w = blend_certain or
 //     blend_uncertain (0 keeps M's box, 1 takes V's); alpha recomputed;
 //   - score = score_M * exp(-(d / rescore_tau)^2), d = BEV distance between M's and V's centres in metres
-//     (rescore_tau = 0: the score is kept).
+//     (rescore_tau = 0: the score is kept);
+//   - with stereo alignment as V: score = score_M * hidden_score for a box that the frame's other detections hide
+//     from both cameras (refine::AlignedBox::hidden; optional key, default 1: the score is kept).
 // A policy file is JSON: {"format": "snvc-cascade-policy", "version": 1, "budget": "top:6", "score_below": ...,
 // "depth_beyond": ..., "blend_certain": ..., "blend_uncertain": ..., "rescore_tau": ...} plus optional provenance
 // ("calibration", "m_sha256", "v_sha256", "m_weights", "v_weights") that the engine does not interpret.
@@ -34,6 +36,7 @@ struct CascadePolicy {
   double score_below = 0, depth_beyond = 1e9;
   double blend_certain = 1, blend_uncertain = 1;
   double rescore_tau = 0;
+  double hidden_score = 1;
   std::string m_weights, v_weights;  // file names the policy was calibrated for (provenance; may be empty)
 
   // V's box as it is: every refined box takes V's x, z, ry; scores unchanged (the cascade without a policy).

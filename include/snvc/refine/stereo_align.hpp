@@ -76,6 +76,8 @@ struct AlignedBox {
   double offset = 0;       // metres along ray
   Eigen::Vector3d ray{0, 0, 1};  // unit, the left camera's centre -> the box's centre
   size_t points = 0;       // the visible points the cost used (after occlusion)
+  bool hidden = false;     // not aligned because the occluders leave fewer than min_points of enough points:
+                           // most often a false detection behind a nearer car (the policy's hidden_score)
   // The box moved by offset along the ray (x and z; the rest unchanged).
   geometry::Box3d moved(const geometry::Box3d& b) const;
 };

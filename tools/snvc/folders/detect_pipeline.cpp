@@ -153,7 +153,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   const DetectorStats& st = det.stats();
   sum.network_seconds = st.network_seconds;
   sum.refined = st.refined, sum.refine_filtered = st.filtered, sum.refine_passed = st.not_seen;
-  sum.refine_skipped = st.outside_budget, sum.policy_kept = st.kept_by_policy;
+  sum.refine_skipped = st.outside_budget, sum.policy_kept = st.kept_by_policy, sum.refine_hidden = st.hidden;
   sum.refine_seconds = st.refine_seconds;
   sum.policy = det.policy();
   sum.frames = ids.size();

@@ -55,6 +55,7 @@ struct Summary {
   size_t frames = 0, boxes = 0;
   double seconds = 0, network_seconds = 0;
   size_t refined = 0, refine_filtered = 0, refine_passed = 0, refine_skipped = 0;  // with refine != "none"
+  size_t refine_hidden = 0;  // align: of refine_passed, hidden by other detections
   std::string policy;         // the cascade policy in words (CascadePolicy::str), with refine_policy
   size_t policy_kept = 0;     // boxes in the budget that the policy keeps as M's without running V
   double refine_seconds = 0;  // V's time (network, or alignment on the device and its host work)

@@ -225,7 +225,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
             std::vector<geometry::Box3d> boxes, occluders;  // occluders: every live track's box
             for (const auto& p : props) boxes.push_back(geometry::box_of(p));
             for (const auto& p : tracker.predicted_boxes(nullptr))
-              if (p.score >= aligner->options().occluder_min_score) occluders.push_back(geometry::box_of(p));
+              if (p.score && *p.score >= aligner->options().occluder_min_score) occluders.push_back(geometry::box_of(p));
             std::vector<refine::AlignedBox> res;
             try {
               res = aligner->align(lg, rg, s.calib, boxes, occluders);
