@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""Which of M's boxes the cascade's V moved closer to the ground truth: per refined box (a line whose x, z or
-rotation_y differs between the two folders, same line order as snvc detect writes), the BEV centre error and
+"""Which of M's boxes the cascade's V moved closer to the ground truth: per refined box (a box whose x, z or
+rotation_y differs between the two folders; boxes paired by type, size and y, nearest first), the BEV centre error and
 |Δ rotation_y| (modulo π) against the nearest ground-truth Car within --radius metres, before and after; grouped
 by the ground truth's depth and by how far M's box was off.
 
@@ -24,6 +24,22 @@ def ry_error(a, b):
     return min(e, math.pi - e)
 
 
+def matched(a, b, where):
+    """Pairs (M's box, the same box after the cascade). A policy that lowers scores re-sorts the file, so the
+    boxes are paired by what V does not change (type, h, w, l, y), nearest BEV centres first."""
+    key = lambda o: (o["type"], o["h"], o["w"], o["l"], o["y"])  # noqa: E731
+    cand = sorted((math.hypot(d["x"] - r["x"], d["z"] - r["z"]), i, j) for i, d in enumerate(a)
+                  for j, r in enumerate(b) if key(d) == key(r))
+    ia, jb, out = set(), set(), []
+    for _, i, j in cand:
+        if i not in ia and j not in jb:
+            ia.add(i), jb.add(j)
+            out.append((a[i], b[j]))
+    if len(out) != len(a):
+        raise DataError(f"{where}: {len(a) - len(out)} boxes are not a refinement of M's (size or type differ)")
+    return out
+
+
 def pairs(gt_dir, before, after, ids, radius):
     """Rows (gt z, centre error before, after, |dry| before, after) of every refined box near a car."""
     rows = []
@@ -33,7 +49,7 @@ def pairs(gt_dir, before, after, ids, radius):
         b = read_labels(os.path.join(after, fid + ".txt"))
         if len(a) != len(b):
             raise DataError(f"frame {fid}: {len(a)} boxes in {before}, {len(b)} in {after}")
-        for d, r in zip(a, b):
+        for d, r in matched(a, b, os.path.join(after, fid + ".txt")):
             if (d["x"], d["z"], d["ry"]) == (r["x"], r["z"], r["ry"]) or not gts:
                 continue
             dist = [math.hypot(d["x"] - g["x"], d["z"] - g["z"]) for g in gts]

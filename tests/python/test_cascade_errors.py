@@ -13,8 +13,8 @@ sys.path.insert(0, os.path.join(REPO, "tools"))
 import cascade_errors  # noqa: E402
 
 
-def line(x, z, ry, score=None):
-    s = f"Car 0.00 0 0.00 0 0 10 10 1.50 1.60 3.90 {x:.2f} 1.60 {z:.2f} {ry:.2f}"
+def line(x, z, ry, score=None, length=3.90):
+    s = f"Car 0.00 0 0.00 0 0 10 10 1.50 1.60 {length:.2f} {x:.2f} 1.60 {z:.2f} {ry:.2f}"
     return s + (f" {score:.4f}" if score is not None else "")
 
 
@@ -41,6 +41,28 @@ class CascadeErrors(unittest.TestCase):
                 f.write(v[0] + "\n")
             self.assertEqual(cascade_errors.main(["--gt", os.path.join(d, "gt"), "--before", os.path.join(d, "m"),
                                                   "--after", os.path.join(d, "v")]), 1)
+
+    def test_a_re_sorted_file_pairs_by_size_and_nearest_centre(self):
+        # A policy that lowers a score re-sorts the file: the refined box is still paired with its own M box, not
+        # with the line that took its place.
+        with tempfile.TemporaryDirectory() as d:
+            for sub in ("gt", "m", "v"):
+                os.makedirs(os.path.join(d, sub))
+            with open(os.path.join(d, "gt", "000000.txt"), "w") as f:
+                f.write(line(0.0, 10.0, 0.1) + "\n" + line(5.0, 30.0, 1.5) + "\n")
+            m = [line(0.0, 10.4, 0.1, 0.9), line(5.0, 30.0, 1.5, 0.8), line(5.0, 31.0, 1.5, 0.7, length=4.1)]
+            v = [line(5.0, 30.0, 1.5, 0.8), line(5.0, 31.0, 1.5, 0.7, length=4.1), line(0.0, 10.1, 0.1, 0.45)]
+            with open(os.path.join(d, "m", "000000.txt"), "w") as f:
+                f.write("\n".join(m) + "\n")
+            with open(os.path.join(d, "v", "000000.txt"), "w") as f:
+                f.write("\n".join(v) + "\n")
+            r = cascade_errors.pairs(os.path.join(d, "gt"), os.path.join(d, "m"), os.path.join(d, "v"), ["000000"], 3)
+            self.assertEqual(r.shape, (1, 5))
+            np.testing.assert_allclose(r[0, :3], [10.0, 0.4, 0.1], atol=1e-9)
+            with open(os.path.join(d, "v", "000000.txt"), "w") as f:  # a size V does not change, changed
+                f.write("\n".join(v[:2] + [line(0.0, 10.1, 0.1, 0.45, length=3.5)]) + "\n")
+            with self.assertRaisesRegex(cascade_errors.DataError, "not a refinement"):
+                cascade_errors.pairs(os.path.join(d, "gt"), os.path.join(d, "m"), os.path.join(d, "v"), ["000000"], 3)
 
 
 if __name__ == "__main__":
