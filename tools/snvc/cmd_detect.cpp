@@ -68,8 +68,9 @@ options:
   --refine-batch N    proposals per V run (default 4; --refine align runs a frame's boxes at once)
   --refine-policy FILE|none
                       a cascade policy calibrated on held-out frames (tools/cascade_policy.py; docs/cascade.md):
-                      its budget, which share of V's move each box takes (by M's score and depth) and how V's
-                      disagreement with M lowers the box's score. Default with no --refine-budget and the default
+                      its budget, which share of V's move each box takes (by M's score and depth), how V's
+                      disagreement with M lowers the box's score and (align) how much a box hidden behind other
+                      detections keeps of its score. Default with no --refine-budget and the default
                       M weights: for --refine va with the default V-A weights the shipped
                       weights/cascade-policy-va-tiny.json, for --refine align the shipped
                       weights/cascade-policy-align-tiny.json; otherwise none (every box the budget selects
