@@ -182,16 +182,18 @@ def unhidden_points(box, P2, P3, band, occluders):
     return pts, unmasked
 
 
-def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02, occluders=()):
+def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02, occluders=(), pts=None):
     """-> (offsets, costs, u): the mean absolute grey-level difference of the box's visible-face points between
     the two images for each offset (metres) along the unit ray u (left camera centre -> box centre); inf where
-    fewer than 30 % of the points fall inside both images, all inf when the box shows fewer than 20 points."""
+    fewer than 30 % of the points fall inside both images, all inf when the box shows fewer than 20 points. pts: the
+    box's points when already sampled (unhidden_points), else sampled here with `occluders`."""
     centre = np.array([box[0], box[1] - box[3] / 2, box[2]])
     C = camera_centre(P2)
     u = (centre - C) / np.linalg.norm(centre - C)
     lams = np.arange(-search, search + step / 2, step)
     costs = np.full(len(lams), np.inf)
-    pts, _ = unhidden_points(box, P2, P3, band, occluders)
+    if pts is None:
+        pts, _ = unhidden_points(box, P2, P3, band, occluders)
     if len(pts) < MIN_POINTS:
         return lams, costs, u
     for i, lam in enumerate(lams):
@@ -209,11 +211,11 @@ def cost_curve(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.0
 
 
 def align_along_ray(box, P2, P3, left, right, band=(0.15, 0.55), search=2.0, step=0.02, window=None,
-                    occluders=()):
+                    occluders=(), pts=None):
     """-> (lam, u): the offset in metres along the unit ray u (left camera centre -> box centre) that best aligns
     the box's visible faces in the two grey images, among |lam| <= window[0] + window[1] * z (z the box's depth;
     None: all of +-search); lam 0 when no candidate has a cost."""
-    lams, costs, u = cost_curve(box, P2, P3, left, right, band, search, step, occluders)
+    lams, costs, u = cost_curve(box, P2, P3, left, right, band, search, step, occluders, pts)
     if window is not None:
         costs = np.where(np.abs(lams) <= window[0] + window[1] * max(box[2], 0.0) + 1e-9, costs, np.inf)
     k = int(np.argmin(costs))
@@ -261,8 +263,8 @@ def refine_lines(lines, P2, P3, left, right, band, window=WINDOW, frame_lines=No
         p = text.split()
         v = [float(t) for t in p[1:]]
         box = box_of(v)
-        lam, u = align_along_ray(box, P2, P3, left, right, band, window=window, occluders=occluders)
         pts, unmasked = unhidden_points(box, P2, P3, band, occluders)
+        lam, u = align_along_ray(box, P2, P3, left, right, band, window=window, pts=pts)
         if unmasked >= MIN_POINTS > len(pts):  # hidden by nearer detections: most often a false one
             v[SCORE] *= HIDDEN_SCORE_FACTOR
         v[X] += lam * u[0]
