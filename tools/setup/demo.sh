@@ -38,7 +38,7 @@ evaluate "M + V-A (cascade policy)" "$OUT/m_va"
 evaluate "M + stereo alignment (cascade policy)" "$OUT/m_align"
 echo "pictures: $OUT/cascade/<id>_bev.png (green ground truth, yellow M + V-A), $OUT/cascade_align/<id>_bev.png"
 echo "(yellow M + stereo alignment)"
-echo "8 frames are too few to show the cascade's gain (the devkit's AP needs >= 40 matches per difficulty). On"
+echo "8 frames are too few to measure the cascade's gain (the devkit's AP needs >= 40 matches per difficulty). On"
 echo "held-out frames M + stereo alignment gains +5.1 (323 frames, cross-fitted) to +6.8 and +7.1 (two fresh sets of"
 echo "320) AP_3D moderate over M alone: docs/cascade.md"
 echo
