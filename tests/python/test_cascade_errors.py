@@ -18,19 +18,20 @@ def line(x, z, ry, score=None, length=3.90):
     return s + (f" {score:.4f}" if score is not None else "")
 
 
+def write_frame(d, m, v):
+    """Frame 000000 in d/gt (a car at 10 m and one at 30 m), d/m (lines m) and d/v (lines v)."""
+    for sub, lines in (("gt", [line(0.0, 10.0, 0.1), line(5.0, 30.0, 1.5)]), ("m", m), ("v", v)):
+        os.makedirs(os.path.join(d, sub), exist_ok=True)
+        with open(os.path.join(d, sub, "000000.txt"), "w") as f:
+            f.write("\n".join(lines) + "\n")
+
+
 class CascadeErrors(unittest.TestCase):
     def test_refined_boxes_against_their_nearest_car(self):
         with tempfile.TemporaryDirectory() as d:
-            for sub in ("gt", "m", "v"):
-                os.makedirs(os.path.join(d, sub))
-            with open(os.path.join(d, "gt", "000000.txt"), "w") as f:
-                f.write(line(0.0, 10.0, 0.1) + "\n" + line(5.0, 30.0, 1.5) + "\n")
             m = [line(0.5, 10.0, 0.1, 0.9), line(5.0, 30.2, 1.5, 0.8), line(20.0, 60.0, 0.0, 0.1)]
             v = [line(0.1, 10.0, 0.1, 0.9), line(5.0, 30.2, 1.5, 0.8), line(21.0, 60.0, 0.0, 0.1)]
-            with open(os.path.join(d, "m", "000000.txt"), "w") as f:
-                f.write("\n".join(m) + "\n")
-            with open(os.path.join(d, "v", "000000.txt"), "w") as f:
-                f.write("\n".join(v) + "\n")
+            write_frame(d, m, v)
             r = cascade_errors.pairs(os.path.join(d, "gt"), os.path.join(d, "m"), os.path.join(d, "v"), ["000000"], 3)
             # Line 2 is unchanged, line 3 is far from every car: only line 1 counts.
             self.assertEqual(r.shape, (1, 5))
@@ -46,16 +47,9 @@ class CascadeErrors(unittest.TestCase):
         # A policy that lowers a score re-sorts the file: the refined box is still paired with its own M box, not
         # with the line that took its place.
         with tempfile.TemporaryDirectory() as d:
-            for sub in ("gt", "m", "v"):
-                os.makedirs(os.path.join(d, sub))
-            with open(os.path.join(d, "gt", "000000.txt"), "w") as f:
-                f.write(line(0.0, 10.0, 0.1) + "\n" + line(5.0, 30.0, 1.5) + "\n")
             m = [line(0.0, 10.4, 0.1, 0.9), line(5.0, 30.0, 1.5, 0.8), line(5.0, 31.0, 1.5, 0.7, length=4.1)]
             v = [line(5.0, 30.0, 1.5, 0.8), line(5.0, 31.0, 1.5, 0.7, length=4.1), line(0.0, 10.1, 0.1, 0.45)]
-            with open(os.path.join(d, "m", "000000.txt"), "w") as f:
-                f.write("\n".join(m) + "\n")
-            with open(os.path.join(d, "v", "000000.txt"), "w") as f:
-                f.write("\n".join(v) + "\n")
+            write_frame(d, m, v)
             r = cascade_errors.pairs(os.path.join(d, "gt"), os.path.join(d, "m"), os.path.join(d, "v"), ["000000"], 3)
             self.assertEqual(r.shape, (1, 5))
             np.testing.assert_allclose(r[0, :3], [10.0, 0.4, 0.1], atol=1e-9)
