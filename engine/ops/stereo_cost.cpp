@@ -12,6 +12,7 @@ struct Push {
   float lam0, step;
   uint32_t W, H;
   float min_inside;
+  uint32_t second_fixed;
 };
 }  // namespace
 
@@ -22,8 +23,8 @@ void stereo_cost(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& left, co
   expect_shape(right, left.shape(), what + " right image");
   if (points.rank() != 2 || points.dim(1) != 4)
     throw Error(what + ": points have shape " + vk::shape_str(points.shape()) + ", expected [N, 4]");
-  if (boxes.rank() != 2 || boxes.dim(1) != 8)
-    throw Error(what + ": boxes have shape " + vk::shape_str(boxes.shape()) + ", expected [B, 8]");
+  if (boxes.rank() != 2 || boxes.dim(1) != 12)
+    throw Error(what + ": boxes have shape " + vk::shape_str(boxes.shape()) + ", expected [B, 12]");
   if (g.offsets < 1 || !(g.step > 0) || !std::isfinite(g.lam0))
     throw Error(what + ": needs at least one offset and a positive step");
   expect_shape(cost, {boxes.dim(0), g.offsets}, what + " cost");
@@ -41,6 +42,7 @@ void stereo_cost(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& left, co
   p.lam0 = static_cast<float>(g.lam0), p.step = static_cast<float>(g.step);
   p.W = static_cast<uint32_t>(W), p.H = static_cast<uint32_t>(H);
   p.min_inside = static_cast<float>(g.min_inside);
+  p.second_fixed = g.second_fixed ? 1u : 0u;
   const auto& pipe = ctx.pipelines().get({"stereo_cost",
                                           {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                            vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
@@ -71,7 +73,7 @@ bool bilinear(const std::vector<float>& img, int W, int H, double u, double v, d
 std::vector<float> stereo_cost_reference(const std::vector<float>& left, const std::vector<float>& right, int W, int H,
                                          const std::vector<float>& points, const std::vector<float>& boxes,
                                          const StereoCostGeometry& g) {
-  const size_t B = boxes.size() / 8;
+  const size_t B = boxes.size() / 12;
   std::vector<float> cost(B * static_cast<size_t>(g.offsets));
   auto proj = [](const std::array<double, 12>& P, const double q[3], double& u, double& v) {
     const double x = P[0] * q[0] + P[1] * q[1] + P[2] * q[2] + P[3];
@@ -80,19 +82,24 @@ std::vector<float> stereo_cost_reference(const std::vector<float>& left, const s
     u = x / w, v = y / w;
   };
   for (size_t b = 0; b < B; ++b) {
-    const size_t first = static_cast<size_t>(boxes[b * 8]), count = static_cast<size_t>(boxes[b * 8 + 1]);
-    const double ux = boxes[b * 8 + 4], uy = boxes[b * 8 + 5], uz = boxes[b * 8 + 6];
+    const float* row = &boxes[b * 12];
+    const size_t first = static_cast<size_t>(row[0]), count = static_cast<size_t>(row[1]);
+    const double u[3] = {row[4], row[5], row[6]}, d[3] = {row[8], row[9], row[10]};
     for (int k = 0; k < g.offsets; ++k) {
       const double lam = g.lam0 + k * g.step;
       double sum = 0;
       size_t inside = 0;
       bool near = false;
       for (size_t i = first; i < first + count; ++i) {
-        const double q[3] = {points[i * 4] + lam * ux, points[i * 4 + 1] + lam * uy, points[i * 4 + 2] + lam * uz};
-        if (q[2] < 0.5) near = true;
+        double q[3], r[3];
+        for (int j = 0; j < 3; ++j) {
+          q[j] = points[i * 4 + j] + lam * u[j];
+          r[j] = (g.second_fixed ? points[i * 4 + j] : q[j]) + d[j];
+        }
+        if (q[2] < 0.5 || r[2] < 0.5) near = true;
         double ul, vl, ur, vr, a, c;
         proj(g.P2, q, ul, vl);
-        proj(g.P3, q, ur, vr);
+        proj(g.P3, r, ur, vr);
         if (bilinear(left, W, H, ul, vl, a) && bilinear(right, W, H, ur, vr, c)) sum += std::abs(a - c), ++inside;
       }
       const bool ok = !near && count > 0 && static_cast<double>(inside) >= g.min_inside * static_cast<double>(count);

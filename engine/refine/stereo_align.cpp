@@ -166,45 +166,95 @@ geometry::Box3d AlignedBox::moved(const geometry::Box3d& b) const {
 StereoAligner::StereoAligner(vk::Context& ctx, const StereoAlignOptions& o) : ctx_(ctx), opt_(o) {
   if (!(o.band_lo >= 0 && o.band_lo < o.band_hi && o.band_hi <= 1) || !(o.margin >= 0 && o.margin < 0.5) ||
       !(o.stride_px > 0) || !(o.search_m > 0) || !(o.step_m > 0) || o.max_points_per_face < 4 ||
-      !(o.window_per_m >= 0) || !std::isfinite(o.window_m))
+      !(o.window_per_m >= 0) || !std::isfinite(o.window_m) || !(o.follow_search_m > 0))
     throw Error("stereo alignment: options out of range (band 0 <= lo < hi <= 1, margin in [0, 0.5), positive "
-                "stride, search and step, a finite window, window_per_m >= 0)");
+                "stride, searches and step, a finite window, window_per_m >= 0)");
+}
+
+namespace {
+
+vk::Tensor grey_tensor(vk::Context& ctx, const cv::Mat& m, const char* name) {
+  const int H = m.rows, W = m.cols;
+  std::vector<float> v(static_cast<size_t>(W) * H);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) v[static_cast<size_t>(y) * W + x] = m.at<uint8_t>(y, x);
+  auto t = vk::Tensor::create(ctx, {H, W}, name);
+  t.upload(ctx, v);
+  return t;
+}
+
+void check_grey(const cv::Mat& a, const cv::Mat& b, const char* what) {
+  if (a.type() != CV_8UC1 || b.type() != CV_8UC1 || a.size() != b.size() || a.empty())
+    throw Error(std::string(what) + ": needs two 8-bit grey images of one size");
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> StereoAligner::masked_points(const geometry::Box3d& box, const kitti::Calib& calib,
+                                                          const std::vector<geometry::Box3d>& occluders,
+                                                          bool both_cameras, size_t& unmasked) const {
+  const Eigen::Vector3d C = camera_centre(calib.P[2]), C3 = camera_centre(calib.P[3]);
+  const Eigen::Vector3d centre(box.x, box.y - box.h / 2, box.z);
+  auto p = visible_face_points(box, calib.P[2], opt_);
+  unmasked = p.size();
+  const double reach = (centre - C).norm() + std::hypot(box.l, box.w, box.h) / 2;  // no point is farther
+  for (const auto& occ : occluders) {
+    const Cuboid cube(occ);
+    // nearer than every point of the box, and not the same car
+    if ((cube.centre - C).norm() - std::hypot(occ.l, occ.w, occ.h) / 2 >= reach || !may_occlude(occ, box)) continue;
+    const Eigen::Vector3d from2 = cube.Rt * (C - cube.centre), from3 = cube.Rt * (C3 - cube.centre);
+    std::erase_if(p, [&](const Eigen::Vector3d& q) {
+      return cube.hides(from2, C, q, opt_.occluder_clear_m) ||
+             (both_cameras && cube.hides(from3, C3, q, opt_.occluder_clear_m));
+    });
+  }
+  return p;
+}
+
+std::vector<float> StereoAligner::costs(const cv::Mat& first, const cv::Mat& second,
+                                        const Eigen::Matrix<double, 3, 4>& P_first,
+                                        const Eigen::Matrix<double, 3, 4>& P_second, const std::vector<float>& points,
+                                        const std::vector<float>& rows, int offsets, double step,
+                                        bool second_fixed) {
+  ops::StereoCostGeometry g;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) g.P2[r * 4 + c] = P_first(r, c), g.P3[r * 4 + c] = P_second(r, c);
+  g.offsets = offsets;
+  g.lam0 = -step * (offsets - 1) / 2;
+  g.step = step;
+  g.min_inside = opt_.min_inside;
+  g.second_fixed = second_fixed;
+  const int64_t B = static_cast<int64_t>(rows.size() / 12);
+  const auto ta = grey_tensor(ctx_, first, "align_first"), tb = grey_tensor(ctx_, second, "align_second");
+  const auto tp = vk::Tensor::create(ctx_, {static_cast<int64_t>(points.size() / 4), 4}, "align_points");
+  const auto tr = vk::Tensor::create(ctx_, {B, 12}, "align_boxes");
+  const auto tc = vk::Tensor::create(ctx_, {B, g.offsets}, "align_cost");
+  tp.upload(ctx_, points);
+  tr.upload(ctx_, rows);
+  vk::Recorder rec(ctx_);
+  ops::stereo_cost(ctx_, rec, ta, tb, tp, tr, tc, g);
+  rec.submit_and_wait();
+  return tc.download(ctx_);
 }
 
 std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv::Mat& right_grey,
                                              const kitti::Calib& calib, const std::vector<geometry::Box3d>& boxes,
                                              const std::vector<geometry::Box3d>& occluders) {
-  if (left_grey.type() != CV_8UC1 || right_grey.type() != CV_8UC1 || left_grey.size() != right_grey.size() ||
-      left_grey.empty())
-    throw Error("stereo alignment: needs two 8-bit grey images of one size");
+  check_grey(left_grey, right_grey, "stereo alignment");
   const auto t0 = std::chrono::steady_clock::now();
-  const Eigen::Vector3d C = camera_centre(calib.P[2]), C3 = camera_centre(calib.P[3]);
+  const Eigen::Vector3d C = camera_centre(calib.P[2]);
   const auto window = [&](double z) {
     return opt_.window_m > 0 ? std::min(opt_.search_m, opt_.window_m + opt_.window_per_m * std::max(z, 0.0))
                              : opt_.search_m;
   };
-  std::vector<Cuboid> cubes;
-  for (const auto& o : occluders) cubes.emplace_back(o);
   std::vector<AlignedBox> res(boxes.size());
   std::vector<float> pts, rows;
   std::vector<size_t> which;  // the boxes with enough points, in the order of rows
   for (size_t b = 0; b < boxes.size(); ++b) {
     const auto& box = boxes[b];
-    const Eigen::Vector3d centre(box.x, box.y - box.h / 2, box.z);
-    res[b].ray = (centre - C).normalized();
-    auto p = visible_face_points(box, calib.P[2], opt_);
-    const size_t unmasked = p.size();
-    const double reach = (centre - C).norm() + std::hypot(box.l, box.w, box.h) / 2;  // no point is farther
-    for (size_t k = 0; k < occluders.size(); ++k) {
-      const auto& occ = occluders[k];
-      // nearer than every point of the box, and not the same car
-      if ((cubes[k].centre - C).norm() - std::hypot(occ.l, occ.w, occ.h) / 2 >= reach || !may_occlude(occ, box))
-        continue;
-      const Eigen::Vector3d from2 = cubes[k].Rt * (C - cubes[k].centre), from3 = cubes[k].Rt * (C3 - cubes[k].centre);
-      std::erase_if(p, [&](const Eigen::Vector3d& q) {
-        return cubes[k].hides(from2, C, q, opt_.occluder_clear_m) || cubes[k].hides(from3, C3, q, opt_.occluder_clear_m);
-      });
-    }
+    res[b].ray = (Eigen::Vector3d(box.x, box.y - box.h / 2, box.z) - C).normalized();
+    size_t unmasked = 0;
+    const auto p = masked_points(box, calib, occluders, true, unmasked);
     res[b].points = p.size();
     res[b].hidden = unmasked >= opt_.min_points && p.size() < opt_.min_points;
     if (p.size() < opt_.min_points) continue;
@@ -212,39 +262,59 @@ std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv:
     if (first + p.size() >= (1u << 24)) throw Error("stereo alignment: more than 2^24 points in one frame");
     for (const auto& q : p) pts.insert(pts.end(), {float(q.x()), float(q.y()), float(q.z()), 0.0f});
     const auto& u = res[b].ray;
-    rows.insert(rows.end(), {float(first), float(p.size()), 0, 0, float(u.x()), float(u.y()), float(u.z()), 0});
+    rows.insert(rows.end(), {float(first), float(p.size()), 0, 0, float(u.x()), float(u.y()), float(u.z()), 0, 0, 0, 0, 0});
     which.push_back(b);
   }
   if (!which.empty()) {
-    const int H = left_grey.rows, W = left_grey.cols;
-    auto grey = [&](const cv::Mat& m, const char* name) {
-      std::vector<float> v(static_cast<size_t>(W) * H);
-      for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) v[static_cast<size_t>(y) * W + x] = m.at<uint8_t>(y, x);
-      auto t = vk::Tensor::create(ctx_, {H, W}, name);
-      t.upload(ctx_, v);
-      return t;
-    };
-    ops::StereoCostGeometry g;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) g.P2[r * 4 + c] = calib.P[2](r, c), g.P3[r * 4 + c] = calib.P[3](r, c);
-    g.offsets = static_cast<int>(std::lround(2 * opt_.search_m / opt_.step_m)) + 1;
-    g.lam0 = -opt_.step_m * (g.offsets - 1) / 2;
-    g.step = opt_.step_m;
-    g.min_inside = opt_.min_inside;
-    const auto tl = grey(left_grey, "align_left"), tr = grey(right_grey, "align_right");
-    const auto tp = vk::Tensor::create(ctx_, {static_cast<int64_t>(pts.size() / 4), 4}, "align_points");
-    const auto tb = vk::Tensor::create(ctx_, {static_cast<int64_t>(which.size()), 8}, "align_boxes");
-    const auto tc = vk::Tensor::create(ctx_, {static_cast<int64_t>(which.size()), g.offsets}, "align_cost");
-    tp.upload(ctx_, pts);
-    tb.upload(ctx_, rows);
-    vk::Recorder rec(ctx_);
-    ops::stereo_cost(ctx_, rec, tl, tr, tp, tb, tc, g);
-    rec.submit_and_wait();
-    const auto cost = tc.download(ctx_);
+    const int offsets = static_cast<int>(std::lround(2 * opt_.search_m / opt_.step_m)) + 1;
+    const double lam0 = -opt_.step_m * (offsets - 1) / 2;
+    const auto cost = costs(left_grey, right_grey, calib.P[2], calib.P[3], pts, rows, offsets, opt_.step_m, false);
     for (size_t i = 0; i < which.size(); ++i)
-      if (const auto lam = best_offset(cost.data() + i * g.offsets, g.offsets, g.lam0, g.step,
-                                       window(boxes[which[i]].z))) {
+      if (const auto lam = best_offset(cost.data() + i * offsets, offsets, lam0, opt_.step_m, window(boxes[which[i]].z))) {
+        res[which[i]].aligned = true;
+        res[which[i]].offset = *lam;
+      }
+  }
+  seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return res;
+}
+
+std::vector<AlignedBox> StereoAligner::follow(const cv::Mat& left_grey, const cv::Mat& previous_left_grey,
+                                              const kitti::Calib& calib, const std::vector<geometry::Box3d>& now,
+                                              const std::vector<geometry::Box3d>& before,
+                                              const std::vector<geometry::Box3d>& occluders_before) {
+  check_grey(left_grey, previous_left_grey, "temporal alignment");
+  if (now.size() != before.size()) throw Error("temporal alignment: needs one previous box per box");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d C = camera_centre(calib.P[2]);
+  std::vector<AlignedBox> res(now.size());
+  std::vector<float> pts, rows;
+  std::vector<size_t> which;
+  for (size_t b = 0; b < now.size(); ++b) {
+    const Eigen::Vector3d centre(now[b].x, now[b].y - now[b].h / 2, now[b].z);
+    const Eigen::Vector3d ray = (centre - C).normalized();
+    res[b].ray = Eigen::Vector3d(-ray.z(), 0, ray.x()).normalized();  // horizontal, across the ray
+    size_t unmasked = 0;
+    const auto p = masked_points(before[b], calib, occluders_before, false, unmasked);
+    res[b].points = p.size();
+    res[b].hidden = unmasked >= opt_.min_points && p.size() < opt_.min_points;
+    if (p.size() < opt_.min_points) continue;
+    const size_t first = pts.size() / 4;
+    if (first + p.size() >= (1u << 24)) throw Error("temporal alignment: more than 2^24 points in one frame");
+    // The points move with the car: q_i = p_i + m + offset * across (this frame), r_i = q_i - m (the previous one).
+    const Eigen::Vector3d m(now[b].x - before[b].x, now[b].y - before[b].y, now[b].z - before[b].z);
+    for (const auto& q : p) pts.insert(pts.end(), {float(q.x() + m.x()), float(q.y() + m.y()), float(q.z() + m.z()), 0.0f});
+    const auto& u = res[b].ray;
+    rows.insert(rows.end(), {float(first), float(p.size()), 0, 0, float(u.x()), float(u.y()), float(u.z()), 0,
+                             float(-m.x()), float(-m.y()), float(-m.z()), 0});
+    which.push_back(b);
+  }
+  if (!which.empty()) {
+    const int offsets = static_cast<int>(std::lround(2 * opt_.follow_search_m / opt_.step_m)) + 1;
+    const double lam0 = -opt_.step_m * (offsets - 1) / 2;
+    const auto cost = costs(left_grey, previous_left_grey, calib.P[2], calib.P[2], pts, rows, offsets, opt_.step_m, true);
+    for (size_t i = 0; i < which.size(); ++i)
+      if (const auto lam = best_offset(cost.data() + i * offsets, offsets, lam0, opt_.step_m)) {
         res[which[i]].aligned = true;
         res[which[i]].offset = *lam;
       }

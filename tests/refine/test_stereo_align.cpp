@@ -80,6 +80,14 @@ geometry::Box3d along_ray(geometry::Box3d b, double lam) {
   return b;
 }
 
+// Moved horizontally across the ray from P2's centre through the box's centre (StereoAligner::follow's direction).
+geometry::Box3d across_ray(geometry::Box3d b, double mu) {
+  const Eigen::Vector3d u = Eigen::Vector3d(b.x, b.y - b.h / 2, b.z).normalized();
+  const Eigen::Vector2d n = Eigen::Vector2d(-u.z(), u.x()).normalized();
+  b.x += mu * n.x(), b.z += mu * n.y();
+  return b;
+}
+
 geometry::Box3d box(double x, double z, double l, double ry) {
   geometry::Box3d b;
   b.h = 1.5, b.w = 1.7, b.l = l, b.x = x, b.y = 1.65, b.z = z, b.ry = ry;
@@ -243,6 +251,40 @@ TEST(StereoAlign, ACarBehindAnotherAlignsOnItsVisibleFaces) {
   test::expect_no_validation_messages(ctx);
 }
 
+TEST(StereoAlign, FollowRecoversTheLateralPositionOfARayTracedCarThatMoved) {
+  // Two frames of a moving car (its texture moves with it; the wall behind stays): the previous frame's box is
+  // the truth, this frame's box is the new truth displaced across the ray. follow() brings it back across the ray
+  // and leaves its depth along the ray (0: the displacement was across it).
+  auto& ctx = test::context();
+  const auto calib = pair_calib();
+  refine::StereoAligner aligner(ctx);
+  for (const auto& before : {box(1.5, 9.0, 4.0, 1.45), box(-3.0, 15.0, 4.2, 0.7)}) {
+    geometry::Box3d now = before;
+    now.x += 0.35, now.z -= 0.9;  // 0.1 s at ~10 m/s towards the camera, drifting right
+    const cv::Mat prev = render(calib.P[2], before), cur = render(calib.P[2], now);
+    const double displaced[] = {-0.4, 0.0, 0.25};
+    std::vector<geometry::Box3d> in, from;
+    for (double e : displaced) in.push_back(across_ray(now, e)), from.push_back(before);
+    const auto out = aligner.follow(cur, prev, calib, in, from);
+    ASSERT_EQ(out.size(), in.size());
+    for (size_t i = 0; i < in.size(); ++i) {
+      SCOPED_TRACE("z " + std::to_string(now.z) + ", displaced " + std::to_string(displaced[i]) + " m across");
+      ASSERT_TRUE(out[i].aligned);
+      EXPECT_NEAR(out[i].ray.y(), 0.0, 1e-12);
+      // The direction is across the displaced box's own ray, a little off the one it was displaced along: the
+      // best a move along it can do is the point of that line nearest the truth (0.02 m off it at -0.4 m).
+      const Eigen::Vector2d n(out[i].ray.x(), out[i].ray.z()), off(now.x - in[i].x, now.z - in[i].z);
+      const Eigen::Vector2d want = Eigen::Vector2d(in[i].x, in[i].z) + off.dot(n) * n;
+      const auto m = out[i].moved(in[i]);
+      // 0.01 m: a fraction of a pixel at these depths (1 px = 0.012-0.021 m across the ray)
+      EXPECT_NEAR(m.x, want.x(), 0.01);
+      EXPECT_NEAR(m.z, want.y(), 0.01);
+      EXPECT_EQ(m.y, in[i].y);
+    }
+  }
+  test::expect_no_validation_messages(ctx);
+}
+
 TEST(StereoAlign, InputErrors) {
   auto& ctx = test::context();
   refine::StereoAligner aligner(ctx);
@@ -250,6 +292,13 @@ TEST(StereoAlign, InputErrors) {
   const std::vector<geometry::Box3d> boxes{box(0, 10, 4, 0)};
   EXPECT_THROW(aligner.align(colour, grey, pair_calib(), boxes), Error);
   EXPECT_THROW(aligner.align(grey, smaller, pair_calib(), boxes), Error);
+  EXPECT_THROW(aligner.follow(grey, colour, pair_calib(), boxes, boxes), Error);
+  try {
+    aligner.follow(grey, grey, pair_calib(), boxes, {});
+    ADD_FAILURE() << "follow() with no previous boxes did not throw";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("one previous box"), std::string::npos) << e.what();
+  }
   refine::StereoAlignOptions o;
   o.band_lo = 0.6;
   EXPECT_THROW(refine::StereoAligner(ctx, o), Error);

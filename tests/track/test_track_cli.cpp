@@ -133,6 +133,21 @@ TEST(TrackCli, StereoAlignmentFollowsTheTracksBetweenKeyFrames) {
   // where they should be.
   const auto aligned = score(d / "out"), motion = score(d / "motion");
   EXPECT_GT(aligned.hota, motion.hota + 0.05) << aligned.hota << " vs " << motion.hota;
+  // Without the temporal alignment across the rays (on by default) the boxes between key frames are elsewhere;
+  // from exact key frames the predictions are good already (3D HOTA on 0.613, off 0.608, 2026-12-25).
+  const CliRun off = run("--data '" + kSeq + "' --out '" + (d / "off").string() + "' --detections '" +
+                             (d / "det").string() + "' --refine align --key-every 5 --temporal off",
+                         d / "log7.txt");
+  ASSERT_EQ(off.code, 0) << off.output;
+  const auto rows_on = snvc::kitti::read_tracking_file((d / "out" / "0000.txt").string());
+  const auto rows_off = snvc::kitti::read_tracking_file((d / "off" / "0000.txt").string());
+  size_t moved = 0;
+  for (const auto& a : rows_on)
+    for (const auto& b : rows_off)
+      if (a.frame == b.frame && a.track_id == b.track_id && a.frame % 5 != 0 && std::abs(a.object.x - b.object.x) > 1e-3)
+        ++moved;
+  EXPECT_GT(moved, 10u);
+  EXPECT_GE(aligned.hota, score(d / "off").hota - 0.005);
   EXPECT_EQ(run("--data '" + kSeq + "' --out '" + (d / "x").string() + "' --refine align --refine-weights w.safetensors",
                 d / "log6.txt").code,
             2);
@@ -146,7 +161,7 @@ TEST(TrackCli, UsageErrorsExitTwo) {
         io + "--detections /tmp --weights x.safetensors", io + "--detections /tmp --detections-out /tmp/x",
         io + "--refine none --refine-weights x.safetensors", io + "--sequences ../0000", io + "--birth-score 2",
         io + "--min-score -0.1", io + "--refine-depth-noise 0", io + "--refine none --refine-depth-noise 2",
-        io + "--key-every"}) {
+        io + "--key-every", io + "--refine align --temporal maybe", io + "--refine none --temporal on"}) {
     SCOPED_TRACE(args);
     const CliRun r = run(args, d / "log.txt");
     EXPECT_EQ(r.code, 2) << r.output;

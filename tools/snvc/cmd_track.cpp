@@ -19,8 +19,8 @@ namespace {
 constexpr const char* kUsage =
     R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
                   [--refine va|align|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
-                  [--refine-above M] [--refine-depth-noise F] [--min-confidence C] [--birth-score S]
-                  [--min-score S] [--detections DIR] [--detections-out DIR] [--device D]
+                  [--refine-above M] [--refine-depth-noise F] [--min-confidence C] [--temporal on|off]
+                  [--birth-score S] [--min-score S] [--detections DIR] [--detections-out DIR] [--device D]
 
 Tracks cars through stereo sequences (docs/tracking.md). Each track is a constant-velocity Kalman filter of its
 footprint centre in the ground plane, with the box's size and heading. On key frames the main-scale network M
@@ -60,7 +60,10 @@ options:
                       and M's noise across it (default 10: V-A barely corrects depth, and its boxes become the
                       next proposals)
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
-  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.4)
+  --temporal on|off   with --refine align: each aligned box also moves across its viewing ray to where the left
+                      image matches the previous frame's left image on the track's previous box (default on)
+  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.4 with --key-every 1,
+                      0.35 otherwise: a car missed on a key frame waits K frames for the next one)
   --min-score S       detections below S are ignored (default 0.3: M's weaker boxes are metres off)
   --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
                       or `snvc detect` writes them; any detector's) instead of running M; every regular key frame
@@ -89,13 +92,13 @@ int run_track(const std::vector<std::string>& args) {
     return 0;
   }
   snvc::track::Options o;
-  bool depth_noise_given = false;
+  bool depth_noise_given = false, temporal_given = false, birth_given = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--sequences" && a != "--max-frames" && a != "--key-every" &&
         a != "--refine" && a != "--weights" && a != "--refine-weights" && a != "--refine-batch" &&
         a != "--min-confidence" && a != "--refine-above" && a != "--refine-depth-noise" &&
-        a != "--birth-score" && a != "--min-score" &&
+        a != "--birth-score" && a != "--min-score" && a != "--temporal" &&
         a != "--detections" && a != "--detections-out" && a != "--device")
       return usage_error("unknown argument '" + a + "'");
     if (i + 1 >= args.size() || args[i + 1].empty()) return usage_error(a + " needs a value");
@@ -137,6 +140,10 @@ int run_track(const std::vector<std::string>& args) {
     } else if (a == "--refine-above") {
       if (!parse_double(v, d) || d < 0) return usage_error("--refine-above: '" + v + "' is not a distance >= 0");
       o.refine_above = d;
+    } else if (a == "--temporal") {
+      if (v != "on" && v != "off") return usage_error("--temporal: '" + v + "' is not on or off");
+      o.temporal = v == "on";
+      temporal_given = true;
     } else if (a == "--refine-depth-noise") {
       if (!parse_double(v, d) || !(d > 0) || d > 1e6)
         return usage_error("--refine-depth-noise: '" + v + "' is not a factor > 0");
@@ -149,6 +156,7 @@ int run_track(const std::vector<std::string>& args) {
     } else if (a == "--birth-score") {
       if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--birth-score: '" + v + "' is not in [0, 1]");
       o.tracker.birth_score = d;
+      birth_given = true;
     } else if (a == "--min-score") {
       if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--min-score: '" + v + "' is not in [0, 1]");
       o.tracker.min_score = d;
@@ -161,6 +169,9 @@ int run_track(const std::vector<std::string>& args) {
   if (o.refine != "va" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
   if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va|align");
   if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va|align");
+  if (o.refine != "align" && temporal_given) return usage_error("--temporal goes with --refine align");
+  // Tuned on the tuning sequences (docs/tracking.md): 0.4 is best with M on every frame, 0.35 with key frames apart.
+  if (!birth_given && o.key_every > 1) o.tracker.birth_score = 0.35;
   using snvc::cli::default_weights;
   if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "track", "--weights")) return 2;
   if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "track", "--refine-weights"))

@@ -47,6 +47,7 @@ struct StereoAlignOptions {
   double occluder_clear_m = 0.3;
   double occluder_min_score = 0.2;
   double min_inside = 0.3;                 // an offset counts when this share of the points is inside both images
+  double follow_search_m = 1.0;            // follow(): offsets -follow_search_m .. +follow_search_m across the ray
 };
 
 // The sample points of `box` seen by camera P (3x4), camera frame.
@@ -91,10 +92,27 @@ class StereoAligner {
   std::vector<AlignedBox> align(const cv::Mat& left_grey, const cv::Mat& right_grey, const kitti::Calib& calib,
                                 const std::vector<geometry::Box3d>& boxes,
                                 const std::vector<geometry::Box3d>& occluders = {});
+  // Temporal alignment across the viewing ray (snvc track, docs/tracking.md): each box of `now` (this frame's
+  // estimate, e.g. after align()) moves horizontally across its viewing ray (AlignedBox::ray: the left camera's
+  // ray through its centre turned 90 degrees about y) to where this frame's left image agrees best with the
+  // previous frame's left image on the visible faces of `before[i]` (the same car's box on the previous frame,
+  // occluders_before hiding parts of it there): the car moves rigidly by now[i] - before[i], heading unchanged.
+  // Offsets within +-follow_search_m; otherwise as align().
+  std::vector<AlignedBox> follow(const cv::Mat& left_grey, const cv::Mat& previous_left_grey, const kitti::Calib& calib,
+                                 const std::vector<geometry::Box3d>& now, const std::vector<geometry::Box3d>& before,
+                                 const std::vector<geometry::Box3d>& occluders_before = {});
   const StereoAlignOptions& options() const { return opt_; }
-  double seconds() const { return seconds_; }  // time spent in align(), all calls
+  double seconds() const { return seconds_; }  // time spent in align() and follow(), all calls
 
  private:
+  // visible_face_points of `box` without those the occluders hide from the left camera (and from the right one).
+  std::vector<Eigen::Vector3d> masked_points(const geometry::Box3d& box, const kitti::Calib& calib,
+                                             const std::vector<geometry::Box3d>& occluders, bool both_cameras,
+                                             size_t& unmasked) const;
+  // ops::stereo_cost of `first` (through P_first) against `second` (through P_second) at offsets centred on 0.
+  std::vector<float> costs(const cv::Mat& first, const cv::Mat& second, const Eigen::Matrix<double, 3, 4>& P_first,
+                           const Eigen::Matrix<double, 3, 4>& P_second, const std::vector<float>& points,
+                           const std::vector<float>& rows, int offsets, double step, bool second_fixed);
   vk::Context& ctx_;
   StereoAlignOptions opt_;
   double seconds_ = 0;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -169,17 +170,23 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
       const fs::path ld = root / "image_02" / s.name, rd = root / "image_03" / s.name;
       prog.sequence = s.name, prog.frames = s.frames;
       int max_id = -1;
+      cv::Mat prev_grey;                          // the previous frame's left image, grey (temporal alignment)
+      std::map<int, geometry::Box3d> prev_boxes;  // each track's box at the end of the previous frame
       for (int f = 0; f < s.frames; ++f) {
         const bool asked = tracker.wants_detector();
         tracker.next_frame();
         const std::string lp = (ld / (frame_name(f) + ".png")).string();
         bool key = f % opt.key_every == 0 || asked;
         if (key && !det && !s.detections[f]) key = false;  // asked, but no file
-        cv::Mat left, right;
+        cv::Mat left, right, left_grey;
+        const bool temporal = aligner && opt.temporal;
         if ((key && det) || (!key && (ref || aligner))) {
           left = util::read_bgr(lp);
           right = util::read_bgr((rd / (frame_name(f) + ".png")).string());
+        } else if (temporal) {
+          left = util::read_bgr(lp);  // the next frame's previous image
         }
+        if (temporal) cv::cvtColor(left, left_grey, cv::COLOR_BGR2GRAY);
         if (key) {
           std::vector<kitti::Object> boxes;
           if (det) {
@@ -220,7 +227,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
           const std::vector<kitti::Object> props = tracker.predicted_boxes(&track_ids, opt.refine_above);
           if (!props.empty()) {
             cv::Mat lg, rg;
-            cv::cvtColor(left, lg, cv::COLOR_BGR2GRAY);
+            if (temporal) lg = left_grey; else cv::cvtColor(left, lg, cv::COLOR_BGR2GRAY);
             cv::cvtColor(right, rg, cv::COLOR_BGR2GRAY);
             std::vector<geometry::Box3d> boxes, occluders;  // occluders: every live track's box
             for (const auto& p : props) boxes.push_back(geometry::box_of(p));
@@ -232,18 +239,42 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
             } catch (const Error& e) {
               throw Error(lp + ": " + e.what());
             }
+            std::vector<geometry::Box3d> now(boxes.size());
+            for (size_t i = 0; i < res.size(); ++i) now[i] = res[i].moved(boxes[i]);
+            if (temporal && !prev_grey.empty()) {
+              // across the ray: the aligned boxes of the tracks that had a box on the previous frame
+              std::vector<size_t> which;
+              std::vector<geometry::Box3d> from, to, occ_before;
+              for (size_t i = 0; i < res.size(); ++i)
+                if (const auto it = prev_boxes.find(track_ids[i]); res[i].aligned && it != prev_boxes.end())
+                  which.push_back(i), from.push_back(it->second), to.push_back(now[i]);
+              for (const auto& [id, b] : prev_boxes) occ_before.push_back(b);
+              std::vector<refine::AlignedBox> across;
+              try {
+                across = aligner->follow(lg, prev_grey, s.calib, to, from, occ_before);
+              } catch (const Error& e) {
+                throw Error(lp + ": " + e.what());
+              }
+              for (size_t j = 0; j < which.size(); ++j)
+                if (across[j].aligned) now[which[j]] = across[j].moved(now[which[j]]);
+            }
             std::vector<std::optional<kitti::Object>> meas(res.size());
             for (size_t i = 0; i < res.size(); ++i) {
               if (res[i].aligned) {
-                const geometry::Box3d m = res[i].moved(boxes[i]);
                 kitti::Object o = props[i];
-                o.x = m.x, o.z = m.z;
+                o.x = now[i].x, o.z = now[i].z;
                 meas[i] = o;
               }
               res[i].aligned ? ++sum.refined : ++sum.refine_failed;
             }
             tracker.add_refined(track_ids, meas);
           }
+        }
+        if (temporal) {
+          prev_grey = left_grey;
+          prev_boxes.clear();
+          for (const auto& t : tracker.tracks())
+            if (t.score >= aligner->options().occluder_min_score) prev_boxes[t.id] = geometry::box_of(t.box());
         }
         for (auto& r : tracker.frame_output()) {
           max_id = std::max(max_id, r.track_id);

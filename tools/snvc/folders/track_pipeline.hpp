@@ -30,6 +30,9 @@ struct Options {
   int refine_batch = 1;  // a frame has a few tracks, and on lavapipe a batch costs its size whether full or not
   double refine_above = 0;  // V measures a track only when its predicted position is this uncertain (metres)
   double min_confidence = 0;  // V's centre-part confidence below this counts as a V failure
+  // With refine "align": each aligned box also moves across its viewing ray to where this frame's left image agrees
+  // with the previous frame's on the track's previous box (StereoAligner::follow; docs/tracking.md).
+  bool temporal = true;
   std::string detections;      // read M's boxes from <detections>/SSSS/NNNNNN.txt (KITTI object labels with scores)
   std::string detections_out;  // write M's boxes there
   std::string device;
