@@ -1,17 +1,19 @@
 #!/usr/bin/env python3
 """The tracking comparison of docs/tracking.md: on held-out sequences,
   (a) M on every frame + association,
-  (b) M every k frames + V-A following the tracks (optionally only above a sigma: --refine-above),
+  (b) M every k frames + stereo and temporal alignment following the tracks (snvc track's default), and
+      M every k frames + V-A following them (optionally only above a sigma: --refine-above),
   (c) M every k frames + the motion model only,
 scored by `snvc eval --tracking` (HOTA / MOTA / IDF1, 2D and 3D IoU), with each variant's network time per frame.
 
 M runs once per frame first, with --detections-out (WORK/m, WORK/detections); every variant then reads those boxes
 on its key frames (M is deterministic per frame, so they are the boxes M would give there) and is charged M's
-measured mean network time per run for each key frame, plus its own V-A time. Every `snvc track` call handles one sequence and leaves WORK/<variant>/<seq>.txt and
+measured mean network time per run for each key frame, plus its own V time (V-A or the alignment). Every `snvc track` call handles one sequence and leaves WORK/<variant>/<seq>.txt and
 <seq>.summary.json; a rerun skips what exists (resumable: M on 2,000 frames takes about an hour on 2 cores); delete a variant's folder to rerun it.
 
 usage: track_compare.py --data DIR/training --work DIR [--sequences 0000,0001,...] [--ks 2,5,10]
-                        [--v-sequences 0000,0001] [--v-ks 5] [--refine-above 0,0.5] [--snvc build/snvc]
+                        [--align-ks 2,5,10] [--v-sequences 0000,0001] [--v-ks 5] [--refine-above 0,0.5]
+                        [--snvc build/snvc]
                         [--markdown FILE]
 """
 import argparse
@@ -24,8 +26,8 @@ import time
 
 SUMMARY = re.compile(
     r"tracked (\d+) sequences?, (\d+) frames \(([\d.]+) frames/s\): (\d+) tracks, (\d+) rows; (\d+) key frames "
-    r"\((M|detections read), (\d+) ms per frame in M\), (\d+) V-A proposals \((\d+) failed, (\d+) ms per frame in "
-    r"V-A\)")
+    r"\((M|detections read), (\d+) ms per frame in M\), (\d+) (?:V-A|alignment) proposals \((\d+) failed, (\d+) ms "
+    r"per frame in (?:V-A|alignment)\)")
 
 
 def parse_summary(line):
@@ -77,8 +79,9 @@ def main():
     ap.add_argument("--work", required=True, help="folder for every variant's outputs (reused when rerun)")
     ap.add_argument("--sequences", default="", help="comma-separated; default every sequence of the seqmap")
     ap.add_argument("--ks", default="2,5,10", help="key-frame intervals of (c)")
-    ap.add_argument("--v-sequences", default="", help="the sequences (b) runs on (default: --sequences)")
-    ap.add_argument("--v-ks", default="5", help="key-frame intervals of (b)")
+    ap.add_argument("--align-ks", default="2,5,10", help="key-frame intervals of (b) with the alignment")
+    ap.add_argument("--v-sequences", default="", help="the sequences (b) with V-A runs on (default: --sequences)")
+    ap.add_argument("--v-ks", default="5", help="key-frame intervals of (b) with V-A (empty: none)")
     ap.add_argument("--refine-above", default="0", help="comma-separated --refine-above values of (b)")
     ap.add_argument("--snvc", default="build/snvc")
     ap.add_argument("--markdown", default="", help="also write the table to this file")
@@ -109,7 +112,10 @@ def main():
     for k in a.ks.split(","):
         variant("(c) M every %s + motion" % k, os.path.join(a.work, "c%s" % k), seqs,
                 ["--key-every", k, "--refine", "none", "--detections", det])
-    for k in a.v_ks.split(","):
+    for k in filter(None, a.align_ks.split(",")):
+        variant("(b) M every %s + alignment" % k, os.path.join(a.work, "al%s" % k), seqs,
+                ["--key-every", k, "--refine", "align", "--detections", det])
+    for k in filter(None, a.v_ks.split(",")):
         for tau in a.refine_above.split(","):
             name = "(b) M every %s + V-A" % k + ("" if float(tau) == 0 else " above %s m" % tau)
             variant(name, os.path.join(a.work, "b%s_%s" % (k, tau)), v_seqs,
@@ -117,7 +123,7 @@ def main():
 
     def table(sequences):
         frames = None
-        lines = ["| variant | frames | M runs / frame | V-A proposals / frame | network ms / frame (M + V-A) | "
+        lines = ["| variant | frames | M runs / frame | V proposals / frame | network ms / frame (M + V) | "
                  "× (a) | HOTA | DetA | AssA | MOTA | IDF1 | ID sw. | HOTA 3D | MOTA 3D |",
                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         base = None

@@ -44,6 +44,14 @@ class SummaryLine(unittest.TestCase):
             self.assertEqual(T.track_sequence(SNVC, SEQ, out, "0000", ["--this-would-fail"]), s)
             self.assertEqual(os.stat(os.path.join(out, "0000.txt")).st_mtime, 1)
 
+    def test_an_alignment_summary_parses(self):
+        # snvc track's default V names itself "alignment" in the summary line.
+        line = ("tracked 20 sequences, 2000 frames (17.12 frames/s): 205 tracks, 5081 rows; 583 key frames (detections "
+                "read, 0 ms per frame in M), 3561 alignment proposals (231 failed, 11 ms per frame in alignment); 11 ms "
+                "per frame in the networks, on llvmpipe (LLVM 15.0.6, 256 bits)")
+        s = T.parse_summary(line)
+        self.assertEqual((s["key_frames"], s["v_proposals"], s["v_failed"], s["v_ms_per_frame"]), (583, 3561, 231, 11.0))
+
     def test_other_text_is_refused(self):
         with self.assertRaises(ValueError):
             T.parse_summary("detected 3 boxes in 1 frame")

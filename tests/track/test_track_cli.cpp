@@ -26,8 +26,9 @@ using test::CliRun;
 CliRun run(const std::string& args, const fs::path& log) { return test::run_snvc("track " + args, log); }
 fs::path fresh_dir(const std::string& name) { return test::fresh_dir("track", name); }
 
-// The ground truth's cars of every frame as detections (score 0.9): DIR/0000/NNNNNN.txt.
-void write_gt_detections(const fs::path& dir) {
+// The ground truth's cars of every frame as detections (score 0.9): DIR/0000/NNNNNN.txt; with jitter_m, each box
+// moved by +-jitter_m in x, the sign alternating over the boxes and every 5 frames (a detector's lateral noise).
+void write_gt_detections(const fs::path& dir, double jitter_m = 0) {
   std::map<int, std::vector<snvc::kitti::Object>> by_frame;
   for (int f = 0; f < 20; ++f) by_frame[f];
   for (const auto& r : snvc::kitti::read_tracking_file(kSeq + "/label_02/0000.txt"))
@@ -39,7 +40,8 @@ void write_gt_detections(const fs::path& dir) {
     }
   fs::create_directories(dir / "0000");
   char name[32];
-  for (const auto& [f, objs] : by_frame) {
+  for (auto& [f, objs] : by_frame) {
+    for (size_t i = 0; i < objs.size(); ++i) objs[i].x += (f / 5 + i) % 2 ? -jitter_m : jitter_m;
     std::snprintf(name, sizeof name, "%06d.txt", f);
     snvc::kitti::write_label_file((dir / "0000" / name).string(), objs);
   }
@@ -84,7 +86,7 @@ TEST(TrackCli, GroundTruthDetectionsGiveTracksTheEvaluatorScores) {
 
 TEST(TrackCli, ShippedNetworksOnTheFirstFrames) {
   const fs::path d = fresh_dir("nets");
-  const CliRun r = run("--data '" + kSeq + "' --out '" + (d / "out").string() + "' --max-frames 3 --key-every 2 " +
+  const CliRun r = run("--data '" + kSeq + "' --out '" + (d / "out").string() + "' --max-frames 3 --key-every 2 --refine va " +
                            "--detections-out '" + (d / "det").string() + "'",
                        d / "log.txt");
   ASSERT_EQ(r.code, 0) << r.output;
@@ -129,25 +131,22 @@ TEST(TrackCli, StereoAlignmentFollowsTheTracksBetweenKeyFrames) {
                            (d / "det").string() + "' --refine none --key-every 5",
                        d / "log5.txt");
   ASSERT_EQ(m.code, 0) << m.output;
-  // 3D HOTA on this sequence (2026-12-24): aligned 0.415, motion only 0.247; the rows the alignment keeps are
+  // 3D HOTA on this sequence (2026-12-25): aligned 0.580, motion only 0.247; the rows the alignment keeps are
   // where they should be.
   const auto aligned = score(d / "out"), motion = score(d / "motion");
   EXPECT_GT(aligned.hota, motion.hota + 0.05) << aligned.hota << " vs " << motion.hota;
-  // Without the temporal alignment across the rays (on by default) the boxes between key frames are elsewhere;
-  // from exact key frames the predictions are good already (3D HOTA on 0.613, off 0.608, 2026-12-25).
-  const CliRun off = run("--data '" + kSeq + "' --out '" + (d / "off").string() + "' --detections '" +
-                             (d / "det").string() + "' --refine align --key-every 5 --temporal off",
-                         d / "log7.txt");
-  ASSERT_EQ(off.code, 0) << off.output;
-  const auto rows_on = snvc::kitti::read_tracking_file((d / "out" / "0000.txt").string());
-  const auto rows_off = snvc::kitti::read_tracking_file((d / "off" / "0000.txt").string());
-  size_t moved = 0;
-  for (const auto& a : rows_on)
-    for (const auto& b : rows_off)
-      if (a.frame == b.frame && a.track_id == b.track_id && a.frame % 5 != 0 && std::abs(a.object.x - b.object.x) > 1e-3)
-        ++moved;
-  EXPECT_GT(moved, 10u);
-  EXPECT_GE(aligned.hota, score(d / "off").hota - 0.005);
+  // The temporal alignment across the rays (on by default) measures each car's motion from one frame to the next:
+  // from key frames 0.5 m off sideways (a detector's noise, so the filter's velocities are wrong) it keeps the boxes
+  // between key frames on the cars, which the predictions alone do not (3D HOTA 0.353 against 0.269, 2026-12-25).
+  write_gt_detections(d / "jittered", 0.5);
+  for (const char* t : {"on", "off"}) {
+    const CliRun j = run("--data '" + kSeq + "' --out '" + (d / (std::string("j_") + t)).string() + "' --detections '" +
+                             (d / "jittered").string() + "' --refine align --key-every 5 --temporal " + t,
+                         d / (std::string("log_") + t + ".txt"));
+    ASSERT_EQ(j.code, 0) << j.output;
+  }
+  const auto on = score(d / "j_on"), off = score(d / "j_off");
+  EXPECT_GT(on.hota, off.hota + 0.04) << on.hota << " vs " << off.hota;
   EXPECT_EQ(run("--data '" + kSeq + "' --out '" + (d / "x").string() + "' --refine align --refine-weights w.safetensors",
                 d / "log6.txt").code,
             2);

@@ -26,9 +26,12 @@ Tracks cars through stereo sequences (docs/tracking.md). Each track is a constan
 footprint centre in the ground plane, with the box's size and heading. On key frames the main-scale network M
 detects and its boxes are associated to the tracks' predictions (Hungarian assignment on gated centre distances):
 matched tracks are updated, good unmatched boxes start tracks, tracks missed too often end (a track missed on up to
-2 key frames in a row keeps its id when it is found again). On the other frames the Vernier network V-A takes each
-track's predicted box as its proposal and measures the car on the new frame's crops; a track V fails on (its part
-maps filtered, out of view, or below --min-confidence) is hidden and the next frame becomes a key frame.
+2 key frames in a row keeps its id when it is found again). On the other frames each track's predicted box is
+measured on the new frame: by default photometric alignment moves it along its viewing ray to where the left and
+right images agree (depth), then across the ray to where the left image agrees with the previous frame's (no
+network); with --refine va the Vernier network V-A measures it on the new frame's crops. A track V fails on (too
+few visible points; V-A's part maps filtered, out of view, or below --min-confidence) is hidden and the next frame
+becomes a key frame.
 
 options:
   --data DIR          KITTI tracking split folder: image_02/SSSS/NNNNNN.png (left), image_03/SSSS/ (right),
@@ -41,9 +44,10 @@ options:
   --key-every K       M on frames 0, K, 2K, ... (and on the frame after V failed on a track); 1: M on every frame.
                       Default 5
   --refine va|align|none
-                      va (default): V-A follows the tracks between key frames; align: photometric stereo alignment
-                      moves each track's predicted box along its viewing ray (no weights; a box showing under 20
-                      points is a V failure); none: they follow their motion model
+                      align (default): photometric stereo alignment moves each track's predicted box along its
+                      viewing ray, then temporal alignment across it (no weights; a box showing under 20 points
+                      is a V failure); va: V-A follows the tracks between key frames; none: they follow their
+                      motion model
   --weights FILE      M's weights (model "snvc-m"). Default: SNVC_M_WEIGHTS, else the shipped
                       weights/snvc-m-tiny-synthetic.safetensors (synthetic scenes only)
   --refine-weights FILE
@@ -56,14 +60,14 @@ options:
                       the others follow their motion model. Default 0: every track on every frame between key
                       frames
   --refine-depth-noise F
-                      V-A's box counts in the Kalman update with F times M's noise along the viewing ray (its depth)
-                      and M's noise across it (default 10: V-A barely corrects depth, and its boxes become the
-                      next proposals)
+                      V's box counts in the Kalman update with F times M's noise along the viewing ray (its depth)
+                      and M's noise across it (default 0.3 with align: it measures depth; 10 with va: V-A barely
+                      corrects depth, and its boxes become the next proposals)
   --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
   --temporal on|off   with --refine align: each aligned box also moves across its viewing ray to where the left
                       image matches the previous frame's left image on the track's previous box (default on)
-  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.4 with --key-every 1,
-                      0.35 otherwise: a car missed on a key frame waits K frames for the next one)
+  --birth-score S     an unmatched detection scoring at least S starts a track (default 0.35 with --refine align
+                      and K > 1: a car missed on a key frame waits K frames for the next one; 0.4 otherwise)
   --min-score S       detections below S are ignored (default 0.3: M's weaker boxes are metres off)
   --detections DIR    read M's boxes from DIR/SSSS/NNNNNN.txt (KITTI object labels with scores, as --detections-out
                       or `snvc detect` writes them; any detector's) instead of running M; every regular key frame
@@ -170,8 +174,13 @@ int run_track(const std::vector<std::string>& args) {
   if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va|align");
   if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va|align");
   if (o.refine != "align" && temporal_given) return usage_error("--temporal goes with --refine align");
-  // Tuned on the tuning sequences (docs/tracking.md): 0.4 is best with M on every frame, 0.35 with key frames apart.
-  if (!birth_given && o.key_every > 1) o.tracker.birth_score = 0.35;
+  if (o.refine == "align" && !depth_noise_given) {  // tuned on the tuning sequences (docs/tracking.md)
+    o.tracker.refiner.along0 = o.tracker.detector.along0 * 0.3;
+    o.tracker.refiner.along2 = o.tracker.detector.along2 * 0.3;
+  }
+  // Tuned on the tuning sequences (docs/tracking.md): 0.4 is best with M on every frame and with motion only between
+  // key frames, 0.35 with the alignment between key frames.
+  if (!birth_given && o.key_every > 1 && o.refine == "align") o.tracker.birth_score = 0.35;
   using snvc::cli::default_weights;
   if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "track", "--weights")) return 2;
   if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "track", "--refine-weights"))

@@ -46,7 +46,7 @@ struct TrackerOptions {
   double min_score = 0.3;
   // An unmatched detection at least this good starts a track. 0.4: the best HOTA of 0.2-0.6 for the shipped M on
   // 4 tuning sequences x 50 frames (snvc-synth --seed 2; docs/tracking.md), every frame and every fifth with motion
-  // only; with stereo and temporal alignment between key frames 0.35 is better (snvc track's default there).
+  // only; with stereo and temporal alignment between key frames 0.35 (snvc track's default there).
   double birth_score = 0.4;
   double birth_clearance = 1.5;  // ... unless a live track's centre is this close (metres): a duplicate
   double gate_chi2 = 13.8;    // association gate: squared Mahalanobis distance (chi^2, 2 dof, 0.999), also the cost

@@ -2,10 +2,10 @@
 // track::Tracker per frame): KITTI tracking-layout stereo sequences in, one KITTI tracking file per sequence out.
 //   1. check every input first (sequences, every frame's image pair decoded once, calibrations, detection files),
 //      so that malformed input fails before any network is built or any output written;
-//   2. build M (unless detections are read from files) and V-A (unless refine is "none");
+//   2. build M (unless detections are read from files) and V (V-A with refine "va", the aligner with "align");
 //   3. per sequence, per frame: key frames (every key_every-th, and the frame after V failed on a track) get M's
-//      detections, associated to the tracks; on the other frames V-A refines each live track's predicted box (or,
-//      without V, the tracks coast on their motion model); the frame's confirmed tracks are the output rows.
+//      detections, associated to the tracks; on the other frames V measures each live track's predicted box (or,
+//      with refine "none", the tracks coast on their motion model); the frame's confirmed tracks are the output rows.
 // Every file is written under a temporary name and renamed; on any error the files this run wrote are removed.
 #pragma once
 #include <functional>
@@ -23,8 +23,9 @@ struct Options {
   std::vector<std::string> sequences;  // empty: every image_02/ folder
   std::optional<int> max_frames;       // only the first N frames of each sequence
   int key_every = 5;                   // M on frames 0, k, 2k, ... (1: every frame)
-  std::string refine = "va";  // "va": V-A follows the tracks between key frames; "align": stereo alignment of each
-                              // track's predicted box (refine/stereo_align.hpp); "none": motion only
+  std::string refine = "align";  // "align": stereo and temporal alignment of each track's predicted box
+                                 // (refine/stereo_align.hpp); "va": V-A follows the tracks between key frames;
+                                 // "none": motion only
   std::string weights;                 // M (snvc-m); unused with detections
   std::string refine_weights;          // V-A (snvc-va)
   int refine_batch = 1;  // a frame has a few tracks, and on lavapipe a batch costs its size whether full or not
