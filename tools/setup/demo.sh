@@ -43,7 +43,8 @@ echo "held-out frames M + stereo alignment gains +5.1 (323 frames, cross-fitted)
 echo "320) AP_3D moderate over M alone: docs/cascade.md"
 echo
 echo "== snvc track on the bundled sequence (tests/data/sample_sequence: 20 frames at 10 Hz, 9 cars): M on every"
-echo "   5th frame, V-A following every track in between; then its tracking metrics and a video"
+echo "   5th frame, stereo and temporal alignment following every track in between; then its tracking metrics"
+echo "   and a video"
 SEQ=tests/data/sample_sequence/training
 ./build/snvc track --data "$SEQ" --out "$OUT/track"
 ./build/snvc eval --tracking --gt "$SEQ" --det "$OUT/track"
