@@ -18,7 +18,7 @@ namespace {
 
 constexpr const char* kUsage =
     R"(usage: snvc track --data DIR --out DIR [--sequences S,S,...] [--max-frames N] [--key-every K]
-                  [--refine va|align|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
+                  [--refine align|va|none] [--weights FILE] [--refine-weights FILE] [--refine-batch N]
                   [--refine-above M] [--refine-depth-noise F] [--min-confidence C] [--temporal on|off]
                   [--birth-score S] [--min-score S] [--detections DIR] [--detections-out DIR] [--device D]
 
@@ -55,7 +55,7 @@ options:
                       weights/snvc-va-tiny-synthetic.safetensors (synthetic scenes only)
   --refine-batch N    proposals per V-A run (default 1: a frame has a few tracks, and a part-filled batch costs
                       as much as a full one)
-  --refine-above M    V-A measures a track only while its predicted position is uncertain by at least M metres
+  --refine-above M    V measures a track only while its predicted position is uncertain by at least M metres
                       (the Kalman filter's largest standard deviation; young tracks, tracks coasting for long);
                       the others follow their motion model. Default 0: every track on every frame between key
                       frames
@@ -63,7 +63,8 @@ options:
                       V's box counts in the Kalman update with F times M's noise along the viewing ray (its depth)
                       and M's noise across it (default 0.3 with align: it measures depth; 10 with va: V-A barely
                       corrects depth, and its boxes become the next proposals)
-  --min-confidence C  V's centre-part confidence (its map maximum) below C is a failure (default 0: only the filter)
+  --min-confidence C  with --refine va: V-A's centre-part confidence (its map maximum) below C is a failure
+                      (default 0: only the filter)
   --temporal on|off   with --refine align: each aligned box also moves across its viewing ray to where the left
                       image matches the previous frame's left image on the track's previous box (default on)
   --birth-score S     an unmatched detection scoring at least S starts a track (default 0.35 with --refine align
