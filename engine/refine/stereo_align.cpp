@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <Eigen/Dense>
 
@@ -211,30 +212,53 @@ std::vector<Eigen::Vector3d> StereoAligner::masked_points(const geometry::Box3d&
   return p;
 }
 
-std::vector<float> StereoAligner::costs(const cv::Mat& first, const cv::Mat& second,
-                                        const Eigen::Matrix<double, 3, 4>& P_first,
-                                        const Eigen::Matrix<double, 3, 4>& P_second, const std::vector<float>& points,
-                                        const std::vector<float>& rows, int offsets, double step,
-                                        bool second_fixed) {
+void StereoAligner::CostBatch::add(size_t b, const std::vector<Eigen::Vector3d>& p, size_t unmasked,
+                                   const Eigen::Vector3d& shift, const Eigen::Vector3d& d, size_t min_points,
+                                   std::vector<AlignedBox>& res) {
+  res[b].points = p.size();
+  res[b].hidden = unmasked >= min_points && p.size() < min_points;
+  if (p.size() < min_points) return;
+  const size_t first = pts.size() / 4;
+  if (first + p.size() >= (1u << 24)) throw Error("stereo alignment: more than 2^24 points in one frame");
+  for (const auto& q : p)
+    pts.insert(pts.end(), {float(q.x() + shift.x()), float(q.y() + shift.y()), float(q.z() + shift.z()), 0.0f});
+  const auto& u = res[b].ray;
+  rows.insert(rows.end(), {float(first), float(p.size()), 0, 0, float(u.x()), float(u.y()), float(u.z()), 0,
+                           float(d.x()), float(d.y()), float(d.z()), 0});
+  which.push_back(b);
+}
+
+void StereoAligner::solve(const cv::Mat& first, const cv::Mat& second, const Eigen::Matrix<double, 3, 4>& P_first,
+                          const Eigen::Matrix<double, 3, 4>& P_second, const CostBatch& batch, double search_m,
+                          bool second_fixed, const std::function<double(size_t)>& window,
+                          std::vector<AlignedBox>& res) {
+  if (batch.which.empty()) return;
   ops::StereoCostGeometry g;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 4; ++c) g.P2[r * 4 + c] = P_first(r, c), g.P3[r * 4 + c] = P_second(r, c);
-  g.offsets = offsets;
-  g.lam0 = -step * (offsets - 1) / 2;
-  g.step = step;
+  g.offsets = static_cast<int>(std::lround(2 * search_m / opt_.step_m)) + 1;
+  g.lam0 = -opt_.step_m * (g.offsets - 1) / 2;
+  g.step = opt_.step_m;
   g.min_inside = opt_.min_inside;
   g.second_fixed = second_fixed;
-  const int64_t B = static_cast<int64_t>(rows.size() / 12);
+  const int64_t B = static_cast<int64_t>(batch.which.size());
   const auto ta = grey_tensor(ctx_, first, "align_first"), tb = grey_tensor(ctx_, second, "align_second");
-  const auto tp = vk::Tensor::create(ctx_, {static_cast<int64_t>(points.size() / 4), 4}, "align_points");
+  const auto tp = vk::Tensor::create(ctx_, {static_cast<int64_t>(batch.pts.size() / 4), 4}, "align_points");
   const auto tr = vk::Tensor::create(ctx_, {B, 12}, "align_boxes");
   const auto tc = vk::Tensor::create(ctx_, {B, g.offsets}, "align_cost");
-  tp.upload(ctx_, points);
-  tr.upload(ctx_, rows);
+  tp.upload(ctx_, batch.pts);
+  tr.upload(ctx_, batch.rows);
   vk::Recorder rec(ctx_);
   ops::stereo_cost(ctx_, rec, ta, tb, tp, tr, tc, g);
   rec.submit_and_wait();
-  return tc.download(ctx_);
+  const auto cost = tc.download(ctx_);
+  for (size_t i = 0; i < batch.which.size(); ++i) {
+    const size_t b = batch.which[i];
+    if (const auto lam = best_offset(cost.data() + i * g.offsets, g.offsets, g.lam0, g.step, window(b))) {
+      res[b].aligned = true;
+      res[b].offset = *lam;
+    }
+  }
 }
 
 std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv::Mat& right_grey,
@@ -243,38 +267,21 @@ std::vector<AlignedBox> StereoAligner::align(const cv::Mat& left_grey, const cv:
   check_grey(left_grey, right_grey, "stereo alignment");
   const auto t0 = std::chrono::steady_clock::now();
   const Eigen::Vector3d C = camera_centre(calib.P[2]);
-  const auto window = [&](double z) {
-    return opt_.window_m > 0 ? std::min(opt_.search_m, opt_.window_m + opt_.window_per_m * std::max(z, 0.0))
-                             : opt_.search_m;
-  };
   std::vector<AlignedBox> res(boxes.size());
-  std::vector<float> pts, rows;
-  std::vector<size_t> which;  // the boxes with enough points, in the order of rows
+  CostBatch batch;
   for (size_t b = 0; b < boxes.size(); ++b) {
     const auto& box = boxes[b];
     res[b].ray = (Eigen::Vector3d(box.x, box.y - box.h / 2, box.z) - C).normalized();
     size_t unmasked = 0;
     const auto p = masked_points(box, calib, occluders, true, unmasked);
-    res[b].points = p.size();
-    res[b].hidden = unmasked >= opt_.min_points && p.size() < opt_.min_points;
-    if (p.size() < opt_.min_points) continue;
-    const size_t first = pts.size() / 4;
-    if (first + p.size() >= (1u << 24)) throw Error("stereo alignment: more than 2^24 points in one frame");
-    for (const auto& q : p) pts.insert(pts.end(), {float(q.x()), float(q.y()), float(q.z()), 0.0f});
-    const auto& u = res[b].ray;
-    rows.insert(rows.end(), {float(first), float(p.size()), 0, 0, float(u.x()), float(u.y()), float(u.z()), 0, 0, 0, 0, 0});
-    which.push_back(b);
+    batch.add(b, p, unmasked, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), opt_.min_points, res);
   }
-  if (!which.empty()) {
-    const int offsets = static_cast<int>(std::lround(2 * opt_.search_m / opt_.step_m)) + 1;
-    const double lam0 = -opt_.step_m * (offsets - 1) / 2;
-    const auto cost = costs(left_grey, right_grey, calib.P[2], calib.P[3], pts, rows, offsets, opt_.step_m, false);
-    for (size_t i = 0; i < which.size(); ++i)
-      if (const auto lam = best_offset(cost.data() + i * offsets, offsets, lam0, opt_.step_m, window(boxes[which[i]].z))) {
-        res[which[i]].aligned = true;
-        res[which[i]].offset = *lam;
-      }
-  }
+  // offsets within about twice M's depth error at the box's depth (StereoAlignOptions::window_m)
+  const auto window = [&](size_t b) {
+    return opt_.window_m > 0 ? std::min(opt_.search_m, opt_.window_m + opt_.window_per_m * std::max(boxes[b].z, 0.0))
+                             : opt_.search_m;
+  };
+  solve(left_grey, right_grey, calib.P[2], calib.P[3], batch, opt_.search_m, false, window, res);
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }
@@ -288,37 +295,20 @@ std::vector<AlignedBox> StereoAligner::follow(const cv::Mat& left_grey, const cv
   const auto t0 = std::chrono::steady_clock::now();
   const Eigen::Vector3d C = camera_centre(calib.P[2]);
   std::vector<AlignedBox> res(now.size());
-  std::vector<float> pts, rows;
-  std::vector<size_t> which;
+  CostBatch batch;
   for (size_t b = 0; b < now.size(); ++b) {
     const Eigen::Vector3d centre(now[b].x, now[b].y - now[b].h / 2, now[b].z);
     const Eigen::Vector3d ray = (centre - C).normalized();
     res[b].ray = Eigen::Vector3d(-ray.z(), 0, ray.x()).normalized();  // horizontal, across the ray
     size_t unmasked = 0;
     const auto p = masked_points(before[b], calib, occluders_before, false, unmasked);
-    res[b].points = p.size();
-    res[b].hidden = unmasked >= opt_.min_points && p.size() < opt_.min_points;
-    if (p.size() < opt_.min_points) continue;
-    const size_t first = pts.size() / 4;
-    if (first + p.size() >= (1u << 24)) throw Error("temporal alignment: more than 2^24 points in one frame");
     // The points move with the car: q_i = p_i + m + offset * across (this frame), r_i = q_i - m (the previous one).
     const Eigen::Vector3d m(now[b].x - before[b].x, now[b].y - before[b].y, now[b].z - before[b].z);
-    for (const auto& q : p) pts.insert(pts.end(), {float(q.x() + m.x()), float(q.y() + m.y()), float(q.z() + m.z()), 0.0f});
-    const auto& u = res[b].ray;
-    rows.insert(rows.end(), {float(first), float(p.size()), 0, 0, float(u.x()), float(u.y()), float(u.z()), 0,
-                             float(-m.x()), float(-m.y()), float(-m.z()), 0});
-    which.push_back(b);
+    batch.add(b, p, unmasked, m, -m, opt_.min_points, res);
   }
-  if (!which.empty()) {
-    const int offsets = static_cast<int>(std::lround(2 * opt_.follow_search_m / opt_.step_m)) + 1;
-    const double lam0 = -opt_.step_m * (offsets - 1) / 2;
-    const auto cost = costs(left_grey, previous_left_grey, calib.P[2], calib.P[2], pts, rows, offsets, opt_.step_m, true);
-    for (size_t i = 0; i < which.size(); ++i)
-      if (const auto lam = best_offset(cost.data() + i * offsets, offsets, lam0, opt_.step_m)) {
-        res[which[i]].aligned = true;
-        res[which[i]].offset = *lam;
-      }
-  }
+  const double search = opt_.follow_search_m;
+  solve(left_grey, previous_left_grey, calib.P[2], calib.P[2], batch, search, true, [&](size_t) { return search; },
+        res);
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }

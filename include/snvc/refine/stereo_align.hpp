@@ -17,6 +17,7 @@
 // tools/stereo_align.py is the same algorithm in numpy (the prototype it was measured with).
 #pragma once
 #include <Eigen/Core>
+#include <functional>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -109,10 +110,20 @@ class StereoAligner {
   std::vector<Eigen::Vector3d> masked_points(const geometry::Box3d& box, const kitti::Calib& calib,
                                              const std::vector<geometry::Box3d>& occluders, bool both_cameras,
                                              size_t& unmasked) const;
-  // ops::stereo_cost of `first` (through P_first) against `second` (through P_second) at offsets centred on 0.
-  std::vector<float> costs(const cv::Mat& first, const cv::Mat& second, const Eigen::Matrix<double, 3, 4>& P_first,
-                           const Eigen::Matrix<double, 3, 4>& P_second, const std::vector<float>& points,
-                           const std::vector<float>& rows, int offsets, double step, bool second_fixed);
+  // The boxes of one ops::stereo_cost run: points [N, 4] and rows [B, 12] (the op's layout), which box each row is.
+  struct CostBatch {
+    std::vector<float> pts, rows;
+    std::vector<size_t> which;
+    // Box b's points p moved by `shift`, its direction res[b].ray, the second image's displacement d; sets
+    // res[b].points and .hidden, and leaves the box out below min_points.
+    void add(size_t b, const std::vector<Eigen::Vector3d>& p, size_t unmasked, const Eigen::Vector3d& shift,
+             const Eigen::Vector3d& d, size_t min_points, std::vector<AlignedBox>& res);
+  };
+  // ops::stereo_cost of `first` (through P_first) against `second` (through P_second) at offsets -search_m ..
+  // search_m; each box's best offset within window(b) into res[b].
+  void solve(const cv::Mat& first, const cv::Mat& second, const Eigen::Matrix<double, 3, 4>& P_first,
+             const Eigen::Matrix<double, 3, 4>& P_second, const CostBatch& batch, double search_m, bool second_fixed,
+             const std::function<double(size_t)>& window, std::vector<AlignedBox>& res);
   vk::Context& ctx_;
   StereoAlignOptions opt_;
   double seconds_ = 0;
