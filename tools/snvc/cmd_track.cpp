@@ -97,7 +97,7 @@ int run_track(const std::vector<std::string>& args) {
     return 0;
   }
   snvc::track::Options o;
-  bool depth_noise_given = false, temporal_given = false, birth_given = false;
+  bool temporal_given = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a != "--data" && a != "--out" && a != "--sequences" && a != "--max-frames" && a != "--key-every" &&
@@ -152,16 +152,13 @@ int run_track(const std::vector<std::string>& args) {
     } else if (a == "--refine-depth-noise") {
       if (!parse_double(v, d) || !(d > 0) || d > 1e6)
         return usage_error("--refine-depth-noise: '" + v + "' is not a factor > 0");
-      o.tracker.refiner.along0 = o.tracker.detector.along0 * d;
-      o.tracker.refiner.along2 = o.tracker.detector.along2 * d;
-      depth_noise_given = true;
+      o.refine_depth_noise = d;
     } else if (a == "--min-confidence") {
       if (!parse_double(v, d)) return usage_error("--min-confidence: '" + v + "' is not a number");
       o.min_confidence = d;
     } else if (a == "--birth-score") {
       if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--birth-score: '" + v + "' is not in [0, 1]");
-      o.tracker.birth_score = d;
-      birth_given = true;
+      o.birth_score = d;
     } else if (a == "--min-score") {
       if (!parse_double(v, d) || d < 0 || d > 1) return usage_error("--min-score: '" + v + "' is not in [0, 1]");
       o.tracker.min_score = d;
@@ -173,15 +170,8 @@ int run_track(const std::vector<std::string>& args) {
     return usage_error("--detections-out writes M's boxes; with --detections M does not run");
   if (o.refine != "va" && !o.refine_weights.empty()) return usage_error("--refine-weights goes with --refine va");
   if (o.refine == "none" && o.refine_above > 0) return usage_error("--refine-above goes with --refine va|align");
-  if (o.refine == "none" && depth_noise_given) return usage_error("--refine-depth-noise goes with --refine va|align");
+  if (o.refine == "none" && o.refine_depth_noise) return usage_error("--refine-depth-noise goes with --refine va|align");
   if (o.refine != "align" && temporal_given) return usage_error("--temporal goes with --refine align");
-  if (o.refine == "align" && !depth_noise_given) {  // tuned on the tuning sequences (docs/tracking.md)
-    o.tracker.refiner.along0 = o.tracker.detector.along0 * 0.3;
-    o.tracker.refiner.along2 = o.tracker.detector.along2 * 0.3;
-  }
-  // Tuned on the tuning sequences (docs/tracking.md): 0.4 is best with M on every frame and with motion only between
-  // key frames, 0.35 with the alignment between key frames.
-  if (!birth_given && o.key_every > 1 && o.refine == "align") o.tracker.birth_score = 0.35;
   using snvc::cli::default_weights;
   if (o.detections.empty() && !default_weights(o.weights, "SNVC_M_WEIGHTS", kShippedM, "track", "--weights")) return 2;
   if (o.refine == "va" && !default_weights(o.refine_weights, "SNVC_WEIGHTS", kShippedVA, "track", "--refine-weights"))

@@ -158,6 +158,19 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
     sum.device = align_ctx->info().name;
   }
 
+  // ---- the tracker's options with the defaults that depend on V
+  TrackerOptions tracker_opt = opt.tracker;
+  const std::optional<double> depth_noise =
+      opt.refine_depth_noise ? opt.refine_depth_noise : opt.refine == "align" ? std::optional<double>(0.3) : std::nullopt;
+  if (depth_noise) {
+    tracker_opt.refiner.along0 = tracker_opt.detector.along0 * *depth_noise;
+    tracker_opt.refiner.along2 = tracker_opt.detector.along2 * *depth_noise;
+  }
+  if (opt.birth_score)
+    tracker_opt.birth_score = *opt.birth_score;
+  else if (opt.refine == "align" && opt.key_every > 1)
+    tracker_opt.birth_score = 0.35;
+
   // ---- 3. sequences
   std::vector<std::string> written;
   std::vector<int> track_ids;
@@ -165,7 +178,7 @@ Summary run(const Options& opt, const std::function<void(const Progress&)>& prog
   prog.sequences_total = seqs.size();
   try {
     for (const auto& s : seqs) {
-      Tracker tracker(opt.tracker, s.calib.P[2], s.width, s.height);
+      Tracker tracker(tracker_opt, s.calib.P[2], s.width, s.height);
       std::vector<kitti::TrackedObject> rows;
       const fs::path ld = root / "image_02" / s.name, rd = root / "image_03" / s.name;
       prog.sequence = s.name, prog.frames = s.frames;

@@ -34,6 +34,12 @@ struct Options {
   // With refine "align": each aligned box also moves across its viewing ray to where this frame's left image agrees
   // with the previous frame's on the track's previous box (StereoAligner::follow; docs/tracking.md).
   bool temporal = true;
+  // V's noise along the ray, times M's (tracker.refiner's along0/along2 are then set from tracker.detector's); unset:
+  // 0.3 with "align" (it measures depth), 10 with "va" (tracker.refiner's default). Tuned: docs/tracking.md.
+  std::optional<double> refine_depth_noise;
+  // Unset: 0.35 with "align" and key_every > 1 (a car missed on a key frame waits key_every frames), else
+  // tracker.birth_score (0.4). Tuned: docs/tracking.md.
+  std::optional<double> birth_score;
   std::string detections;      // read M's boxes from <detections>/SSSS/NNNNNN.txt (KITTI object labels with scores)
   std::string detections_out;  // write M's boxes there
   std::string device;
