@@ -2,6 +2,8 @@
 // hand-computed values); the BEV view's channel order.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "ops/ops_test.hpp"
 #include "snvc/error.hpp"
 #include "snvc/ops/pool.hpp"
@@ -10,8 +12,26 @@ using namespace snvc;
 
 namespace {
 
-// Sums of k <= 8 fp32 values divided by k: rounding only.
-constexpr double kTol = 1e-6;
+// A mean of n fp32 values, summed in any order, is off the exact mean by at most
+// gamma_{n-1} * mean|x| (the sum's rounding, Higham's bound for recursive summation) plus the division's
+// (GLSL allows 2.5 ulp, <= 5u relative) and the reference's own rounding to float (u): 6u |mean|. The bound is
+// per element: a fixed norm-wise tolerance fails on seeds whose few windows nearly cancel (CI, seed
+// 1033882183: two 7 x 7 windows, 1.29e-6 against 1e-6). `abs_mean` is the reference run on |x|.
+void expect_within_mean_rounding(const std::vector<float>& got, const std::vector<float>& want,
+                                 const std::vector<float>& abs_mean, int64_t n) {
+  ASSERT_EQ(got.size(), want.size());
+  const double u = std::ldexp(1.0, -24), gamma = (n - 1) * u / (1 - (n - 1) * u);
+  for (size_t i = 0; i < got.size(); ++i) {
+    // abs_mean is itself rounded to float: 1.01 covers that and the mean's rounding in it.
+    const double bound = 1.01 * gamma * abs_mean[i] + 6 * u * std::fabs(want[i]) + 1e-30;
+    ASSERT_LE(std::fabs(static_cast<double>(got[i]) - want[i]), bound) << "output " << i;
+  }
+}
+
+std::vector<float> abs_of(std::vector<float> x) {
+  for (auto& v : x) v = std::fabs(v);
+  return x;
+}
 
 size_t run_case(vk::Context& ctx, const vk::Shape& s, int axis, int k, const std::string& name) {
   const uint32_t seed = test::fresh_seed();
@@ -24,7 +44,8 @@ size_t run_case(vk::Context& ctx, const vk::Shape& s, int axis, int k, const std
   vk::Recorder rec(ctx);
   ops::avg_pool_axis(ctx, rec, tx, out, axis, k);
   rec.submit_and_wait();
-  EXPECT_LE(test::rel_err(out.download(ctx), ops::avg_pool_axis_reference(x, s, axis, k)), kTol);
+  expect_within_mean_rounding(out.download(ctx), ops::avg_pool_axis_reference(x, s, axis, k),
+                              ops::avg_pool_axis_reference(abs_of(x), s, axis, k), k);
   test::expect_no_validation_messages(ctx);
   return rec.dispatches();
 }
@@ -112,10 +133,6 @@ TEST(Pool, WindowLargerThanOneBindingIsAnError) {
 
 namespace {
 
-// Window sums of up to 64 x 64 fp32 values (rows summed first, then the row sums) divided by k^2: rounding
-// only.
-constexpr double kTol2d = 1e-6;
-
 size_t run_case_2d(vk::Context& ctx, const vk::Shape& s, int k, const std::string& name) {
   const uint32_t seed = test::fresh_seed();
   SCOPED_TRACE(name + " " + vk::shape_str(s) + " k " + std::to_string(k) + ", " + test::seed_note(seed));
@@ -126,7 +143,9 @@ size_t run_case_2d(vk::Context& ctx, const vk::Shape& s, int k, const std::strin
   vk::Recorder rec(ctx);
   ops::avg_pool2d(ctx, rec, tx, out, k);
   rec.submit_and_wait();
-  EXPECT_LE(test::rel_err(out.download(ctx), ops::avg_pool2d_reference(x, s, k)), kTol2d);
+  // Window sums of up to 64 x 64 values (rows first, then the row sums): the same per-element bound.
+  expect_within_mean_rounding(out.download(ctx), ops::avg_pool2d_reference(x, s, k),
+                              ops::avg_pool2d_reference(abs_of(x), s, k), static_cast<int64_t>(k) * k);
   test::expect_no_validation_messages(ctx);
   return rec.dispatches();
 }
