@@ -228,6 +228,13 @@ foreach(area_dir ${SNVC_TEST_AREAS})
   endif()
 endforeach()
 
+# The conv suites again with the kernels that exchange through shared memory (the shuffle kernels are what
+# lavapipe runs by default; the shared ones are for devices whose subgroups those cannot use).
+add_test(NAME ops.conv_suite_shared_exchange
+         COMMAND snvc_tests_ops --gtest_filter=Conv.*:ConvWinograd.*:GridSamplePacked.*)
+set_tests_properties(ops.conv_suite_shared_exchange PROPERTIES LABELS ops TIMEOUT 900
+                     ENVIRONMENT SNVC_CONV_EXCHANGE=shared)
+
 add_test(NAME model.parity_fixtures
          COMMAND ${SNVC_PYTHON} ${CMAKE_SOURCE_DIR}/tools/make_parity_fixtures.py --ensure --out ${CMAKE_BINARY_DIR}/fixtures)
 set_tests_properties(model.parity_fixtures PROPERTIES FIXTURES_SETUP parity_fixtures LABELS model TIMEOUT 600)

@@ -16,8 +16,14 @@
 // the lanes); a half picks its row values from two constant-index shuffles.
 // The including file defines SG (subgroup size, uint), SG_INT (the same for #if), LY (subgroups per
 // workgroup), TM (rows per tile, default 8) and optionally SPLIT.
+// With XSHARED defined (conv_igemm_wg*.comp) the lanes exchange their input texels through workgroup shared
+// memory instead of subgroup shuffles: SG is then a width of the kernel's choosing (a row of the workgroup acts
+// as the subgroup), so the kernel runs on devices of any subgroup size or without subgroup shuffles (64-lane
+// GPUs without subgroup size control); the arithmetic, the tiling and the host side are the same.
+#ifndef XSHARED
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
+#endif
 #extension GL_EXT_control_flow_attributes : enable
 
 #ifndef TM
@@ -71,25 +77,42 @@ layout(std430, binding = 5) writeonly buffer Out_ { float outv[]; };  // NCDHW
 vec4 acc[TM];
 vec4 av[TM];
 
+// ROW(i, c, l): component c of row i of the texel lane l of this lane's half fetched.
+#ifdef XSHARED
+shared vec4 xs[LY][SG][TM];  // 128 * TM texels: 16 KiB at TM = 8, 24 KiB at TM = 12
 #ifdef SPLIT
-#define SHUF(v, l) (half_hi ? subgroupShuffle(v, l + CL) : subgroupShuffle(v, l))
+#define ROW(i, c, l) xs[gl_LocalInvocationID.y][(half_hi ? CL : 0u) + l][i][c]
 #else
-#define SHUF(v, l) subgroupShuffle(v, l)
+#define ROW(i, c, l) xs[gl_LocalInvocationID.y][l][i][c]
+#endif
+#else
+#ifdef SPLIT
+#define ROW(i, c, l) (half_hi ? subgroupShuffle(av[i][c], l + CL) : subgroupShuffle(av[i][c], l))
+#else
+#define ROW(i, c, l) subgroupShuffle(av[i][c], l)
+#endif
 #endif
 #define STEP(l, c) { \
   vec4 b = texelFetch(Wt, int(wbase + ((kb0 + l) * 4u + c) * pc.Co4p + co4)); \
-  [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += vec4(SHUF(av[i][c], l)) * b; }
+  [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += vec4(ROW(i, c, l)) * b; }
 #define STEPL(l) STEP(l, 0u) STEP(l, 1u) STEP(l, 2u) STEP(l, 3u)
 #define STEP4(o) STEPL(o + 0u) STEPL(o + 1u) STEPL(o + 2u) STEPL(o + 3u)
 #define STEP8(o) STEP4(o) STEP4(o + 4u)
 
 void main() {
+#ifdef XSHARED
+  const uint lane = gl_LocalInvocationID.x;
+#else
   const uint lane = gl_SubgroupInvocationID;
+#endif
   const uint cl = lane % CL;
   const bool half_hi = lane >= CL;
   const uint co4 = gl_WorkGroupID.x * CL + cl;
   const uint tile_raw = pc.tile0 + (gl_WorkGroupID.y * LY + gl_LocalInvocationID.y) * RG + (half_hi ? 1u : 0u);
+#ifndef XSHARED
+  // (With XSHARED every invocation reaches the barriers: a row past the last tile repeats it, as a half does.)
   if (pc.tile0 + (gl_WorkGroupID.y * LY + gl_LocalInvocationID.y) * RG >= pc.tiles) return;  // whole subgroup
+#endif
   // A half past the last tile computes the last tile again (so that every lane joins the shuffles) and stores nothing.
   const bool store = tile_raw < pc.tiles;
   const uint tile = min(tile_raw, pc.tiles - 1u);
@@ -124,6 +147,10 @@ void main() {
   for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += CL) {
     const int off = texelFetch(Koff, int(kb0 + cl)).x;
     [[unroll]] for (uint i = 0u; i < TM; i++) av[i] = texelFetch(Xp, base[i] + off);
+#ifdef XSHARED
+    [[unroll]] for (uint i = 0u; i < TM; i++) xs[gl_LocalInvocationID.y][lane][i] = av[i];
+    barrier();
+#endif
     STEP4(0u)
 #if CL_INT >= 8
     STEP4(4u)
@@ -133,6 +160,9 @@ void main() {
 #endif
 #if CL_INT >= 32
     STEP8(16u) STEP8(24u)
+#endif
+#ifdef XSHARED
+    barrier();
 #endif
   }
   if (!store) return;

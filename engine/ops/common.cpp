@@ -1,6 +1,7 @@
 #include "snvc/ops/common.hpp"
 
 #include <algorithm>
+#include <string>
 
 #include "snvc/error.hpp"
 
@@ -37,14 +38,32 @@ int64_t aligned_samples(int64_t fit, int64_t total, std::initializer_list<int64_
   return per;
 }
 
-uint32_t shuffle_subgroup_size(const vk::Context& ctx) {
-  const auto& d = ctx.info();
+namespace {
+
+// 0 where the device runs no subgroup-shuffle kernel.
+uint32_t shuffle_width(const vk::DeviceInfo& d) {
+  if (!d.subgroup_shuffle) return 0;
   if (d.subgroup_size == 4 || d.subgroup_size == 8 || d.subgroup_size == 16 || d.subgroup_size == 32)
     return d.subgroup_size;
   for (uint32_t s : {32u, 16u, 8u, 4u})
     if (d.max_subgroup_size && d.min_subgroup_size <= s && s <= d.max_subgroup_size) return s;
-  throw Error("device '" + d.name + "' runs " + std::to_string(d.subgroup_size) +
-              "-lane subgroups; snvc's kernels need 4, 8, 16 or 32 (or subgroup size control)");
+  return 0;
+}
+
+}  // namespace
+
+ConvKernelChoice conv_kernel_choice(const vk::DeviceInfo& d, int cout, const char* env) {
+  const std::string e = env ? env : "";
+  if (!e.empty() && e != "auto" && e != "subgroup" && e != "shared")
+    throw Error("SNVC_CONV_EXCHANGE='" + e + "': expected auto, subgroup or shared");
+  const uint32_t sw = shuffle_width(d);
+  if (e == "subgroup" && !sw)
+    throw Error("SNVC_CONV_EXCHANGE=subgroup: device '" + d.name + "' runs " + std::to_string(d.subgroup_size) +
+                "-lane subgroups" + (d.subgroup_shuffle ? "" : " without shuffles") +
+                "; the subgroup kernels need 4, 8, 16 or 32 lanes with shuffles (or subgroup size control)");
+  if (e != "shared" && sw) return {false, sw};
+  const uint32_t c4 = (static_cast<uint32_t>(std::max(cout, 1)) + 3) / 4;
+  return {true, c4 <= 8 ? 8u : c4 <= 16 ? 16u : 32u};
 }
 
 }  // namespace snvc::ops

@@ -1,6 +1,7 @@
 #include "snvc/ops/conv.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 
 #include "snvc/error.hpp"
 #include "conv_internal.hpp"
@@ -79,7 +80,9 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
   for (const auto* v : {&w.bias, &w.scale, &w.shift})
     if (!v->empty() && v->size() != static_cast<size_t>(p.cout))
       throw Error(name + ": bias/scale/shift must have " + std::to_string(p.cout) + " values");
-  sg_ = shuffle_subgroup_size(ctx);
+  const ConvKernelChoice kc = conv_kernel_choice(ctx.info(), p.cout, std::getenv("SNVC_CONV_EXCHANGE"));
+  sg_ = kc.width;
+  shared_ = kc.shared;
   // Few output channels: run the split kernel (two tiles per subgroup, each half covering sg/2 * 4 channels).
   // Not on 4-lane subgroups: the kernel walks K in steps of at least 4 lanes.
   split_ = sg_ >= 8 && static_cast<uint32_t>(p.cout) <= 2 * sg_;
@@ -448,10 +451,18 @@ std::vector<vk::Tensor> Conv::koff_tables(vk::Recorder& rec, const PackedLayout&
 const vk::Pipeline& Conv::conv_pipeline(uint32_t tm, bool epilogue) const {
   const uint32_t res = epilogue ? static_cast<uint32_t>(p_.residual) : 0u, act = epilogue ? static_cast<uint32_t>(p_.act) : 0u;
   return ctx_.pipelines().get(
-      {"conv_igemm_sg" + std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
+      {std::string(shared_ ? "conv_igemm_wg" : "conv_igemm_sg") + std::to_string(sg_) + "_tm" + std::to_string(tm) +
+           (split_ ? "_split" : ""),
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
         vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
-       sizeof(ConvPush), {res, act}, sg_});
+       sizeof(ConvPush), {res, act}, shared_ ? 0u : sg_});
+}
+
+uint32_t Conv::rows_per_tile(uint64_t positions) const {
+  const uint32_t tm = tile_rows(positions);
+  // The shared kernels hold 128 * TM texels in shared memory: 24 KiB at TM = 12, above Vulkan's guaranteed 16.
+  if (shared_ && tm * 128u * 16u > ctx_.info().max_shared_memory) return 8;
+  return tm;
 }
 
 void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
@@ -522,7 +533,7 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
         J[ax] = static_cast<uint32_t>(std::max<int64_t>(0, (eo[ax] - part.phase[ax] + os[ax] - 1) / os[ax]));
       if (J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
       const uint32_t npos = J[0] * J[1] * J[2];
-      const uint32_t tm = tile_rows(npos);
+      const uint32_t tm = rows_per_tile(npos);
       const auto& conv = conv_pipeline(tm, true);
       const uint32_t tiles = (npos + tm - 1) / tm;
       const uint32_t per_dispatch = max_gy * ly * tiles_per_sg;
@@ -677,7 +688,7 @@ void Conv::record_slabs(vk::Recorder& rec, const vk::Tensor& packed, const Packe
         if (j1 <= q0 || J[0] == 0 || J[1] == 0 || J[2] == 0) continue;
         J[ax] = u(j1 - q0);
         const uint32_t npos = J[0] * J[1] * J[2];
-        const uint32_t tm = tile_rows(npos);
+        const uint32_t tm = rows_per_tile(npos);
         const auto& conv = conv_pipeline(tm, direct);
         const uint32_t tiles = (npos + tm - 1) / tm;
         for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {

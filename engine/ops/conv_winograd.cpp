@@ -224,7 +224,7 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
        sizeof(OutputPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, 0});
   const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
   const uint32_t npos = Jz * Jy * Tx;
-  const uint32_t tm = tile_rows(npos);
+  const uint32_t tm = rows_per_tile(npos);
   const auto& gemm = conv_pipeline(tm, false);
   const uint32_t ly = 128 / sg_;
   const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;

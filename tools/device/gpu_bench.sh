@@ -3,7 +3,7 @@
 # PyTorch, none of this project's libraries), from the repository root, with the kit build_kit.sh made:
 #   bash tools/device/gpu_bench.sh [--quick] [KIT]          (KIT default build-kit; results in $OUT or KIT/results)
 # Runs `snvc devices`, the op tests, `snvc bench ops`, `snvc bench model` for tiny (batch 1 and 16, Winograd and
-# direct) and paper (batch 1), and the PyTorch reference on the same inputs on CUDA (CPU where torch has no CUDA)
+# direct, and with the conv kernels that exchange through shared memory) and paper (batch 1), and the PyTorch reference on the same inputs on CUDA (CPU where torch has no CUDA)
 # for the ratio. Here, against lavapipe, --quick (tiny only, fewer runs) is its test (ctest device.gpu_bench).
 set -uo pipefail
 cd "$(dirname "$0")/../.."
@@ -50,6 +50,8 @@ else
   step tiny 120 "$K" bench model --preset tiny --batch 1,16 --reps 5 --load-inputs "$KIT/inputs/tiny" --json "$RES/tiny.json"
   step tiny_direct 120 env SNVC_CONV=direct "$K" bench model --preset tiny --batch 1,16 --reps 5 \
     --load-inputs "$KIT/inputs/tiny" --json "$RES/tiny_direct.json"
+  step tiny_shared 120 env SNVC_CONV_EXCHANGE=shared "$K" bench model --preset tiny --batch 1,16 --reps 5 \
+    --load-inputs "$KIT/inputs/tiny" --json "$RES/tiny_shared.json"
   step paper 150 "$K" bench model --preset paper --batch 1 --reps 3 --load-inputs "$KIT/inputs/paper" --json "$RES/paper.json"
   step peers_tiny 150 "$PY" tools/bench/bench_peers.py --snvc "$K" --inputs "$KIT/inputs/tiny" --preset tiny \
     --batch 16 --rounds 3 --reps 5 --no-onnx --torch-device cuda --with-direct

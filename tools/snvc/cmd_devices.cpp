@@ -3,6 +3,7 @@
 #include <cstdlib>
 
 #include "command.hpp"
+#include "snvc/ops/common.hpp"
 #include "snvc/vk/context.hpp"
 
 namespace {
@@ -12,7 +13,9 @@ int run(const std::vector<std::string>& args) {
     std::printf(
         "usage: snvc devices\n\nLists every Vulkan device: index, name, type, driver and the limits snvc depends on.\n"
         "The marked device is the one snvc uses: SNVC_DEVICE (index or name substring) if set, else the first\n"
-        "discrete GPU, then integrated, virtual, CPU.\n");
+        "discrete GPU, then integrated, virtual, CPU. \"conv kernels\" says how its convolutions' lanes exchange data:\n"
+        "by subgroup shuffle where the device has 4-, 8-, 16- or 32-lane subgroups with shuffles, else through\n"
+        "shared memory; SNVC_CONV_EXCHANGE=subgroup|shared|auto overrides (auto: the default).\n");
     return 0;
   }
   if (!args.empty()) {
@@ -24,6 +27,7 @@ int run(const std::vector<std::string>& args) {
   o.validation = 0;
   o.persist_pipeline_cache = false;
   snvc::vk::Context chosen(o);
+  snvc::ops::conv_kernel_choice(chosen.info(), 16, std::getenv("SNVC_CONV_EXCHANGE"));  // a bad value: the error, first
   for (const auto& d : devs) {
     const bool sel = d.index == chosen.info().index;
     std::printf("%s[%u] %s\n", sel ? "* " : "  ", d.index, d.name.c_str());
@@ -37,6 +41,11 @@ int run(const std::vector<std::string>& args) {
                 d.max_push_constants, d.subgroup_size);
     if (d.max_subgroup_size) std::printf(" (selectable %u..%u)", d.min_subgroup_size, d.max_subgroup_size);
     std::printf(", shuffle %s\n", d.subgroup_shuffle ? "yes" : "no");
+    const auto kc = snvc::ops::conv_kernel_choice(d, 16, std::getenv("SNVC_CONV_EXCHANGE"));
+    if (kc.shared)
+      std::printf("      conv kernels: lanes exchange through shared memory (rows of 8, 16 or 32 by output channels)\n");
+    else
+      std::printf("      conv kernels: lanes exchange by subgroup shuffle (%u lanes)\n", kc.width);
     std::printf("      timestamps %s", d.timestamps ? "yes" : "no");
     if (d.timestamps) std::printf(" (%.3g ns/tick)", d.timestamp_period_ns);
     std::printf(", host-visible device memory %s, device-local heap %llu MiB\n", d.host_visible_device_local ? "yes" : "no",

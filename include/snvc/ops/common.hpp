@@ -34,8 +34,17 @@ inline uint32_t groups(uint64_t n, uint32_t size) { return static_cast<uint32_t>
 // Throws unless the tensor has exactly this shape; `what` names the op and the operand.
 void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& what);
 
-// The subgroup-size variant (4, 8, 16 or 32) of subgroup-shuffle kernels this device runs, and whether it must be
-// requested through subgroup size control.
-uint32_t shuffle_subgroup_size(const vk::Context& ctx);
+// Which conv_igemm kernel family a conv of `cout` output channels runs (SNVC_CONV_EXCHANGE = auto | subgroup |
+// shared, passed as `env`; null or empty = auto):
+//   subgroup: lanes exchange input texels by subgroup shuffle, `width` = the device's subgroup size (4, 8, 16 or
+//     32, or one of them through subgroup size control) — lavapipe, NVIDIA, AMD RDNA, Intel with size control;
+//   shared: through workgroup shared memory (conv_igemm_wg*), `width` 8 / 16 / 32 for up to 32 / 64 / more output
+//     channels (fewer padded channels than a wide subgroup) — any subgroup size, no shuffles needed (64-lane GPUs
+//     without size control). auto takes subgroup where the device allows it, else shared.
+struct ConvKernelChoice {
+  bool shared = false;
+  uint32_t width = 8;
+};
+ConvKernelChoice conv_kernel_choice(const vk::DeviceInfo& d, int cout, const char* env);
 
 }  // namespace snvc::ops

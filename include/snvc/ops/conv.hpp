@@ -128,8 +128,9 @@ class Conv {
   vk::Context& ctx_;
   ConvParams p_;
   std::string name_;
-  uint32_t sg_ = 8;
-  bool split_ = false;  // conv_igemm SPLIT variant (few output channels)
+  uint32_t sg_ = 8;       // lanes per row of the GEMM's workgroup (the subgroup size, or the shared kernels' width)
+  bool shared_ = false;   // conv_igemm_wg* (exchange through shared memory) instead of conv_igemm_sg*
+  bool split_ = false;    // conv_igemm SPLIT variant (few output channels)
   uint32_t co4p_ = 0;
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
@@ -166,6 +167,8 @@ class Conv {
   std::vector<vk::Tensor> koff_tables(vk::Recorder& rec, const PackedLayout& L) const;
   // The conv_igemm pipeline for tiles of tm rows, with this layer's residual and activation or without them.
   const vk::Pipeline& conv_pipeline(uint32_t tm, bool epilogue) const;
+  // Positions per GEMM tile (8 or 12) for a dispatch over `positions`; 8 where 12 exceeds shared memory.
+  uint32_t rows_per_tile(uint64_t positions) const;
   // A sample too large for one binding, split into slabs of its outermost spatial axis (see conv.cpp).
   void pack_slabs(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
                   const PackedLayout& L) const;

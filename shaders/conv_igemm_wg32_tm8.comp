@@ -1,0 +1,10 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Implicit-GEMM convolution, rows of 32 lanes exchanging through shared memory (any device subgroup size),
+// 8 output positions per tile (body: conv_igemm.glsl).
+#define XSHARED
+#define SG_INT 32
+#define SG 32u
+#define LY 4
+#define TM 8
+#include "conv_igemm.glsl"

@@ -1,0 +1,141 @@
+// ops/conv's two kernel families: lanes exchanging input texels by subgroup shuffle (conv_igemm_sg*) or through
+// workgroup shared memory (conv_igemm_wg*, for devices whose subgroups the shuffle kernels cannot use); which one
+// a device gets (ops::conv_kernel_choice); and the shared kernels at every width against conv_reference and
+// against the shuffle kernels. The whole conv suite also runs with SNVC_CONV_EXCHANGE=shared as its own ctest
+// (ops.conv_suite_shared_exchange).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <optional>
+
+#include "ops_test.hpp"
+#include "snvc/error.hpp"
+#include "snvc/ops/common.hpp"
+#include "snvc/ops/conv.hpp"
+
+using namespace snvc;
+using ops::ConvParams;
+using ops::ConvWeights;
+
+namespace {
+
+vk::DeviceInfo device(uint32_t subgroup, bool shuffle, uint32_t min_sg = 0, uint32_t max_sg = 0) {
+  vk::DeviceInfo d;
+  d.name = "test device";
+  d.subgroup_size = subgroup;
+  d.subgroup_shuffle = shuffle;
+  d.min_subgroup_size = min_sg;
+  d.max_subgroup_size = max_sg;
+  return d;
+}
+
+// Sets SNVC_CONV_EXCHANGE for its lifetime (ops::Conv reads it when built), then restores it.
+class ExchangeEnv {
+ public:
+  explicit ExchangeEnv(const char* v) {
+    if (const char* o = std::getenv("SNVC_CONV_EXCHANGE")) old_ = o;
+    setenv("SNVC_CONV_EXCHANGE", v, 1);
+  }
+  ~ExchangeEnv() {
+    if (old_) setenv("SNVC_CONV_EXCHANGE", old_->c_str(), 1);
+    else unsetenv("SNVC_CONV_EXCHANGE");
+  }
+
+ private:
+  std::optional<std::string> old_;
+};
+
+ConvParams params(int dims, int ci, int co, int k) {
+  ConvParams p;
+  p.dims = dims, p.cin = ci, p.cout = co;
+  p.kernel = {k, k, k}, p.stride = {1, 1, 1}, p.pad = {k / 2, k / 2, k / 2};
+  p.act = ops::Activation::kRelu;
+  return p;
+}
+
+// One conv of random weights (with BatchNorm and a residual) on random input, run with the kernels `exchange`
+// selects; returns the output.
+std::vector<float> run(const char* exchange, const ConvParams& p, const vk::Shape& in, const ConvWeights& w,
+                       const std::vector<float>& x, const std::vector<float>& res) {
+  ExchangeEnv env(exchange);
+  auto& ctx = test::context();
+  ops::Conv conv(ctx, p, w, "exchange_case");
+  auto xin = test::upload(ctx, in, x);
+  auto rt = test::upload(ctx, conv.output_shape(in), res, "residual");
+  auto out = test::poisoned(ctx, conv.output_shape(in));
+  vk::Recorder rec(ctx);
+  conv.record(rec, xin, out, &rt);
+  rec.submit_and_wait();
+  test::expect_no_validation_messages(ctx);
+  return out.download(ctx);
+}
+
+}  // namespace
+
+TEST(ConvKernelChoice, FromTheDevice) {
+  // lavapipe (8 lanes), NVIDIA (32): the shuffle kernels at the subgroup size.
+  EXPECT_FALSE(ops::conv_kernel_choice(device(8, true), 16, nullptr).shared);
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 16, nullptr).width, 8u);
+  EXPECT_EQ(ops::conv_kernel_choice(device(32, true), 16, "auto").width, 32u);
+  // AMD RDNA (64 by default, 32..64 under size control): 32-lane shuffle kernels.
+  EXPECT_FALSE(ops::conv_kernel_choice(device(64, true, 32, 64), 16, nullptr).shared);
+  EXPECT_EQ(ops::conv_kernel_choice(device(64, true, 32, 64), 16, nullptr).width, 32u);
+  // AMD GCN (64 only) or no shuffles: the shared kernels, as wide as the output channels need.
+  for (const auto& d : {device(64, true), device(32, false), device(128, true)}) {
+    EXPECT_TRUE(ops::conv_kernel_choice(d, 16, nullptr).shared);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 1, nullptr).width, 8u);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 32, nullptr).width, 8u);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 33, nullptr).width, 16u);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 64, nullptr).width, 16u);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 65, nullptr).width, 32u);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 256, nullptr).width, 32u);
+  }
+  // Asked for: shared anywhere; subgroup only where the device has it; anything else is an error.
+  EXPECT_TRUE(ops::conv_kernel_choice(device(8, true), 48, "shared").shared);
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 48, "shared").width, 16u);
+  EXPECT_THROW(ops::conv_kernel_choice(device(64, true), 16, "subgroup"), Error);
+  EXPECT_THROW(ops::conv_kernel_choice(device(8, true), 16, "shuffle"), Error);
+}
+
+TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidth) {
+  struct Case {
+    const char* name;
+    ConvParams p;
+    vk::Shape in;
+  };
+  // Output channels 8 (width 8, two tiles per row), 24 (8), 48 (16), 96 (32); positions that give 8- and
+  // 12-row tiles (tile_rows: 9 x 13 = 117 -> 12, 8 x 8 = 64 -> 8); a 3D 3^3 conv and a Winograd one (5 taps
+  // along x on rows of 16 tiles' worth).
+  const std::vector<Case> cases = {
+      {"2d_co8", params(2, 12, 8, 3), {2, 12, 9, 13}},
+      {"2d_co24", params(2, 16, 24, 3), {1, 16, 8, 8}},
+      {"2d_co48", params(2, 20, 48, 1), {2, 20, 9, 13}},
+      {"2d_co96", params(2, 24, 96, 3), {1, 24, 8, 8}},
+      {"3d_co16", params(3, 8, 16, 3), {1, 8, 5, 6, 7}},
+      {"3d_co40_winograd", params(3, 8, 40, 5), {1, 8, 4, 5, 64}},
+  };
+  for (const auto& c : cases) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(std::string(c.name) + ", " + test::seed_note(seed));
+    std::mt19937 rng(seed);
+    int taps = 1;
+    for (int a = (c.p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= c.p.kernel[a];
+    ConvWeights w;
+    w.weight = test::random_vector(rng, static_cast<size_t>(c.p.cin) * c.p.cout * taps, -0.5f, 0.5f);
+    w.scale = test::random_vector(rng, c.p.cout, 0.5f, 1.5f);
+    w.shift = test::random_vector(rng, c.p.cout);
+    const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(c.in)));
+    ConvParams p = c.p;
+    p.residual = ops::Residual::kBeforeAct;
+    const ops::Conv probe(test::context(), p, w, "probe");
+    const auto res = test::random_vector(rng, static_cast<size_t>(vk::numel(probe.output_shape(c.in))));
+    const auto want = ops::conv_reference(p, w, x, c.in, &res);
+    const auto shared = run("shared", p, c.in, w, x, res);
+    const auto shuffle = run("subgroup", p, c.in, w, x, res);
+    // fp32 sums of up to 1000 products in another order than the double reference (as test_conv.cpp).
+    EXPECT_LE(test::rel_err(shared, want), 1e-5);
+    // The two families multiply and add the same terms in the same order (the K blocks one after another;
+    // wider rows only add zero blocks): equal up to the compiler's own choices.
+    EXPECT_LE(test::rel_err(shared, shuffle), 1e-6);
+  }
+}
