@@ -20,7 +20,10 @@
 // memory instead of subgroup shuffles: SG is then a width of the kernel's choosing (a row of the workgroup acts
 // as the subgroup), so the kernel runs on devices of any subgroup size or without subgroup shuffles (64-lane
 // GPUs without subgroup size control); the arithmetic, the tiling and the host side are the same.
-#ifndef XSHARED
+// With SG_INT 1 (conv_igemm_x1_*.comp, layers of at most 4 output channels) there is no exchange: each invocation
+// is a "subgroup" of one lane, fetches its own texels and computes TM positions x 4 channels (no padding to a
+// subgroup's 16-128 channels for a 1-channel head).
+#if !defined(XSHARED) && SG_INT > 1
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
 #endif
@@ -85,6 +88,8 @@ shared vec4 xs[LY][SG][TM];  // 128 * TM texels: 16 KiB at TM = 8, 24 KiB at TM 
 #else
 #define ROW(i, c, l) xs[gl_LocalInvocationID.y][l][i][c]
 #endif
+#elif SG_INT == 1
+#define ROW(i, c, l) av[i][c]
 #else
 #ifdef SPLIT
 #define ROW(i, c, l) (half_hi ? subgroupShuffle(av[i][c], l + CL) : subgroupShuffle(av[i][c], l))
@@ -100,7 +105,7 @@ shared vec4 xs[LY][SG][TM];  // 128 * TM texels: 16 KiB at TM = 8, 24 KiB at TM 
 #define STEP8(o) STEP4(o) STEP4(o + 4u)
 
 void main() {
-#ifdef XSHARED
+#if defined(XSHARED) || SG_INT == 1
   const uint lane = gl_LocalInvocationID.x;
 #else
   const uint lane = gl_SubgroupInvocationID;
@@ -151,7 +156,11 @@ void main() {
     [[unroll]] for (uint i = 0u; i < TM; i++) xs[gl_LocalInvocationID.y][lane][i] = av[i];
     barrier();
 #endif
+#if CL_INT == 1
+    STEPL(0u)
+#else
     STEP4(0u)
+#endif
 #if CL_INT >= 8
     STEP4(4u)
 #endif

@@ -451,11 +451,11 @@ std::vector<vk::Tensor> Conv::koff_tables(vk::Recorder& rec, const PackedLayout&
 const vk::Pipeline& Conv::conv_pipeline(uint32_t tm, bool epilogue) const {
   const uint32_t res = epilogue ? static_cast<uint32_t>(p_.residual) : 0u, act = epilogue ? static_cast<uint32_t>(p_.act) : 0u;
   return ctx_.pipelines().get(
-      {std::string(shared_ ? "conv_igemm_wg" : "conv_igemm_sg") + std::to_string(sg_) + "_tm" + std::to_string(tm) +
-           (split_ ? "_split" : ""),
+      {(sg_ == 1 ? std::string("conv_igemm_x") : std::string(shared_ ? "conv_igemm_wg" : "conv_igemm_sg")) +
+           std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
         vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
-       sizeof(ConvPush), {res, act}, shared_ ? 0u : sg_});
+       sizeof(ConvPush), {res, act}, shared_ || sg_ == 1 ? 0u : sg_});
 }
 
 uint32_t Conv::rows_per_tile(uint64_t positions) const {

@@ -83,13 +83,21 @@ TEST(ConvKernelChoice, FromTheDevice) {
   // AMD GCN (64 only) or no shuffles: the shared kernels, as wide as the output channels need.
   for (const auto& d : {device(64, true), device(32, false), device(128, true)}) {
     EXPECT_TRUE(ops::conv_kernel_choice(d, 16, nullptr).shared);
-    EXPECT_EQ(ops::conv_kernel_choice(d, 1, nullptr).width, 8u);
+    EXPECT_EQ(ops::conv_kernel_choice(d, 5, nullptr).width, 8u);
     EXPECT_EQ(ops::conv_kernel_choice(d, 32, nullptr).width, 8u);
     EXPECT_EQ(ops::conv_kernel_choice(d, 33, nullptr).width, 16u);
     EXPECT_EQ(ops::conv_kernel_choice(d, 64, nullptr).width, 16u);
     EXPECT_EQ(ops::conv_kernel_choice(d, 65, nullptr).width, 32u);
     EXPECT_EQ(ops::conv_kernel_choice(d, 256, nullptr).width, 32u);
   }
+  // At most 4 output channels: without the shuffle kernels, the kernel without exchange (width 1).
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 1, nullptr).width, 8u);
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 1, "subgroup").width, 8u);
+  EXPECT_FALSE(ops::conv_kernel_choice(device(8, true), 1, "shared").shared);
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 1, "shared").width, 1u);
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 4, "shared").width, 1u);
+  EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 5, "shared").width, 8u);
+  EXPECT_EQ(ops::conv_kernel_choice(device(64, true), 3, nullptr).width, 1u);
   // Asked for: shared anywhere; subgroup only where the device has it; anything else is an error.
   EXPECT_TRUE(ops::conv_kernel_choice(device(8, true), 48, "shared").shared);
   EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 48, "shared").width, 16u);
@@ -103,7 +111,7 @@ TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidt
     ConvParams p;
     vk::Shape in;
   };
-  // Output channels 8 (width 8, two tiles per row), 24 (8), 48 (16), 96 (32); positions that give 8- and
+  // Output channels 8 (shared width 8, two tiles per row), 24 (8), 48 (16), 96 (32); positions that give 8- and
   // 12-row tiles (tile_rows: 9 x 13 = 117 -> 12, 8 x 8 = 64 -> 8); a 3D 3^3 conv and a Winograd one (5 taps
   // along x on rows of 16 tiles' worth).
   const std::vector<Case> cases = {
@@ -113,6 +121,11 @@ TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidt
       {"2d_co96", params(2, 24, 96, 3), {1, 24, 8, 8}},
       {"3d_co16", params(3, 8, 16, 3), {1, 8, 5, 6, 7}},
       {"3d_co40_winograd", params(3, 8, 40, 5), {1, 8, 4, 5, 64}},
+      // At most 4 output channels (conv_igemm_x1 under the shared setting): 1 (the foreground head), 3 with
+      // Winograd, 4 with 12-row tiles.
+      {"3d_co1", params(3, 16, 1, 3), {2, 16, 4, 6, 7}},
+      {"3d_co3_winograd", params(3, 8, 3, 3), {1, 8, 3, 4, 40}},
+      {"2d_co4", params(2, 9, 4, 3), {1, 9, 9, 13}},
   };
   for (const auto& c : cases) {
     const uint32_t seed = test::fresh_seed();

@@ -41,9 +41,13 @@ void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& wh
 //   shared: through workgroup shared memory (conv_igemm_wg*), `width` 8 / 16 / 32 for up to 32 / 64 / more output
 //     channels (fewer padded channels than a wide subgroup) — any subgroup size, no shuffles needed (64-lane GPUs
 //     without size control). auto takes subgroup where the device allows it, else shared.
+// With the shared family, a conv of at most 4 output channels runs conv_igemm_x1 instead (no exchange, `width` 1:
+// one invocation per tile computes its 4 channels; a 1-channel head pads to 4 channels, not 16). Not with the
+// subgroup family: on lavapipe x1 took 2x the time of the 8-lane split kernel on V-A's 1-channel head (each
+// lane fetches its own input texels: 1 fetch per 4 vec4 products instead of 1 per 16).
 struct ConvKernelChoice {
-  bool shared = false;
-  uint32_t width = 8;
+  bool shared = false;  // conv_igemm_wg* (else conv_igemm_sg*, or conv_igemm_x1 at width 1)
+  uint32_t width = 8;   // lanes per row of the workgroup
 };
 ConvKernelChoice conv_kernel_choice(const vk::DeviceInfo& d, int cout, const char* env);
 
