@@ -312,6 +312,10 @@ void Conv::pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, 
     return;
   }
   const int64_t per = aligned_samples(fit, N, {in_n, in2 ? in2_n : 4}, name_);
+  if (ei[2] % 4 == 0) {
+    pack_quads(rec, in, in2, packed, L, full, per);
+    return;
+  }
   const auto& pipe = ctx_.pipelines().get({"conv_pack",
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
@@ -331,6 +335,38 @@ void Conv::pack(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, 
     rec.dispatch(pipe, {read_texels(a), read_texels(b), write_texels(packed.region(n0 * tpn, cnt * tpn),
                                                                      VK_FORMAT_R32G32B32A32_SFLOAT)},
                  &pp, sizeof pp, groups(hw, 64), L.ext[0], static_cast<uint32_t>(cnt * L.c4), name_ + ".pack");
+  }
+}
+
+// Rows of whole texels (Wi % 4 == 0): conv_pack_quads.comp reads the input through RGBA32F views, `per` samples
+// per dispatch (their offsets are whole texels: every per-sample size is a multiple of Wi).
+void Conv::pack_quads(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
+                      const PackedLayout& L, const vk::Shape& full, int64_t per) const {
+  struct QuadPush {
+    uint32_t C, Ca, Di, Hi, Wi, Hp, Wp, pad_d, pad_h, pad_w, s_c, s_z, s_y, n_out, per_row;
+  };
+  const int64_t N = in.dim(0);
+  const auto ei = spatial_extent(full, p_.dims);
+  const int64_t in_n = in.numel() / N, in2_n = in2 ? in2->numel() / N : 0;
+  const auto S = L.strides();
+  auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
+  const uint32_t per_row = u(ei[2] / 4) + L.ext[2] - u(ei[2]);
+  const QuadPush qp{u(p_.cin), u(in.dim(1)), u(ei[0]), u(ei[1]), u(ei[2]), L.ext[1], L.ext[2], L.pad[0], L.pad[1],
+                    L.pad[2], u(S[0]), u(S[1]), u(S[2]), u(static_cast<int64_t>(L.texels_per_n())), per_row};
+  const auto& pipe = ctx_.pipelines().get({"conv_pack_quads",
+                                           {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
+                                            vk::BindKind::kStorageTexel},
+                                           sizeof(QuadPush), {}, 0});
+  const int64_t tpn = static_cast<int64_t>(L.texels_per_n()) * 4;
+  for (int64_t n0 = 0; n0 < N; n0 += per) {
+    const int64_t cnt = std::min(per, N - n0);
+    const vk::Region a = in.region(n0 * in_n, cnt * in_n);
+    const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
+    rec.dispatch(pipe,
+                 {read_texels(a, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(b, VK_FORMAT_R32G32B32A32_SFLOAT),
+                  write_texels(packed.region(n0 * tpn, cnt * tpn), VK_FORMAT_R32G32B32A32_SFLOAT)},
+                 &qp, sizeof qp, groups(static_cast<uint64_t>(L.ext[1]) * per_row, 64), L.ext[0],
+                 u(cnt * L.c4), name_ + ".pack");
   }
 }
 

@@ -142,6 +142,9 @@ TEST(Conv, Conv2dShapes) {
       {"5x5_nopad", conv2(4, 9, 5, 1, 0), {1, 4, 12, 9}},
       {"7x7_s3_p2", conv2(6, 40, 7, 3, 2), {1, 6, 23, 29}, true, true},
       {"stride2_1x1", conv2(11, 18, 1, 2, 0), {1, 11, 12, 8}},
+      // Rows of whole texels (W % 4 == 0: the re-layout reads 4 x at once, conv_pack_quads.comp), padded, with a
+      // partial channel block; 3 tiles per row keep it direct.
+      {"3x3_rows_of_quads", conv2(6, 10, 3, 1, 1), {2, 6, 7, 12}, true},
       {"rect_6x4_head", conv2(18, 18, 1, 1, 0), {3, 18, 6, 4}},
   };
   cases.back().p.kernel = {1, 6, 4};
@@ -168,6 +171,7 @@ TEST(Conv, Conv3dShapes) {
       {"k5_p4_d2", conv3(16, 16, 5, 1, 4, 2), {1, 16, 5, 8, 9}},
       {"k3_s2", conv3(32, 64, 3, 2, 1), {2, 32, 8, 10, 13}, false, true},
       {"k3_to1", conv3(32, 1, 3, 1, 1), {1, 32, 4, 6, 7}},
+      {"k3_rows_of_quads", conv3(5, 8, 3, 1, 1), {2, 5, 3, 4, 8}},
   };
   cases[1].p.act = Activation::kRelu;
   cases[2].p.act = Activation::kRelu;
@@ -212,28 +216,32 @@ TEST(Conv, Transposed) {
 }
 
 TEST(Conv, ConcatOfTwoInputs) {
-  auto& ctx = test::context();
-  const uint32_t seed = test::fresh_seed();
-  SCOPED_TRACE("seed " + std::to_string(seed));
-  std::mt19937 rng(seed);
-  ConvParams p = conv3(13, 9, 3, 1, 1);
-  ConvWeights w{test::random_vector(rng, 13 * 9 * 27), {}, {}, {}};
-  const vk::Shape sa{2, 6, 3, 5, 6}, sb{2, 7, 3, 5, 6}, sc{2, 13, 3, 5, 6};
-  auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
-  std::vector<float> cat;
-  for (int n = 0; n < 2; ++n) {
-    const size_t pa = a.size() / 2, pb = b.size() / 2;
-    cat.insert(cat.end(), a.begin() + n * pa, a.begin() + (n + 1) * pa);
-    cat.insert(cat.end(), b.begin() + n * pb, b.begin() + (n + 1) * pb);
+  // Rows of 6 (the re-layout reads one x at a time) and of 8 (whole texels: 4 at a time); channel block 1 takes
+  // channels 4, 5 from the first input and 6, 7 from the second.
+  for (int64_t W : {6, 8}) {
+    auto& ctx = test::context();
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE("W " + std::to_string(W) + ", seed " + std::to_string(seed));
+    std::mt19937 rng(seed);
+    ConvParams p = conv3(13, 9, 3, 1, 1);
+    ConvWeights w{test::random_vector(rng, 13 * 9 * 27), {}, {}, {}};
+    const vk::Shape sa{2, 6, 3, 5, W}, sb{2, 7, 3, 5, W}, sc{2, 13, 3, 5, W};
+    auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
+    std::vector<float> cat;
+    for (int n = 0; n < 2; ++n) {
+      const size_t pa = a.size() / 2, pb = b.size() / 2;
+      cat.insert(cat.end(), a.begin() + n * pa, a.begin() + (n + 1) * pa);
+      cat.insert(cat.end(), b.begin() + n * pb, b.begin() + (n + 1) * pb);
+    }
+    ops::Conv conv(ctx, p, w, "concat");
+    auto ta = test::upload(ctx, sa, a), tb = test::upload(ctx, sb, b);
+    auto out = test::poisoned(ctx, conv.output_shape(sc));
+    vk::Recorder rec(ctx);
+    conv.record(rec, ta, out, nullptr, &tb);
+    rec.submit_and_wait();
+    EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, cat, sc)), 1e-5);
+    test::expect_no_validation_messages(ctx);
   }
-  ops::Conv conv(ctx, p, w, "concat");
-  auto ta = test::upload(ctx, sa, a), tb = test::upload(ctx, sb, b);
-  auto out = test::poisoned(ctx, conv.output_shape(sc));
-  vk::Recorder rec(ctx);
-  conv.record(rec, ta, out, nullptr, &tb);
-  rec.submit_and_wait();
-  EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, cat, sc)), 1e-5);
-  test::expect_no_validation_messages(ctx);
 }
 
 TEST(Conv, RejectsBadShapes) {

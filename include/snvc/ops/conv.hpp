@@ -170,6 +170,8 @@ class Conv {
   // Positions per GEMM tile (8 or 12) for a dispatch over `positions`; 8 where 12 exceeds shared memory.
   uint32_t rows_per_tile(uint64_t positions) const;
   // A sample too large for one binding, split into slabs of its outermost spatial axis (see conv.cpp).
+  void pack_quads(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
+                  const PackedLayout& L, const vk::Shape& full, int64_t per) const;
   void pack_slabs(vk::Recorder& rec, const vk::Tensor& in, const vk::Tensor* in2, const vk::Tensor& packed,
                   const PackedLayout& L) const;
   void record_slabs(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& L, const vk::Shape& in_shape,
