@@ -94,6 +94,26 @@ void run_split_case(const Case& c, vk::Context& small = test::small_bind_context
   EXPECT_GT(split.dispatches, full.dispatches) << c.name;
 }
 
+// `conv` run on inputs a (shape sa) and b (sb) concatenated along channels, against conv_reference on their
+// concatenation (per sample) of shape sc.
+void expect_concat_matches(vk::Context& ctx, const ops::Conv& conv, const ConvParams& p, const ConvWeights& w,
+                           const vk::Shape& sa, const std::vector<float>& a, const vk::Shape& sb,
+                           const std::vector<float>& b, const vk::Shape& sc) {
+  std::vector<float> cat;
+  const size_t pa = a.size() / static_cast<size_t>(sa[0]), pb = b.size() / static_cast<size_t>(sb[0]);
+  for (size_t n = 0; n < static_cast<size_t>(sa[0]); ++n) {
+    cat.insert(cat.end(), a.begin() + n * pa, a.begin() + (n + 1) * pa);
+    cat.insert(cat.end(), b.begin() + n * pb, b.begin() + (n + 1) * pb);
+  }
+  auto ta = test::upload(ctx, sa, a), tb = test::upload(ctx, sb, b);
+  auto out = test::poisoned(ctx, conv.output_shape(sc));
+  vk::Recorder rec(ctx);
+  conv.record(rec, ta, out, nullptr, &tb);
+  rec.submit_and_wait();
+  EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, cat, sc)), 1e-5);
+  test::expect_no_validation_messages(ctx);
+}
+
 }  // namespace
 
 TEST(ConvReference, HandComputed2D) {
@@ -226,21 +246,8 @@ TEST(Conv, ConcatOfTwoInputs) {
     ConvParams p = conv3(13, 9, 3, 1, 1);
     ConvWeights w{test::random_vector(rng, 13 * 9 * 27), {}, {}, {}};
     const vk::Shape sa{2, 6, 3, 5, W}, sb{2, 7, 3, 5, W}, sc{2, 13, 3, 5, W};
-    auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
-    std::vector<float> cat;
-    for (int n = 0; n < 2; ++n) {
-      const size_t pa = a.size() / 2, pb = b.size() / 2;
-      cat.insert(cat.end(), a.begin() + n * pa, a.begin() + (n + 1) * pa);
-      cat.insert(cat.end(), b.begin() + n * pb, b.begin() + (n + 1) * pb);
-    }
-    ops::Conv conv(ctx, p, w, "concat");
-    auto ta = test::upload(ctx, sa, a), tb = test::upload(ctx, sb, b);
-    auto out = test::poisoned(ctx, conv.output_shape(sc));
-    vk::Recorder rec(ctx);
-    conv.record(rec, ta, out, nullptr, &tb);
-    rec.submit_and_wait();
-    EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, cat, sc)), 1e-5);
-    test::expect_no_validation_messages(ctx);
+    const auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
+    expect_concat_matches(ctx, ops::Conv(ctx, p, w, "concat"), p, w, sa, a, sb, b, sc);
   }
 }
 
@@ -350,18 +357,10 @@ TEST(Conv, SplitConcatOfTwoInputs) {
   ConvParams p = conv3(13, 9, 3, 1, 1);
   ConvWeights w{test::random_vector(rng, 13 * 9 * 27), test::random_vector(rng, 9), {}, {}};
   const vk::Shape sa{1, 6, 10, 14, 16}, sb{1, 7, 10, 14, 16}, sc{1, 13, 10, 14, 16};
-  auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
-  std::vector<float> cat = a;
-  cat.insert(cat.end(), b.begin(), b.end());
+  const auto a = test::random_vector(rng, vk::numel(sa)), b = test::random_vector(rng, vk::numel(sb));
   ops::Conv conv(ctx, p, w, "split_concat");
   EXPECT_TRUE(conv.packed_layout(sc).slab_major);
-  auto ta = test::upload(ctx, sa, a), tb = test::upload(ctx, sb, b);
-  auto out = test::poisoned(ctx, conv.output_shape(sc));
-  vk::Recorder rec(ctx);
-  conv.record(rec, ta, out, nullptr, &tb);
-  rec.submit_and_wait();
-  EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, cat, sc)), 1e-5);
-  test::expect_no_validation_messages(ctx);
+  expect_concat_matches(ctx, conv, p, w, sa, a, sb, b, sc);
 }
 
 TEST(Conv, FittingSamplesKeepTheirLayoutAndDispatches) {

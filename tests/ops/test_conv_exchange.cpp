@@ -140,8 +140,9 @@ TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidt
     const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(c.in)));
     ConvParams p = c.p;
     p.residual = ops::Residual::kBeforeAct;
-    const ops::Conv probe(test::context(), p, w, "probe");
-    const auto res = test::random_vector(rng, static_cast<size_t>(vk::numel(probe.output_shape(c.in))));
+    vk::Shape os = c.in;  // stride 1, odd kernels padded by k / 2: the input's extent
+    os[1] = c.p.cout;
+    const auto res = test::random_vector(rng, static_cast<size_t>(vk::numel(os)));
     const auto want = ops::conv_reference(p, w, x, c.in, &res);
     const auto shared = run("shared", p, c.in, w, x, res);
     const auto shuffle = run("subgroup", p, c.in, w, x, res);
