@@ -1,5 +1,6 @@
 #version 450
 #extension GL_EXT_control_flow_attributes : enable
+#extension GL_GOOGLE_include_directive : require
 // Winograd along x, step 1 of 3 (engine/ops/conv_winograd.cpp): each packed input row (conv_pack's channel-major
 // layout, one RGBA32F texel per voxel and block of 4 channels) becomes ALPHA transformed rows of one texel per
 // output tile of M positions:
@@ -9,6 +10,8 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint ALPHA = 6;
 layout(constant_id = 1) const uint M = 4;
+#define WMAT_ID 2
+#include "winograd_matrix.glsl"  // BT
 layout(push_constant) uniform PC {
   uint rows;       // packed rows per sample
   uint Wp;         // packed row length (texels)
@@ -20,10 +23,10 @@ layout(push_constant) uniform PC {
   uint n_v;        // transformed texels per sample (ALPHA * rows * Tx)
 } pc;
 layout(binding = 0) uniform samplerBuffer Xp;
-layout(binding = 1) uniform samplerBuffer Bt;  // R32F, BT row-major [ALPHA][ALPHA]
-layout(binding = 2, rgba32f) uniform writeonly imageBuffer V;
+layout(binding = 1, rgba32f) uniform writeonly imageBuffer V;
 
 void main() {
+  WMAT_ARRAY;
   const uint i = gl_GlobalInvocationID.x;
   if (i >= pc.rows * pc.Tx) return;
   const uint n = gl_GlobalInvocationID.y;
@@ -37,7 +40,7 @@ void main() {
   const uint xi_stride = pc.rows * pc.Tx;
   [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) {
     vec4 v = vec4(0.0);
-    [[unroll]] for (uint k = 0u; k < ALPHA; k++) v += texelFetch(Bt, int(xi * ALPHA + k)).x * d[k];
+    [[unroll]] for (uint k = 0u; k < ALPHA; k++) v += WMAT[xi * ALPHA + k] * d[k];
     imageStore(V, dst + int(xi * xi_stride), v);
   }
 }

@@ -1,5 +1,6 @@
 #version 450
 #extension GL_EXT_control_flow_attributes : enable
+#extension GL_GOOGLE_include_directive : require
 // Winograd along x, step 3 of 3 (engine/ops/conv_winograd.cpp): the ALPHA products of each tile (step 2, the
 // per-xi GEMMs conv_igemm computes into Mt[n][xi][co][r][t]) become M outputs, with the conv's epilogue:
 //   out[n][co][r][x] = act(sum_xi AT[i][xi] * Mt[n][xi][co][r][t] * scale + shift [+ res]) [+ res],
@@ -10,6 +11,8 @@ layout(constant_id = 0) const uint RESIDUAL = 0;  // 0 none, 1 added before the 
 layout(constant_id = 1) const uint ACT = 0;       // 0 none, 1 ReLU, 2 sigmoid
 layout(constant_id = 2) const uint ALPHA = 6;
 layout(constant_id = 3) const uint M = 4;
+#define WMAT_ID 4
+#include "winograd_matrix.glsl"  // AT
 layout(push_constant) uniform PC {
   uint rows;   // output rows per channel (Do * Ho)
   uint Tx;     // tiles per row (DIL * Tq)
@@ -20,12 +23,12 @@ layout(push_constant) uniform PC {
   uint Co4p;   // channel blocks of ScaleShift's scale half
 } pc;
 layout(binding = 0) uniform samplerBuffer Mt;          // R32F products
-layout(binding = 1) uniform samplerBuffer At;          // R32F, AT row-major [M][ALPHA]
-layout(binding = 2) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
-layout(binding = 3) uniform samplerBuffer Res;         // R32F residual, NCDHW like the output
-layout(std430, binding = 4) writeonly buffer Out_ { float outv[]; };  // NCDHW
+layout(binding = 1) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
+layout(binding = 2) uniform samplerBuffer Res;         // R32F residual, NCDHW like the output
+layout(std430, binding = 3) writeonly buffer Out_ { float outv[]; };  // NCDHW
 
 void main() {
+  WMAT_ARRAY;
   const uint i = gl_GlobalInvocationID.x;
   if (i >= pc.rows * pc.Tx) return;
   const uint co = gl_GlobalInvocationID.y;
@@ -42,7 +45,7 @@ void main() {
   [[unroll]] for (uint j = 0u; j < M; j++) {
     if (x0 + pc.dil * j >= pc.Wo) break;
     float v = 0.0;
-    [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) v += texelFetch(At, int(j * ALPHA + xi)).x * m[xi];
+    [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) v += WMAT[j * ALPHA + xi] * m[xi];
     v = v * scale + shift;
     const uint o = obase + pc.dil * j;
     if (RESIDUAL == 1u) v += texelFetch(Res, int(o)).x;

@@ -1,5 +1,6 @@
 #version 450
 #extension GL_EXT_control_flow_attributes : enable
+#extension GL_GOOGLE_include_directive : require
 // Winograd along x, step 1 fused with the re-layout (engine/ops/conv_winograd.cpp): reads the NCDHW input (or two,
 // concatenated along channels) where conv_pack.comp would, and writes the transformed rows directly, as
 // conv_winograd_input.comp computes them from conv_pack's output:
@@ -9,6 +10,8 @@
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint ALPHA = 6;
 layout(constant_id = 1) const uint M = 4;
+#define WMAT_ID 2
+#include "winograd_matrix.glsl"  // BT
 layout(push_constant) uniform PC {
   uint C, Ca;            // channels in total, channels taken from A (the rest from B)
   uint Di, Hi, Wi;       // input extent
@@ -20,10 +23,10 @@ layout(push_constant) uniform PC {
 } pc;
 layout(binding = 0) uniform samplerBuffer A;   // R32F NCDHW, channels [0, Ca)
 layout(binding = 1) uniform samplerBuffer B;   // R32F NCDHW, channels [Ca, C)
-layout(binding = 2) uniform samplerBuffer Bt;  // R32F, BT row-major [ALPHA][ALPHA]
-layout(binding = 3, rgba32f) uniform writeonly imageBuffer V;
+layout(binding = 2, rgba32f) uniform writeonly imageBuffer V;
 
 void main() {
+  WMAT_ARRAY;
   const uint i = gl_GlobalInvocationID.x;
   if (i >= pc.rows * pc.Tx) return;
   const uint n = gl_GlobalInvocationID.y;
@@ -51,7 +54,7 @@ void main() {
   const uint xi_stride = pc.rows * pc.Tx;
   [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) {
     vec4 v = vec4(0.0);
-    [[unroll]] for (uint k = 0u; k < ALPHA; k++) v += texelFetch(Bt, int(xi * ALPHA + k)).x * d[k];
+    [[unroll]] for (uint k = 0u; k < ALPHA; k++) v += WMAT[xi * ALPHA + k] * d[k];
     imageStore(V, dst + int(xi * xi_stride), v);
   }
 }

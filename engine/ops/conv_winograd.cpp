@@ -12,6 +12,7 @@
 // Scratch (Recorder::scratch, shared by the recording's Winograd convs): the products, and V where step 1 runs
 // as its own dispatch.
 #include <algorithm>
+#include <bit>
 #include <cstdlib>
 #include <string>
 
@@ -42,7 +43,15 @@ struct PackPush {
 // each ceil(ceil(Wo / dil) / m) tiles.
 int64_t tiles_per_residue(int64_t wo, int64_t dil, int64_t m) { return ((wo + dil - 1) / dil + m - 1) / m; }
 
-std::vector<float> to_float(const std::vector<double>& v) { return std::vector<float>(v.begin(), v.end()); }
+// Specialisation constants of a Winograd transform dispatch: `head` (its own ids 0..), then the matrix `t` as
+// float bits at the next 100 ids (shaders/winograd_matrix.glsl; unused entries 0).
+std::vector<uint32_t> with_matrix(std::vector<uint32_t> head, const std::vector<double>& t) {
+  constexpr size_t kEntries = 100;
+  if (t.size() > kEntries) throw Error("Winograd transform matrix of " + std::to_string(t.size()) + " entries, over 100");
+  head.resize(head.size() + kEntries, 0u);
+  for (size_t i = 0; i < t.size(); ++i) head[head.size() - kEntries + i] = std::bit_cast<uint32_t>(static_cast<float>(t[i]));
+  return head;
+}
 
 }  // namespace
 
@@ -89,10 +98,6 @@ void Conv::init_winograd(const ConvWeights& w) {
         }
   wg->weights = vk::Tensor::create(ctx_, {static_cast<int64_t>(packed.size())}, name_ + ".winograd_weight", vk::PoolKind::kWeights);
   wg->weights.upload(ctx_, packed);
-  wg->bt = vk::Tensor::create(ctx_, {static_cast<int64_t>(wg->t.bt.size())}, name_ + ".winograd_bt", vk::PoolKind::kWeights);
-  wg->bt.upload(ctx_, to_float(wg->t.bt));
-  wg->at = vk::Tensor::create(ctx_, {static_cast<int64_t>(wg->t.at.size())}, name_ + ".winograd_at", vk::PoolKind::kWeights);
-  wg->at.upload(ctx_, to_float(wg->t.at));
   std::vector<float> unit(static_cast<size_t>(co4p_) * 8, 0.0f);
   std::fill(unit.begin(), unit.begin() + static_cast<std::ptrdiff_t>(co4p_) * 4, 1.0f);
   wg->unit = vk::Tensor::create(ctx_, {static_cast<int64_t>(unit.size())}, name_ + ".winograd_unit", vk::PoolKind::kWeights);
@@ -157,8 +162,8 @@ void Conv::pack_winograd(vk::Recorder& rec, const vk::Tensor& in, const vk::Tens
   const int64_t per = aligned_samples(std::max<int64_t>(fit, 1), N, {in_n, in2 ? in2_n : 4, n_v * 4}, name_);
   const auto& pipe = ctx_.pipelines().get({"conv_winograd_pack",
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-                                            vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
-                                           sizeof(PackPush), {A, m}, 0});
+                                            vk::BindKind::kStorageTexel},
+                                           sizeof(PackPush), with_matrix({A, m}, wino_->t.bt), 0});
   PackPush pp{u(p_.cin), u(ca), u(ei[0]), u(ei[1]), u(ei[2]), T.ext[0], T.ext[1], T.pad[0], T.pad[1], T.pad[2],
               Tx, Tq, dil, T.pad[2] - u(p_.pad[2]), rows, u(n_v)};
   for (int64_t n0 = 0; n0 < N; n0 += per) {
@@ -166,8 +171,7 @@ void Conv::pack_winograd(vk::Recorder& rec, const vk::Tensor& in, const vk::Tens
     const vk::Region a = in.region(n0 * in_n, cnt * in_n);
     const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
     rec.dispatch(pipe,
-                 {read_texels(a), read_texels(b), read_texels(wino_->bt),
-                  write_texels(packed.region(n0 * n_v * 4, cnt * n_v * 4), VK_FORMAT_R32G32B32A32_SFLOAT)},
+                 {read_texels(a), read_texels(b), write_texels(packed.region(n0 * n_v * 4, cnt * n_v * 4), VK_FORMAT_R32G32B32A32_SFLOAT)},
                  &pp, sizeof pp, groups(static_cast<uint64_t>(rows) * Tx, 64), u(cnt), 1, name_ + ".winograd_pack");
   }
 }
@@ -214,14 +218,13 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   rec.keep(koffs.allocation());
 
   const auto& in_pipe = ctx_.pipelines().get({"conv_winograd_input",
-                                              {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-                                               vk::BindKind::kStorageTexel},
-                                              sizeof(InputPush), {A, m}, 0});
+                                              {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+                                              sizeof(InputPush), with_matrix({A, m}, wg.t.bt), 0});
   const auto& out_pipe = ctx_.pipelines().get(
       {"conv_winograd_output",
-       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
-        vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
-       sizeof(OutputPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, 0});
+       {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
+       sizeof(OutputPush), with_matrix({static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, wg.t.at),
+       0});
   const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
   const uint32_t npos = Jz * Jy * Tx;
   const uint32_t tm = rows_per_tile(npos);
@@ -241,8 +244,7 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
       const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
       InputPush ip{rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(n_v))};
       rec.dispatch(in_pipe,
-                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wg.bt),
-                    write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
                    &ip, sizeof ip, groups(xi_texels, 64), u(cnt), 1, name_ + ".winograd_input");
     }
     // The GEMMs: dispatch z runs over (sample, xi) of the chunk; where one sample's products exceed a storage
@@ -270,8 +272,8 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
     }
     OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_};
     rec.dispatch(out_pipe,
-                 {read_texels(mr), read_texels(wg.at), read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
-                  residual ? read_texels(rr) : read_texels(wg.at), vk::Binding{vk::BindKind::kStorage, o, true}},
+                 {read_texels(mr), read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                  residual ? read_texels(rr) : read_texels(mr), vk::Binding{vk::BindKind::kStorage, o, true}},
                  &op, sizeof op, groups(static_cast<uint64_t>(orows) * Tx, 64), u(p_.cout), u(cnt),
                  name_ + ".winograd_output");
   }

@@ -140,7 +140,6 @@ class Conv {
     std::vector<std::array<int, 3>> taps;  // (z, y) input offsets before padding; x = 0
     uint32_t k4p = 0;
     vk::Tensor weights;    // alpha sets of [k4p * 4][co4p] texels
-    vk::Tensor bt, at;     // R32F BT [alpha][alpha], AT [m][alpha]
     vk::Tensor unit;       // ScaleShift of the GEMMs: scale 1, shift 0
   };
   std::shared_ptr<Winograd> wino_;
