@@ -23,9 +23,15 @@
 // With SG_INT 1 (conv_igemm_x1_*.comp, layers of at most 4 output channels) there is no exchange: each invocation
 // is a "subgroup" of one lane, fetches its own texels and computes TM positions x 4 channels (no padding to a
 // subgroup's 16-128 channels for a 1-channel head).
+// With SUMK (conv_igemm_sg*_sumk.comp, at most 4 output channels, devices with subgroup arithmetic) the lanes of
+// a subgroup split K instead of the channels: all work on the same tile and its 4 channels, lane l on K blocks
+// l, l + SG, ... with its own fetches (no exchange), and subgroupAdd sums their partial products.
 #if !defined(XSHARED) && SG_INT > 1
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
+#endif
+#ifdef SUMK
+#extension GL_KHR_shader_subgroup_arithmetic : require
 #endif
 #extension GL_EXT_control_flow_attributes : enable
 
@@ -36,6 +42,10 @@
 #define CL (SG / 2u)  // lanes across channels
 #define CL_INT (SG_INT / 2)
 #define RG 2u         // tiles per subgroup
+#elif defined(SUMK)
+#define CL 1u
+#define CL_INT 1
+#define RG 1u
 #else
 #define CL SG
 #define CL_INT SG_INT
@@ -111,7 +121,11 @@ void main() {
   const uint lane = gl_SubgroupInvocationID;
 #endif
   const uint cl = lane % CL;
+#ifdef SUMK
+  const bool half_hi = false;
+#else
   const bool half_hi = lane >= CL;
+#endif
   const uint co4 = gl_WorkGroupID.x * CL + cl;
   const uint tile_raw = pc.tile0 + (gl_WorkGroupID.y * LY + gl_LocalInvocationID.y) * RG + (half_hi ? 1u : 0u);
 #ifndef XSHARED
@@ -149,6 +163,19 @@ void main() {
       }
     }
   }
+#ifdef SUMK
+  // Lane l takes K blocks l, l + SG, ...: its own input texels and weights, no exchange; a sum over the lanes
+  // at the end.
+  for (uint kb = lane; kb < pc.K4p; kb += SG) {
+    const int off = texelFetch(Koff, int(kb)).x;
+    [[unroll]] for (uint i = 0u; i < TM; i++) av[i] = texelFetch(Xp, base[i] + off);
+    [[unroll]] for (uint c = 0u; c < 4u; c++) {
+      const vec4 b = texelFetch(Wt, int(wbase + (kb * 4u + c) * pc.Co4p + co4));
+      [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] += av[i][c] * b;
+    }
+  }
+  [[unroll]] for (uint i = 0u; i < TM; i++) acc[i] = subgroupAdd(acc[i]);
+#else
   for (uint kb0 = 0u; kb0 < pc.K4p; kb0 += CL) {
     const int off = texelFetch(Koff, int(kb0 + cl)).x;
     [[unroll]] for (uint i = 0u; i < TM; i++) av[i] = texelFetch(Xp, base[i] + off);
@@ -174,6 +201,7 @@ void main() {
     barrier();
 #endif
   }
+#endif
   if (!store) return;
   const vec4 scale = texelFetch(ScaleShift, int(co4));
   const vec4 shift = texelFetch(ScaleShift, int(pc.Co4p + co4));
@@ -184,6 +212,9 @@ void main() {
     const uint obase = (n * pc.Co + co) * plane;
     [[unroll]] for (uint i = 0u; i < TM; i++) {
       if (p0 + i >= pc.npos) break;
+#ifdef SUMK
+      if (i % SG != lane) continue;  // every lane holds the sums: each stores its share of the rows
+#endif
       const uint o = obase + orow[i];
       float v = acc[i][j] * scale[j] + shift[j];
       if (RESIDUAL == 1u) v += texelFetch(Res, int(o + pc.res0)).x;

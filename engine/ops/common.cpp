@@ -61,7 +61,7 @@ ConvKernelChoice conv_kernel_choice(const vk::DeviceInfo& d, int cout, const cha
     throw Error("SNVC_CONV_EXCHANGE=subgroup: device '" + d.name + "' runs " + std::to_string(d.subgroup_size) +
                 "-lane subgroups" + (d.subgroup_shuffle ? "" : " without shuffles") +
                 "; the subgroup kernels need 4, 8, 16 or 32 lanes with shuffles (or subgroup size control)");
-  if (e != "shared" && sw) return {false, sw};
+  if (e != "shared" && sw) return {false, sw, sw >= 8 && cout <= 4 && d.subgroup_arithmetic};
   const uint32_t c4 = (static_cast<uint32_t>(std::max(cout, 1)) + 3) / 4;
   if (c4 == 1) return {false, 1};
   return {true, c4 <= 8 ? 8u : c4 <= 16 ? 16u : 32u};

@@ -85,9 +85,9 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
   shared_ = kc.shared;
   // Few output channels: run the split kernel (two tiles per subgroup, each half covering sg/2 * 4 channels).
   // Not on 4-lane subgroups: the kernel walks K in steps of at least 4 lanes.
-  split_ = sg_ >= 8 && static_cast<uint32_t>(p.cout) <= 2 * sg_;
-  const uint32_t lanes = split_ ? sg_ / 2 : sg_;
-  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, lanes);
+  sumk_ = kc.sum_k;
+  split_ = !sumk_ && sg_ >= 8 && static_cast<uint32_t>(p.cout) <= 2 * sg_;
+  co4p_ = round_up((static_cast<uint32_t>(p.cout) + 3) / 4, channel_lanes());
   const uint32_t c4 = (static_cast<uint32_t>(p.cin) + 3) / 4;
 
   // Tap t = (td, th, tw) reads input offset t*dilation - pad (forward, relative to j*stride) or, for a transposed
@@ -123,7 +123,7 @@ Conv::Conv(vk::Context& ctx, const ConvParams& p, const ConvWeights& w, const st
       tap_index.push_back(t);
     }
     // A phase that no tap reaches still gets its epilogue (bias, shift): one all-zero K block.
-    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), lanes);
+    part.k4p = round_up(std::max<uint32_t>(1, static_cast<uint32_t>(part.taps.size()) * c4), k_lanes());
     // W as GEMM operand: row k = (tap*C4 + ci/4)*4 + ci%4, column co; rows past K and columns past Cout are zero.
     std::vector<float> packed(static_cast<size_t>(part.k4p) * 4 * co4p_ * 4, 0.0f);
     for (size_t ti = 0; ti < tap_index.size(); ++ti)
@@ -488,7 +488,7 @@ const vk::Pipeline& Conv::conv_pipeline(uint32_t tm, bool epilogue) const {
   const uint32_t res = epilogue ? static_cast<uint32_t>(p_.residual) : 0u, act = epilogue ? static_cast<uint32_t>(p_.act) : 0u;
   return ctx_.pipelines().get(
       {(sg_ == 1 ? std::string("conv_igemm_x") : std::string(shared_ ? "conv_igemm_wg" : "conv_igemm_sg")) +
-           std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : ""),
+           std::to_string(sg_) + "_tm" + std::to_string(tm) + (split_ ? "_split" : sumk_ ? "_sumk" : ""),
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
         vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
        sizeof(ConvPush), {res, act}, shared_ || sg_ == 1 ? 0u : sg_});
@@ -554,7 +554,7 @@ void Conv::record_packed(vk::Recorder& rec, const vk::Tensor& packed, const Pack
   const std::vector<vk::Tensor> koffs = koff_tables(rec, L);
 
   const uint32_t ly = 128 / sg_;
-  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t tiles_per_sg = tiles_per_subgroup(), lanes = channel_lanes();
   const uint32_t max_gy = 65535;
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
@@ -686,7 +686,7 @@ void Conv::record_slabs(vk::Recorder& rec, const vk::Tensor& packed, const Packe
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
        sizeof(ScatterPush), {static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act)}, 0});
   const uint32_t ly = 128 / sg_;
-  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t tiles_per_sg = tiles_per_subgroup(), lanes = channel_lanes();
   const uint32_t per_dispatch = 65535 * ly * tiles_per_sg;
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
   for (int64_t n = 0; n < N; ++n)

@@ -79,7 +79,7 @@ void Conv::init_winograd(const ConvWeights& w) {
   for (int tz = 0; tz < K[0]; ++tz)
     for (int ty = 0; ty < K[1]; ++ty)
       wg->taps.push_back({tz * p_.dilation[0] - p_.pad[0], ty * p_.dilation[1] - p_.pad[1], 0});
-  const uint32_t lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t lanes = k_lanes();
   const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
   wg->k4p = round_up(static_cast<uint32_t>(wg->taps.size()) * c4, lanes);
   const size_t set = static_cast<size_t>(wg->k4p) * 4 * co4p_ * 4;  // floats per xi
@@ -230,7 +230,7 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   const uint32_t tm = rows_per_tile(npos);
   const auto& gemm = conv_pipeline(tm, false);
   const uint32_t ly = 128 / sg_;
-  const uint32_t tiles_per_sg = split_ ? 2 : 1, lanes = split_ ? sg_ / 2 : sg_;
+  const uint32_t tiles_per_sg = tiles_per_subgroup(), lanes = channel_lanes();
   const uint32_t tiles = (npos + tm - 1) / tm;
   const uint32_t per_dispatch = 65535 * ly * tiles_per_sg;
   const uint32_t x0 = L.pad[2] - static_cast<uint32_t>(p_.pad[2]);  // packed x of output 0's first tap

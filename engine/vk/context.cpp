@@ -158,6 +158,8 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   d.subgroup_size = sg.subgroupSize;
   d.subgroup_shuffle = (sg.supportedOperations & VK_SUBGROUP_FEATURE_SHUFFLE_BIT) &&
                        (sg.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT);
+  d.subgroup_arithmetic = (sg.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT) &&
+                          (sg.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT);
   if (has_sgc && (sgc.requiredSubgroupSizeStages & VK_SHADER_STAGE_COMPUTE_BIT)) {
     d.min_subgroup_size = sgc.minSubgroupSize;
     d.max_subgroup_size = sgc.maxSubgroupSize;

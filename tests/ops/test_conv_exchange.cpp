@@ -19,11 +19,13 @@ using ops::ConvWeights;
 
 namespace {
 
-vk::DeviceInfo device(uint32_t subgroup, bool shuffle, uint32_t min_sg = 0, uint32_t max_sg = 0) {
+vk::DeviceInfo device(uint32_t subgroup, bool shuffle, uint32_t min_sg = 0, uint32_t max_sg = 0,
+                      bool arithmetic = true) {
   vk::DeviceInfo d;
   d.name = "test device";
   d.subgroup_size = subgroup;
   d.subgroup_shuffle = shuffle;
+  d.subgroup_arithmetic = arithmetic;
   d.min_subgroup_size = min_sg;
   d.max_subgroup_size = max_sg;
   return d;
@@ -98,6 +100,14 @@ TEST(ConvKernelChoice, FromTheDevice) {
   EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 4, "shared").width, 1u);
   EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 5, "shared").width, 8u);
   EXPECT_EQ(ops::conv_kernel_choice(device(64, true), 3, nullptr).width, 1u);
+  // ... and with them, at 8 lanes or more and subgroup arithmetic, the kernel whose lanes split K.
+  EXPECT_TRUE(ops::conv_kernel_choice(device(8, true), 1, nullptr).sum_k);
+  EXPECT_TRUE(ops::conv_kernel_choice(device(32, true), 4, nullptr).sum_k);
+  EXPECT_FALSE(ops::conv_kernel_choice(device(8, true), 5, nullptr).sum_k);
+  EXPECT_FALSE(ops::conv_kernel_choice(device(8, true, 0, 0, false), 1, nullptr).sum_k);
+  EXPECT_FALSE(ops::conv_kernel_choice(device(4, true), 1, nullptr).sum_k);
+  EXPECT_FALSE(ops::conv_kernel_choice(device(8, true), 1, "shared").sum_k);
+  EXPECT_FALSE(ops::conv_kernel_choice(device(64, true), 1, nullptr).sum_k);
   // Asked for: shared anywhere; subgroup only where the device has it; anything else is an error.
   EXPECT_TRUE(ops::conv_kernel_choice(device(8, true), 48, "shared").shared);
   EXPECT_EQ(ops::conv_kernel_choice(device(8, true), 48, "shared").width, 16u);
@@ -149,7 +159,55 @@ TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidt
     // fp32 sums of up to 1000 products in another order than the double reference (as test_conv.cpp).
     EXPECT_LE(test::rel_err(shared, want), 1e-5);
     // The two families multiply and add the same terms in the same order (the K blocks one after another;
-    // wider rows only add zero blocks): equal up to the compiler's own choices.
-    EXPECT_LE(test::rel_err(shared, shuffle), 1e-6);
+    // wider rows only add zero blocks): equal up to the compiler's own choices. Not at <= 4 output channels,
+    // where the subgroup family sums K in lane-interleaved parts (SUMK): two fp32 orders, each within 1e-5 of
+    // the reference.
+    EXPECT_LE(test::rel_err(shared, shuffle), c.p.cout <= 4 ? 2e-5 : 1e-6);
+  }
+}
+
+// The subgroup family's kernel for at most 4 output channels (lanes split K, then subgroupAdd) where the device
+// has it (lavapipe does): against the reference, direct and Winograd, 2D, 3D and transposed, K shorter and longer
+// than a subgroup's K step, 8- and 12-row tiles, tiles past the last position.
+TEST(ConvSumK, MatchesTheReference) {
+  if (!ops::conv_kernel_choice(test::context().info(), 1, nullptr).sum_k) GTEST_SKIP() << "device without it";
+  struct Case {
+    const char* name;
+    ConvParams p;
+    vk::Shape in;
+  };
+  ConvParams wino = params(3, 16, 1, 3);
+  wino.algo = ops::ConvAlgo::kWinograd;
+  ConvParams deconv = params(2, 6, 2, 3);
+  deconv.transposed = true, deconv.stride = {1, 2, 2}, deconv.pad = {0, 1, 1}, deconv.output_padding = {0, 1, 1};
+  const std::vector<Case> cases = {
+      {"3d_co1", params(3, 16, 1, 3), {2, 16, 4, 6, 7}},
+      {"3d_co1_winograd", wino, {1, 16, 3, 4, 40}},
+      {"2d_co3_k1", params(2, 4, 3, 1), {1, 4, 9, 13}},  // one K block: 7 of 8 lanes add zeros
+      {"2d_co4", params(2, 9, 4, 3), {1, 9, 9, 13}},
+      {"2d_co2_transposed", deconv, {1, 6, 5, 7}},
+  };
+  for (const auto& c : cases) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(std::string(c.name) + ", " + test::seed_note(seed));
+    std::mt19937 rng(seed);
+    int taps = 1;
+    for (int a = (c.p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= c.p.kernel[a];
+    ConvWeights w;
+    w.weight = test::random_vector(rng, static_cast<size_t>(c.p.cin) * c.p.cout * taps, -0.5f, 0.5f);
+    w.bias = test::random_vector(rng, c.p.cout);
+    const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(c.in)));
+    auto& ctx = test::context();
+    ops::Conv conv(ctx, c.p, w, "sumk_case");
+    auto xin = test::upload(ctx, c.in, x);
+    auto out = test::poisoned(ctx, conv.output_shape(c.in));
+    {
+      vk::Recorder rec(ctx);
+      conv.record(rec, xin, out);
+      rec.submit_and_wait();
+    }
+    // fp32 sums of up to 144 products in another order than the double reference.
+    EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(c.p, w, x, c.in)), 1e-5);
+    test::expect_no_validation_messages(ctx);
   }
 }

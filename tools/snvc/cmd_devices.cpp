@@ -15,7 +15,8 @@ int run(const std::vector<std::string>& args) {
         "The marked device is the one snvc uses: SNVC_DEVICE (index or name substring) if set, else the first\n"
         "discrete GPU, then integrated, virtual, CPU. \"conv kernels\" says how its convolutions' lanes exchange data:\n"
         "by subgroup shuffle where the device has 4-, 8-, 16- or 32-lane subgroups with shuffles, else through\n"
-        "shared memory; SNVC_CONV_EXCHANGE=subgroup|shared|auto overrides (auto: the default).\n");
+        "shared memory; SNVC_CONV_EXCHANGE=subgroup|shared|auto overrides (auto: the default). With shuffles and\n"
+        "subgroup arithmetic, convs of at most 4 output channels split K across the lanes instead.\n");
     return 0;
   }
   if (!args.empty()) {
@@ -45,7 +46,10 @@ int run(const std::vector<std::string>& args) {
     if (kc.shared)
       std::printf("      conv kernels: lanes exchange through shared memory (rows of 8, 16 or 32 by output channels)\n");
     else
-      std::printf("      conv kernels: lanes exchange by subgroup shuffle (%u lanes)\n", kc.width);
+      std::printf("      conv kernels: lanes exchange by subgroup shuffle (%u lanes)%s\n", kc.width,
+                  snvc::ops::conv_kernel_choice(d, 1, std::getenv("SNVC_CONV_EXCHANGE")).sum_k
+                      ? "; at most 4 output channels: lanes split K, summed by subgroupAdd"
+                      : "");
     std::printf("      timestamps %s", d.timestamps ? "yes" : "no");
     if (d.timestamps) std::printf(" (%.3g ns/tick)", d.timestamp_period_ns);
     std::printf(", host-visible device memory %s, device-local heap %llu MiB\n", d.host_visible_device_local ? "yes" : "no",

@@ -44,10 +44,15 @@ void expect_shape(const vk::Tensor& t, const vk::Shape& s, const std::string& wh
 // With the shared family, a conv of at most 4 output channels runs conv_igemm_x1 instead (no exchange, `width` 1:
 // one invocation per tile computes its 4 channels; a 1-channel head pads to 4 channels, not 16). Not with the
 // subgroup family: on lavapipe x1 took 2x the time of the 8-lane split kernel on V-A's 1-channel head (each
-// lane fetches its own input texels: 1 fetch per 4 vec4 products instead of 1 per 16).
+// lane fetches its own input texels: 1 fetch per 4 vec4 products instead of 1 per 16). There, at width 8 or more
+// and where the device has subgroup arithmetic, such a conv runs conv_igemm_sg*_sumk (`sum_k`): the lanes of a
+// subgroup take interleaved K blocks of the same tile, each with its own fetches and no exchange, and subgroupAdd
+// sums them (V-A's 1-channel head on lavapipe: 131-140 -> 83-93 ms at batch 16, against the split kernel that pads
+// to 16 channels).
 struct ConvKernelChoice {
   bool shared = false;  // conv_igemm_wg* (else conv_igemm_sg*, or conv_igemm_x1 at width 1)
   uint32_t width = 8;   // lanes per row of the workgroup
+  bool sum_k = false;   // conv_igemm_sg*_sumk (at most 4 output channels: the lanes split K)
 };
 ConvKernelChoice conv_kernel_choice(const vk::DeviceInfo& d, int cout, const char* env);
 

@@ -131,7 +131,12 @@ class Conv {
   uint32_t sg_ = 8;       // lanes per row of the GEMM's workgroup (the subgroup size, or the shared kernels' width)
   bool shared_ = false;   // conv_igemm_wg* (exchange through shared memory) instead of conv_igemm_sg*
   bool split_ = false;    // conv_igemm SPLIT variant (few output channels)
+  bool sumk_ = false;     // conv_igemm SUMK variant (at most 4 output channels: the lanes split K)
   uint32_t co4p_ = 0;
+  // Lanes of a subgroup across output channel blocks, across K blocks per step, and tiles per subgroup.
+  uint32_t channel_lanes() const { return sumk_ ? 1 : split_ ? sg_ / 2 : sg_; }
+  uint32_t k_lanes() const { return sumk_ ? sg_ : channel_lanes(); }
+  uint32_t tiles_per_subgroup() const { return split_ ? 2 : 1; }
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
   // Winograd along x: per xi, the GEMM weights over the (z, y) taps (G applied along x), K blocks as a Part's.

@@ -28,6 +28,7 @@ struct DeviceInfo {
   uint32_t subgroup_size = 0;
   uint32_t min_subgroup_size = 0, max_subgroup_size = 0;  // subgroup size control range (0 if unsupported)
   bool subgroup_shuffle = false;
+  bool subgroup_arithmetic = false;  // subgroupAdd and kin in compute shaders
   bool timestamps = false;        // compute queue timestamps
   double timestamp_period_ns = 0;
   bool host_visible_device_local = false;  // zero-copy host access (lavapipe, UMA)

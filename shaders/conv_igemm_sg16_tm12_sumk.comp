@@ -1,0 +1,10 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Implicit-GEMM convolution for at most 4 output channels, 16-lane subgroups whose lanes split K, 12 positions
+// per tile (body: conv_igemm.glsl).
+#define SG_INT 16
+#define SG 16u
+#define LY 8
+#define TM 12
+#define SUMK
+#include "conv_igemm.glsl"
