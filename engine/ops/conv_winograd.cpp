@@ -36,7 +36,7 @@ struct OutputPush {
   uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p;
 };
 struct PackPush {
-  uint32_t C, Ca, Di, Hi, Wi, Dp, Hp, pad_d, pad_h, pad_w, Tx, Tq, dil, x0, rows, n_v;
+  uint32_t C, Ca, Di, Hi, Wi, Dp, Hp, pad_d, pad_h, pad_w, Tx, Tq, dil, x0, Tg, rows, n_v;
 };
 
 // Tiles of m outputs per row: dil residues along x (a conv dilated by dil is dil interleaved undilated ones),
@@ -164,15 +164,17 @@ void Conv::pack_winograd(vk::Recorder& rec, const vk::Tensor& in, const vk::Tens
                                            {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel,
                                             vk::BindKind::kStorageTexel},
                                            sizeof(PackPush), with_matrix({A, m}, wino_->t.bt), 0});
+  constexpr uint32_t kTilesPerInvocation = 4;  // G of conv_winograd_pack.comp
+  const uint32_t Tg = (Tq + kTilesPerInvocation - 1) / kTilesPerInvocation;
   PackPush pp{u(p_.cin), u(ca), u(ei[0]), u(ei[1]), u(ei[2]), T.ext[0], T.ext[1], T.pad[0], T.pad[1], T.pad[2],
-              Tx, Tq, dil, T.pad[2] - u(p_.pad[2]), rows, u(n_v)};
+              Tx, Tq, dil, T.pad[2] - u(p_.pad[2]), Tg, rows, u(n_v)};
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
     const vk::Region a = in.region(n0 * in_n, cnt * in_n);
     const vk::Region b = in2 ? in2->region(n0 * in2_n, cnt * in2_n) : a;
     rec.dispatch(pipe,
                  {read_texels(a), read_texels(b), write_texels(packed.region(n0 * n_v * 4, cnt * n_v * 4), VK_FORMAT_R32G32B32A32_SFLOAT)},
-                 &pp, sizeof pp, groups(static_cast<uint64_t>(rows) * Tx, 64), u(cnt), 1, name_ + ".winograd_pack");
+                 &pp, sizeof pp, groups(static_cast<uint64_t>(rows) * dil * Tg, 64), u(cnt), 1, name_ + ".winograd_pack");
   }
 }
 
