@@ -156,29 +156,33 @@ TEST(ConvWinograd, StridesAndDilations) {
 }
 
 // A packed layout wider than the layer needs (shared with another conv, as conv1 shares grid_sample's packed
-// input): the transform starts at the layer's own first tap.
+// input): the transform starts at the layer's own first tap; also dilated along x (residue tiles) and with a row
+// of tiles per residue (5) that is not a whole number of 4.
 TEST(ConvWinograd, ReadsALayoutThatCoversMore) {
   auto& ctx = test::context();
-  const uint32_t seed = test::fresh_seed();
-  SCOPED_TRACE(test::seed_note(seed));
-  std::mt19937 rng(seed);
-  const ConvParams p = conv(3, 8, 8, 3, 1, 4);
-  ConvParams wide = p;
-  wide.kernel = {7, 7, 7}, wide.pad = {3, 3, 3};
-  const vk::Shape in{1, 8, 5, 6, 15};
-  const ConvWeights w = random_weights(rng, p, false);
-  const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(in)));
-  ops::Conv c(ctx, p, w, "wino");
-  const auto L = ops::PackedLayout::cover(ops::conv_packed_layout(p, in), ops::conv_packed_layout(wide, in));
-  ASSERT_GT(L.pad[2], 1u);
-  auto packed = test::upload(ctx, L.shape(1), ops::pack_reference(x, in, 3, L), "packed");
-  auto out = test::poisoned(ctx, c.output_shape(in));
-  {
-    vk::Recorder rec(ctx);
-    c.record_packed(rec, packed, L, in, out);
-    rec.submit_and_wait();
+  ConvParams dilated = conv(3, 8, 8, 3, 1, 4);
+  dilated.dilation = {1, 1, 2}, dilated.pad = {1, 1, 2};
+  for (const auto& [p, in] : std::vector<std::pair<ConvParams, vk::Shape>>{{conv(3, 8, 8, 3, 1, 4), {1, 8, 5, 6, 15}},
+                                                                           {dilated, {2, 8, 4, 5, 37}}}) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(test::seed_note(seed));
+    std::mt19937 rng(seed);
+    ConvParams wide = p;
+    wide.kernel = {7, 7, 7}, wide.pad = {3, 3, 3}, wide.dilation = {1, 1, 1};
+    const ConvWeights w = random_weights(rng, p, false);
+    const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(in)));
+    ops::Conv c(ctx, p, w, "wino");
+    const auto L = ops::PackedLayout::cover(ops::conv_packed_layout(p, in), ops::conv_packed_layout(wide, in));
+    ASSERT_GT(L.pad[2], 1u);
+    auto packed = test::upload(ctx, L.shape(in[0]), ops::pack_reference(x, in, 3, L), "packed");
+    auto out = test::poisoned(ctx, c.output_shape(in));
+    {
+      vk::Recorder rec(ctx);
+      c.record_packed(rec, packed, L, in, out);
+      rec.submit_and_wait();
+    }
+    EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, x, in)), 1e-5);
   }
-  EXPECT_LE(test::rel_err(out.download(ctx), ops::conv_reference(p, w, x, in)), 1e-5);
 }
 
 // Batches split under a small binding limit (several chunks reuse the transform buffers); samples too large
