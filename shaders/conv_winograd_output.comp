@@ -13,6 +13,9 @@ layout(constant_id = 2) const uint ALPHA = 6;
 layout(constant_id = 3) const uint M = 4;
 #define WMAT_ID 4
 #include "winograd_matrix.glsl"  // AT
+// QUADS = 4: each invocation folds 4 consecutive tiles (i = 4g .. 4g+3 of a channel's rows * Tx), reading each
+// point's 4 products as one RGBA32F texel (a channel's rows * Tx is a multiple of 4); 1: one tile, R32F reads.
+layout(constant_id = 104) const uint QUADS = 1;
 layout(push_constant) uniform PC {
   uint rows;   // output rows per channel (Do * Ho)
   uint Tx;     // tiles per row (DIL * Tq)
@@ -22,36 +25,48 @@ layout(push_constant) uniform PC {
   uint Co;     // output channels
   uint Co4p;   // channel blocks of ScaleShift's scale half
 } pc;
-layout(binding = 0) uniform samplerBuffer Mt;          // R32F products
+layout(binding = 0) uniform samplerBuffer Mt;          // the products: RGBA32F view if QUADS = 4, else R32F
 layout(binding = 1) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
 layout(binding = 2) uniform samplerBuffer Res;         // R32F residual, NCDHW like the output
 layout(std430, binding = 3) writeonly buffer Out_ { float outv[]; };  // NCDHW
 
 void main() {
   WMAT_ARRAY;
-  const uint i = gl_GlobalInvocationID.x;
-  if (i >= pc.rows * pc.Tx) return;
+  const uint g = gl_GlobalInvocationID.x;
+  const uint per_co = pc.rows * pc.Tx;
+  if (g * QUADS >= per_co) return;
   const uint co = gl_GlobalInvocationID.y;
   const uint n = gl_GlobalInvocationID.z;
-  const uint r = i / pc.Tx, t = i % pc.Tx;
-  const uint xi_stride = pc.Co * pc.rows * pc.Tx;
-  const int src = int((n * ALPHA * pc.Co + co) * pc.rows * pc.Tx + i);
-  float m[ALPHA];
-  [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) m[xi] = texelFetch(Mt, src + int(xi * xi_stride)).x;
+  const uint xi_stride = pc.Co * per_co;
+  const uint src = (n * ALPHA * pc.Co + co) * per_co + g * QUADS;
+  float m[QUADS][ALPHA];
+  [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) {
+    if (QUADS == 4u) {
+      const vec4 q = texelFetch(Mt, int((src + xi * xi_stride) / 4u));
+      [[unroll]] for (uint e = 0u; e < QUADS; e++) m[e][xi] = q[e];
+    } else {
+      m[0][xi] = texelFetch(Mt, int(src + xi * xi_stride)).x;
+    }
+  }
   const float scale = texelFetch(ScaleShift, int(co / 4u))[co % 4u];
   const float shift = texelFetch(ScaleShift, int(pc.Co4p + co / 4u))[co % 4u];
-  const uint x0 = t / pc.Tq + pc.dil * (t % pc.Tq) * M;
-  const uint obase = (n * pc.Co + co) * pc.rows * pc.Wo + r * pc.Wo + x0;
-  [[unroll]] for (uint j = 0u; j < M; j++) {
-    if (x0 + pc.dil * j >= pc.Wo) break;
-    float v = 0.0;
-    [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) v += WMAT[j * ALPHA + xi] * m[xi];
-    v = v * scale + shift;
-    const uint o = obase + pc.dil * j;
-    if (RESIDUAL == 1u) v += texelFetch(Res, int(o)).x;
-    if (ACT == 1u) v = max(v, 0.0);
-    else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
-    if (RESIDUAL == 2u) v += texelFetch(Res, int(o)).x;
-    outv[o] = v;
+  [[unroll]] for (uint e = 0u; e < QUADS; e++) {
+    const uint i = g * QUADS + e;
+    if (i >= per_co) break;
+    const uint r = i / pc.Tx, t = i % pc.Tx;
+    const uint x0 = t / pc.Tq + pc.dil * (t % pc.Tq) * M;
+    const uint obase = (n * pc.Co + co) * pc.rows * pc.Wo + r * pc.Wo + x0;
+    [[unroll]] for (uint j = 0u; j < M; j++) {
+      if (x0 + pc.dil * j >= pc.Wo) break;
+      float v = 0.0;
+      [[unroll]] for (uint xi = 0u; xi < ALPHA; xi++) v += WMAT[j * ALPHA + xi] * m[e][xi];
+      v = v * scale + shift;
+      const uint o = obase + pc.dil * j;
+      if (RESIDUAL == 1u) v += texelFetch(Res, int(o)).x;
+      if (ACT == 1u) v = max(v, 0.0);
+      else if (ACT == 2u) v = 1.0 / (1.0 + exp(-v));
+      if (RESIDUAL == 2u) v += texelFetch(Res, int(o)).x;
+      outv[o] = v;
+    }
   }
 }

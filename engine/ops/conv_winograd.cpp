@@ -222,11 +222,16 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   const auto& in_pipe = ctx_.pipelines().get({"conv_winograd_input",
                                               {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
                                               sizeof(InputPush), with_matrix({A, m}, wg.t.bt), 0});
+  // The output transform folds 4 tiles per invocation, reading their products as RGBA32F texels, where a
+  // channel's products are whole texels (every network layer); else one tile, R32F.
+  const uint32_t quads = (static_cast<uint64_t>(orows) * Tx) % 4 == 0 ? 4u : 1u;
+  std::vector<uint32_t> out_spec =
+      with_matrix({static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, wg.t.at);
+  out_spec.push_back(quads);
   const auto& out_pipe = ctx_.pipelines().get(
       {"conv_winograd_output",
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
-       sizeof(OutputPush), with_matrix({static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, wg.t.at),
-       0});
+       sizeof(OutputPush), out_spec, 0});
   const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
   const uint32_t npos = Jz * Jy * Tx;
   const uint32_t tm = rows_per_tile(npos);
@@ -274,9 +279,10 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
     }
     OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_};
     rec.dispatch(out_pipe,
-                 {read_texels(mr), read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                 {read_texels(mr, quads == 4 ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT),
+                  read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
                   residual ? read_texels(rr) : read_texels(mr), vk::Binding{vk::BindKind::kStorage, o, true}},
-                 &op, sizeof op, groups(static_cast<uint64_t>(orows) * Tx, 64), u(p_.cout), u(cnt),
+                 &op, sizeof op, groups(static_cast<uint64_t>(orows) * Tx / quads, 64), u(p_.cout), u(cnt),
                  name_ + ".winograd_output");
   }
 }
