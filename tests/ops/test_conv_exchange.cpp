@@ -55,6 +55,28 @@ ConvParams params(int dims, int ci, int co, int k) {
   return p;
 }
 
+// A test conv: a name, its parameters, its input shape.
+struct Case {
+  const char* name;
+  ConvParams p;
+  vk::Shape in;
+};
+
+// Random weights in [-0.5, 0.5] and, with `bn`, a BatchNorm scale in [0.5, 1.5] and shift, else a bias.
+ConvWeights random_weights(std::mt19937& rng, const ConvParams& p, bool bn) {
+  int taps = 1;
+  for (int a = (p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= p.kernel[a];
+  ConvWeights w;
+  w.weight = test::random_vector(rng, static_cast<size_t>(p.cin) * p.cout * taps, -0.5f, 0.5f);
+  if (bn) {
+    w.scale = test::random_vector(rng, p.cout, 0.5f, 1.5f);
+    w.shift = test::random_vector(rng, p.cout);
+  } else {
+    w.bias = test::random_vector(rng, p.cout);
+  }
+  return w;
+}
+
 // One conv of random weights (with BatchNorm and a residual) on random input, run with the kernels `exchange`
 // selects; returns the output.
 std::vector<float> run(const char* exchange, const ConvParams& p, const vk::Shape& in, const ConvWeights& w,
@@ -116,11 +138,6 @@ TEST(ConvKernelChoice, FromTheDevice) {
 }
 
 TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidth) {
-  struct Case {
-    const char* name;
-    ConvParams p;
-    vk::Shape in;
-  };
   // Output channels 8 (shared width 8, two tiles per row), 24 (8), 48 (16), 96 (32); positions that give 8- and
   // 12-row tiles (tile_rows: 9 x 13 = 117 -> 12, 8 x 8 = 64 -> 8); a 3D 3^3 conv and a Winograd one (5 taps
   // along x on rows of 16 tiles' worth).
@@ -141,12 +158,7 @@ TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidt
     const uint32_t seed = test::fresh_seed();
     SCOPED_TRACE(std::string(c.name) + ", " + test::seed_note(seed));
     std::mt19937 rng(seed);
-    int taps = 1;
-    for (int a = (c.p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= c.p.kernel[a];
-    ConvWeights w;
-    w.weight = test::random_vector(rng, static_cast<size_t>(c.p.cin) * c.p.cout * taps, -0.5f, 0.5f);
-    w.scale = test::random_vector(rng, c.p.cout, 0.5f, 1.5f);
-    w.shift = test::random_vector(rng, c.p.cout);
+    const ConvWeights w = random_weights(rng, c.p, true);
     const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(c.in)));
     ConvParams p = c.p;
     p.residual = ops::Residual::kBeforeAct;
@@ -171,11 +183,6 @@ TEST(ConvExchange, SharedKernelsMatchTheReferenceAndTheShuffleKernelsAtEveryWidt
 // than a subgroup's K step, 8- and 12-row tiles, tiles past the last position.
 TEST(ConvSumK, MatchesTheReference) {
   if (!ops::conv_kernel_choice(test::context().info(), 1, nullptr).sum_k) GTEST_SKIP() << "device without it";
-  struct Case {
-    const char* name;
-    ConvParams p;
-    vk::Shape in;
-  };
   ConvParams wino = params(3, 16, 1, 3);
   wino.algo = ops::ConvAlgo::kWinograd;
   ConvParams deconv = params(2, 6, 2, 3);
@@ -191,11 +198,7 @@ TEST(ConvSumK, MatchesTheReference) {
     const uint32_t seed = test::fresh_seed();
     SCOPED_TRACE(std::string(c.name) + ", " + test::seed_note(seed));
     std::mt19937 rng(seed);
-    int taps = 1;
-    for (int a = (c.p.dims == 3 ? 0 : 1); a < 3; ++a) taps *= c.p.kernel[a];
-    ConvWeights w;
-    w.weight = test::random_vector(rng, static_cast<size_t>(c.p.cin) * c.p.cout * taps, -0.5f, 0.5f);
-    w.bias = test::random_vector(rng, c.p.cout);
+    const ConvWeights w = random_weights(rng, c.p, false);
     const auto x = test::random_vector(rng, static_cast<size_t>(vk::numel(c.in)));
     auto& ctx = test::context();
     ops::Conv conv(ctx, c.p, w, "sumk_case");
