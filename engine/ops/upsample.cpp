@@ -7,7 +7,7 @@ namespace snvc::ops {
 
 namespace {
 struct Push {
-  uint32_t e2, si0, Wi, so0, so1, S, r1, r2, ki, kr, ko;
+  uint32_t e2, e1, si0, Wi, so0, so1, S, r1, r2, ki, kr, ko;
 };
 }  // namespace
 
@@ -29,9 +29,14 @@ void upsample_nearest(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in,
     return (e[0] - 1) * H * W + (e[1] + f - 2) / f * W + (e[2] + f - 2) / f + 1;
   };
   auto out_span = [&](const detail::Ext& e) { return detail::box_span(e, Ho * Wo, Wo); };
+  // A workgroup takes 256 consecutive elements of a box's (y, x) plane (shaders/upsample.comp).
+  auto plane_groups = [](const detail::Ext& e) { return (e[1] * e[2] + 255) / 256; };
   const auto boxes = detail::split_boxes(
       {Q, Ho, Wo}, {detail::kMaxGroups, detail::kMaxGroups, detail::kMaxGroups * 256},
-      [&](const detail::Ext& e) { return in_span(e) <= lim && out_span(e) <= lim; }, what);
+      [&](const detail::Ext& e) {
+        return in_span(e) <= lim && out_span(e) <= lim && plane_groups(e) <= detail::kMaxGroups;
+      },
+      what);
   const auto& pipe = ctx.pipelines().get(
       {"upsample",
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
@@ -49,9 +54,9 @@ void upsample_nearest(vk::Context& ctx, vk::Recorder& rec, const vk::Tensor& in,
     const int64_t out_first = (o[0] * Ho + o[1]) * Wo + o[2];
     const auto so = detail::span(out, out_first, out_span(e));
     const auto sr = residual ? detail::span(*residual, out_first, out_span(e)) : si;
-    Push p{u(e[2]), u(H * W), u(W), u(Ho * Wo), u(Wo), S, u(r1), u(r2), si.skew, sr.skew, so.skew};
+    Push p{u(e[2]), u(e[1]), u(H * W), u(W), u(Ho * Wo), u(Wo), S, u(r1), u(r2), si.skew, sr.skew, so.skew};
     rec.dispatch(pipe, {detail::read(si), detail::read(sr), detail::write(so)}, &p, sizeof p,
-                 groups(static_cast<uint64_t>(e[2]), 256), u(e[1]), u(e[0]), what);
+                 u(plane_groups(e)), u(e[0]), 1, what);
   }
 }
 

@@ -61,6 +61,10 @@ std::vector<OpCase> heavy_cases() {
       {"deconv3d 3^3 64->64 8x32x48 ->16x64x96", de, {1, 64, 8, 32, 48}},
       {"conv2d 3x3 64->64  on 128x192", conv(2, 64, 64, 3, 1, 1), {1, 64, 128, 192}},
       {"conv2d 3x3 256->64 on 128x192", conv(2, 256, 64, 3, 1, 1), {1, 256, 128, 192}},
+      // The tiny model's HRNet stage 1 at batch 16 (left and right crops: 32 maps).
+      {"conv2d 1x1 64->256 on 32x32 x32 (tiny)", conv(2, 64, 256, 1, 1, 0), {32, 64, 32, 32}},
+      {"conv2d 1x1 256->64 on 32x32 x32 (tiny)", conv(2, 256, 64, 1, 1, 0), {32, 256, 32, 32}},
+      {"conv2d 3x3 64->64  on 32x32 x32 (tiny)", conv(2, 64, 64, 3, 1, 1), {32, 64, 32, 32}},
   };
 }
 
