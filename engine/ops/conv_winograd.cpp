@@ -112,7 +112,12 @@ int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape,
   const int64_t dil = p_.dilation[2];
   // kAuto: rows of fewer than 4 tiles (HRNet's smallest branches) run direct; the transforms' dispatches
   // cost more there than the GEMM saves (`snvc bench model --per-layer`: 4x6 maps 5.5 -> 18-21 ms at batch 16).
-  if (auto_ && (eo[2] + dil - 1) / dil < 4 * m) return 0;
+  const int64_t row = (eo[2] + dil - 1) / dil;
+  if (auto_ && row < 4 * m) return 0;
+  // kAuto, 2D: few input channels, or 32 channels on rows of fewer than 8 tiles, also run direct (the HRNet
+  // branches of the tiny model: `snvc bench ops --filter '(tiny)'`, 3x3 16->16 on 32x32 and 32->32 on 16x16,
+  // direct 1.1-2.7x faster; 64->64 on 32x32 and 128->128 on 16x24 1.1-1.3x faster with Winograd).
+  if (auto_ && p_.dims == 2 && (p_.cin < 32 || (p_.cin < 64 && row < 8 * m))) return 0;
   const int64_t Tx = dil * tiles_per_residue(eo[2], dil, m);
   const int64_t T = static_cast<int64_t>(L.texels_per_n());
   const int64_t n_v = A * static_cast<int64_t>(L.c4) * L.ext[0] * L.ext[1] * Tx;

@@ -245,7 +245,7 @@ TEST(ConvWinograd, AlgorithmFromTheEnvironment) {
 }
 
 // kAuto runs Winograd on rows of at least 4 tiles and the direct conv below (where the transforms cost more than
-// the GEMM saves); both exact.
+// the GEMM saves), and 2D convs of few input channels direct; both exact.
 TEST(ConvWinograd, AutoKeepsShortRowsDirect) {
   ConvParams p = conv(3, 8, 8, 3, 1, 0);
   p.algo = ConvAlgo::kAuto;
@@ -254,6 +254,22 @@ TEST(ConvWinograd, AutoKeepsShortRowsDirect) {
     SCOPED_TRACE("width " + std::to_string(w) + ", " + test::seed_note(seed));
     const Result r = run(test::context(), p, {1, 8, 3, 4, w}, seed);
     EXPECT_EQ(r.dispatches, dispatches);
+    EXPECT_LE(r.err, 2e-6);
+  }
+  // 2D: under 32 input channels always direct; 32 to 63 channels need rows of 8 tiles.
+  struct Case2d {
+    int cin;
+    int64_t w;
+    size_t dispatches;
+  };
+  for (const Case2d& c : {Case2d{16, 64, 2u}, Case2d{32, 31, 2u}, Case2d{32, 32, 3u}, Case2d{64, 16, 3u}}) {
+    ConvParams q = conv(2, c.cin, 8, 3, 1, 0);
+    q.algo = ConvAlgo::kAuto;
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE("2d, " + std::to_string(c.cin) + " channels, width " + std::to_string(c.w) + ", " +
+                 test::seed_note(seed));
+    const Result r = run(test::context(), q, {1, c.cin, 3, c.w}, seed);
+    EXPECT_EQ(r.dispatches, c.dispatches);
     EXPECT_LE(r.err, 2e-6);
   }
 }
