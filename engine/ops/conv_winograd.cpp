@@ -59,7 +59,10 @@ bool winograd_supported(const ConvParams& p) {
   return !p.transposed && p.stride[2] == 1 && p.kernel[2] >= 2 && p.kernel[2] <= 8;
 }
 
-int winograd_default_tile(int r) { return r <= 7 ? 4 : 2; }
+// m = 6 for 5 taps (alpha 10, as F(4, 7)): `snvc bench ops --conv winograd --winograd-tile 4|6 --filter '5^3'`,
+// 10-20 % faster than m = 4 (docs/performance.md); m = 4 for 3 taps (m = 6 and 8 measured slower) and 7 (the
+// largest tile within fp32 bounds).
+int winograd_default_tile(int r) { return r == 5 ? 6 : r <= 7 ? 4 : 2; }
 
 ConvAlgo conv_algo_from_env() {
   const char* v = std::getenv("SNVC_CONV");

@@ -101,8 +101,9 @@ TEST(Winograd1D, TransformsComputeTheCorrelation) {
 
 // Relative error (L2 over the output) against the double reference, per tile: fp32 through the transforms
 // grows with alpha and with the points' magnitude (F(4, 7) uses +-3/2). Largest seen in three runs on lavapipe
-// (fresh seeds): F(2,3) 2.7e-7, F(4,3) 6.7e-7, F(6,3) 1.3e-6, F(4,5) 1.4e-6, F(2,7) 3.1e-6, F(4,7) 1.2e-5, 2D F(4,3)
-// 4.8e-7 (the direct conv: ~2e-7); the bounds are ~3x those. K = 49 * 32 terms for conv1's 7^3 32 -> 16.
+// (fresh seeds): F(2,3) 2.7e-7, F(4,3) 6.7e-7, F(6,3) 1.3e-6, F(4,5) 1.4e-6, F(6,5) 8.4e-6 (32 channels), F(2,7)
+// 3.1e-6, F(4,7) 1.2e-5, 2D F(4,3) 4.8e-7 (the direct conv: ~2e-7); the bounds are ~3x those. K = 49 * 32 terms for
+// conv1's 7^3 32 -> 16.
 TEST(ConvWinograd, MatchesTheReferencePerTile) {
   struct Case {
     std::string name;
@@ -115,6 +116,7 @@ TEST(ConvWinograd, MatchesTheReferencePerTile) {
       {"3d k3 F(4,3)", conv(3, 16, 16, 3, 1, 4), {2, 16, 6, 7, 21}, 2e-6},
       {"3d k3 F(6,3) 32->32", conv(3, 32, 32, 3, 1, 6), {1, 32, 5, 6, 26}, 4e-6},
       {"3d k5 F(4,5)", conv(3, 16, 16, 5, 2, 4), {2, 16, 6, 8, 24}, 5e-6},
+      {"3d k5 F(6,5) 32->32", conv(3, 32, 32, 5, 2, 6), {1, 32, 6, 8, 36}, 2.5e-5},
       {"3d k7 F(2,7)", conv(3, 32, 16, 7, 3, 2), {1, 32, 8, 9, 24}, 1e-5},
       {"3d k7 F(4,7) conv1", conv(3, 32, 16, 7, 3, 4), {1, 32, 8, 9, 48}, 4e-5},
       {"2d k3 F(4,3) 64->64", conv(2, 64, 64, 3, 1, 4), {2, 64, 13, 30}, 2e-6},

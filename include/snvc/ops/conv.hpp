@@ -43,7 +43,7 @@ struct ConvWeights {
 
 // Whether Winograd along x applies to p: a forward conv with stride 1 and 2..8 taps along x (any dilation).
 bool winograd_supported(const ConvParams& p);
-// The tile m per kernel width r (F(4, 3), F(4, 5), F(4, 7)): measured in `snvc bench ops` (docs/performance.md).
+// The tile m per kernel width r (F(4, 3), F(6, 5), F(4, 7)): measured in `snvc bench ops` (docs/performance.md).
 int winograd_default_tile(int r);
 // The algorithm the network builders give their convs: SNVC_CONV=auto (unset: the same: Winograd where a layer
 // allows it) or direct (every conv direct, e.g. to compare).
