@@ -36,6 +36,7 @@ std::array<int64_t, 3> spatial_extent(const vk::Shape& s, int dims) {
 void ConvParams::validate() const {
   if (dims != 2 && dims != 3) throw Error("conv: dims must be 2 or 3, got " + std::to_string(dims));
   if (cin <= 0 || cout <= 0) throw Error("conv: channel counts must be positive");
+  if (winograd_tile_y < -1) throw Error("conv: winograd_tile_y must be -1 (the default), 0 (none) or a tile size");
   for (int a = axis_first(dims); a < 3; ++a) {
     if (kernel[a] < 1) throw Error("conv: kernel size must be >= 1");
     if (stride[a] < 1 || dilation[a] < 1) throw Error("conv: stride and dilation must be >= 1");
@@ -251,7 +252,7 @@ PackedLayout Conv::plain_layout(const vk::Shape& in) const {
 
 PackedLayout Conv::packed_layout(const vk::Shape& in) const {
   const PackedLayout L = plain_layout(in);
-  if (wino_) {
+  if (wino_ && !wino_->ty.m) {  // two-axis Winograd transforms in its own dispatch, from this plain layout
     const auto eo = p_.output_extent(spatial_extent(in, p_.dims));
     const int64_t out_n = static_cast<int64_t>(p_.cout) * eo[0] * eo[1] * eo[2];
     if (winograd_samples(L, in, out_n) > 0) return winograd_layout(L, in);

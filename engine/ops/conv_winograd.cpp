@@ -9,6 +9,10 @@
 //      binding, in groups of xi;
 //   3. conv_winograd_output: out = AT applied to Mt's alpha products of each tile, with the layer's epilogue.
 // So each output costs alpha / m GEMM columns instead of r: F(4, 3) 1.5 vs 3, F(4, 5) 2 vs 5, F(4, 7) 2.5 vs 7.
+// Two-axis (winograd_tile_y > 0): step 1 transforms every packed row along x (conv_winograd_input.comp, never
+// pack()) into a scratch buffer V1, then along y (conv_winograd_input_y.comp), the GEMMs run once per (sample, yi,
+// xi) over the z taps only, and step 3 folds both axes: each output costs (alpha_y / m_y) * (alpha / m) columns
+// instead of r_y * (alpha / m), conv1's 7^3 with F(2, 7) x F(4, 7) 10 vs 17.5.
 // Scratch (Recorder::scratch, shared by the recording's Winograd convs): the products, and V where step 1 runs
 // as its own dispatch.
 #include <algorithm>
@@ -32,8 +36,11 @@ namespace {
 struct InputPush {
   uint32_t rows, Wp, Tx, Tq, dil, x0, n_in, n_v;
 };
+struct InputYPush {
+  uint32_t per_set, Tx, Ty, Hp, y0, n_v1;
+};
 struct OutputPush {
-  uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p;
+  uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p, Ho, Ty;
 };
 struct PackPush {
   uint32_t C, Ca, Di, Hi, Wi, Dp, Hp, pad_d, pad_h, pad_w, Tx, Tq, dil, x0, Tg, rows, n_v;
@@ -51,6 +58,23 @@ std::vector<uint32_t> with_matrix(std::vector<uint32_t> head, const std::vector<
   head.resize(head.size() + kEntries, 0u);
   for (size_t i = 0; i < t.size(); ++i) head[head.size() - kEntries + i] = std::bit_cast<uint32_t>(static_cast<float>(t[i]));
   return head;
+}
+
+// The y half of a transform dispatch's specialisation constants (shaders/winograd_matrix_y.glsl): alpha_y, m_y and
+// the matrix (BT_y if `bt`, else AT_y of `ty`; the 1 x 1 identity where ty.m = 0, along x only) at the next 64 ids.
+void append_y(std::vector<uint32_t>& spec, const Winograd1D& ty, bool bt) {
+  constexpr size_t kEntries = 64;
+  spec.push_back(ty.m ? static_cast<uint32_t>(ty.alpha) : 1u);
+  spec.push_back(ty.m ? static_cast<uint32_t>(ty.m) : 1u);
+  const size_t at = spec.size();
+  spec.resize(at + kEntries, 0u);
+  if (!ty.m) {
+    spec[at] = std::bit_cast<uint32_t>(1.0f);
+    return;
+  }
+  const auto& t = bt ? ty.bt : ty.at;
+  if (t.size() > kEntries) throw Error("Winograd transform matrix along y of " + std::to_string(t.size()) + " entries, over 64");
+  for (size_t i = 0; i < t.size(); ++i) spec[at + i] = std::bit_cast<uint32_t>(static_cast<float>(t[i]));
 }
 
 }  // namespace
@@ -71,34 +95,56 @@ ConvAlgo conv_algo_from_env() {
   throw Error("SNVC_CONV='" + std::string(v) + "': expected auto or direct");
 }
 
+// Along y as well for 7-tap 3D convs of at least 64 input and 32 output channels (the paper's conv1): `snvc bench
+// ops --conv winograd --winograd-tile-y 0|2 --per-dispatch --filter '7^3'`, 7^3 64->32 1.48x faster with F(2, 7)
+// along y; the tiny conv1's 32->16 no faster (its transform along y costs what its GEMM saves).
+int winograd_default_tile_y(const ConvParams& p) {
+  return p.dims == 3 && p.kernel[1] == 7 && p.stride[1] == 1 && p.dilation[1] == 1 && p.cin >= 64 && p.cout >= 32 ? 2 : 0;
+}
+
 void Conv::init_winograd(const ConvWeights& w) {
   if (!winograd_supported(p_))
     throw Error(name_ + ": Winograd along x needs a forward conv with stride 1 and 2 to 8 taps along x");
   const int r = p_.kernel[2];
   auto wg = std::make_shared<Winograd>();
   wg->t = winograd_1d(p_.winograd_tile ? p_.winograd_tile : winograd_default_tile(r), r);
-  const int A = wg->t.alpha;
+  const int my = p_.winograd_tile_y < 0 ? winograd_default_tile_y(p_) : p_.winograd_tile_y;
   const auto& K = p_.kernel;
+  if (my > 0) {
+    if (p_.stride[1] != 1 || p_.dilation[1] != 1 || K[1] < 2 || K[1] > 8)
+      throw Error(name_ + ": Winograd along y needs stride 1, dilation 1 and 2 to 8 taps along y");
+    wg->ty = winograd_1d(my, K[1]);
+    if (wg->ty.alpha > 8)
+      throw Error(name_ + ": Winograd along y: F(" + std::to_string(my) + ", " + std::to_string(K[1]) +
+                  ") has " + std::to_string(wg->ty.alpha) + " points, at most 8");
+  }
+  const int A = wg->t.alpha, Ay = static_cast<int>(wg->alpha_y());
+  const int ry = my > 0 ? K[1] : 1;  // y taps folded into each set's weights
   for (int tz = 0; tz < K[0]; ++tz)
-    for (int ty = 0; ty < K[1]; ++ty)
+    for (int ty = 0; ty < K[1] / ry; ++ty)
       wg->taps.push_back({tz * p_.dilation[0] - p_.pad[0], ty * p_.dilation[1] - p_.pad[1], 0});
   const uint32_t lanes = k_lanes();
   const uint32_t c4 = (static_cast<uint32_t>(p_.cin) + 3) / 4;
   wg->k4p = round_up(static_cast<uint32_t>(wg->taps.size()) * c4, lanes);
-  const size_t set = static_cast<size_t>(wg->k4p) * 4 * co4p_ * 4;  // floats per xi
-  std::vector<float> packed(set * A, 0.0f);
+  const size_t set = static_cast<size_t>(wg->k4p) * 4 * co4p_ * 4;  // floats per set
+  std::vector<float> packed(set * wg->sets(), 0.0f);
   const int taps = K[0] * K[1] * K[2];
-  for (int xi = 0; xi < A; ++xi)
-    for (size_t ti = 0; ti < wg->taps.size(); ++ti)
-      for (int co = 0; co < p_.cout; ++co)
-        for (int ci = 0; ci < p_.cin; ++ci) {
-          double u = 0;
-          for (int kx = 0; kx < r; ++kx)
-            u += wg->t.g[static_cast<size_t>(xi) * r + kx] *
-                 w.weight[(static_cast<size_t>(co) * p_.cin + ci) * taps + ti * r + kx];
-          const size_t k = (ti * c4 + ci / 4) * 4 + ci % 4;
-          packed[xi * set + (k * co4p_ + co / 4) * 4 + co % 4] = static_cast<float>(u);
-        }
+  // U[yi][xi][tap] = sum_ky Gy[yi][ky] sum_kx G[xi][kx] w[tap's (z, y) + ky][kx] (Gy = [1], ky = 0 along x only).
+  for (int yi = 0; yi < Ay; ++yi)
+    for (int xi = 0; xi < A; ++xi)
+      for (size_t ti = 0; ti < wg->taps.size(); ++ti)
+        for (int co = 0; co < p_.cout; ++co)
+          for (int ci = 0; ci < p_.cin; ++ci) {
+            double u = 0;
+            for (int ky = 0; ky < ry; ++ky) {
+              const double gy = my > 0 ? wg->ty.g[static_cast<size_t>(yi) * ry + ky] : 1.0;
+              for (int kx = 0; kx < r; ++kx)
+                u += gy * wg->t.g[static_cast<size_t>(xi) * r + kx] *
+                     w.weight[(static_cast<size_t>(co) * p_.cin + ci) * taps + (ti * ry + ky) * r + kx];
+            }
+            const size_t k = (ti * c4 + ci / 4) * 4 + ci % 4;
+            packed[(static_cast<size_t>(yi) * A + xi) * set + (k * co4p_ + co / 4) * 4 + co % 4] = static_cast<float>(u);
+          }
   wg->weights = vk::Tensor::create(ctx_, {static_cast<int64_t>(packed.size())}, name_ + ".winograd_weight", vk::PoolKind::kWeights);
   wg->weights.upload(ctx_, packed);
   std::vector<float> unit(static_cast<size_t>(co4p_) * 8, 0.0f);
@@ -111,7 +157,7 @@ void Conv::init_winograd(const ConvWeights& w) {
 int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape, int64_t out_n) const {
   if (L.slab_major) return 0;
   const auto eo = p_.output_extent(spatial_extent(in_shape, p_.dims));
-  const int64_t m = wino_->t.m, A = wino_->t.alpha;
+  const int64_t m = wino_->t.m;
   const int64_t dil = p_.dilation[2];
   // kAuto: rows of fewer than 4 tiles (HRNet's smallest branches) run direct; the transforms' dispatches
   // cost more there than the GEMM saves (`snvc bench model --per-layer`: 4x6 maps 5.5 -> 18-21 ms at batch 16).
@@ -123,22 +169,28 @@ int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape,
   if (auto_ && p_.dims == 2 && (p_.cin < 32 || (p_.cin < 64 && row < 8 * m))) return 0;
   const int64_t Tx = dil * tiles_per_residue(eo[2], dil, m);
   const int64_t T = static_cast<int64_t>(L.texels_per_n());
-  const int64_t n_v = A * static_cast<int64_t>(L.c4) * L.ext[0] * L.ext[1] * Tx;
-  const int64_t mt_n = A * p_.cout * eo[0] * eo[1] * Tx;
+  const int64_t S = wino_->sets(), my = wino_->m_y();
+  // Rows per plane of the transformed input and of the products: tile rows along both axes, else every row.
+  const int64_t ty = (eo[1] + my - 1) / my;
+  const int64_t v_rows = wino_->ty.m ? ty : L.ext[1], mt_rows = wino_->ty.m ? ty : eo[1];
+  const int64_t n_v = S * static_cast<int64_t>(L.c4) * L.ext[0] * v_rows * Tx;
+  // Two-axis: every packed row transformed along x first (V1, conv_winograd_input.comp).
+  const int64_t n_v1 = wino_->ty.m ? static_cast<int64_t>(wino_->t.alpha) * L.c4 * L.ext[0] * L.ext[1] * Tx : 1;
+  const int64_t mt_n = S * p_.cout * eo[0] * mt_rows * Tx;
   const int64_t lim4 = static_cast<int64_t>(ctx_.max_texels(16)), lim1 = static_cast<int64_t>(ctx_.max_texels(4));
   const int64_t range = static_cast<int64_t>(ctx_.max_bind_range()) / 4;
-  const int64_t mt_xi = mt_n / A;
+  const int64_t mt_xi = mt_n / S;
   // The products of one sample are read as one R32F binding by the output transform, and written by the GEMMs
   // through storage bindings of at most `range`: all alpha sets at once, or (one sample per chunk) in groups of
   // sets (the paper preset's 3D trunk: 252 MB of products per sample).
-  if (T > lim4 || n_v > lim4 || out_n > std::min(lim1, range) || mt_n > lim1 || mt_xi > range) return 0;
+  if (T > lim4 || n_v > lim4 || n_v1 > lim4 || out_n > std::min(lim1, range) || mt_n > lim1 || mt_xi > range) return 0;
   VkPhysicalDeviceProperties props;
   vkGetPhysicalDeviceProperties(ctx_.physical(), &props);
   const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
   const bool xi_groups = mt_n > range;
   if (xi_groups && (static_cast<uint64_t>(mt_xi) * 4) % ssbo_align != 0) return 0;
-  const int64_t fit = xi_groups ? 1 : std::min({lim4 / T, lim4 / n_v, lim1 / mt_n, range / mt_n,
-                                                std::min(lim1, range) / out_n, detail::kMaxGroups / A});
+  const int64_t fit = xi_groups ? 1 : std::min({lim4 / T, lim4 / n_v, lim4 / n_v1, lim1 / mt_n, range / mt_n,
+                                                std::min(lim1, range) / out_n, detail::kMaxGroups / S});
   try {
     return aligned_samples(fit, in_shape[0], {T * 4, n_v * 4, mt_n, out_n}, name_, ssbo_align);
   } catch (const Error&) {
@@ -194,16 +246,23 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   const uint32_t m = static_cast<uint32_t>(wg.t.m), A = static_cast<uint32_t>(wg.t.alpha);
   auto u = [](int64_t v) { return static_cast<uint32_t>(v); };
   const uint32_t dil = u(p_.dilation[2]), Tq = u(tiles_per_residue(eo[2], dil, m)), Tx = dil * Tq;
-  const uint32_t rows = L.c4 * L.ext[0] * L.ext[1];
+  const uint32_t S = wg.sets(), my = wg.m_y();
+  const bool two_axis = wg.ty.m > 0;
+  // Rows per plane of the transformed input and of the products: tile rows along both axes, else every row.
+  const uint32_t ty = u((eo[1] + my - 1) / my);
+  const uint32_t v_rows = two_axis ? ty : L.ext[1], mt_rows = two_axis ? ty : u(eo[1]);
+  const uint32_t rows = L.c4 * L.ext[0] * v_rows;  // transformed rows per set
   const uint64_t T = L.texels_per_n();
-  const uint64_t xi_texels = static_cast<uint64_t>(rows) * Tx, n_v = A * xi_texels;
-  const uint32_t orows = u(eo[0] * eo[1]);
-  const uint64_t mt_xi = static_cast<uint64_t>(p_.cout) * orows * Tx;  // floats per (sample, xi)
+  const uint64_t xi_texels = static_cast<uint64_t>(rows) * Tx, n_v = S * xi_texels;
+  const uint32_t x_rows = L.c4 * L.ext[0] * L.ext[1];  // rows transformed along x: every packed row
+  const uint64_t n_v1 = two_axis ? static_cast<uint64_t>(A) * x_rows * Tx : 0;  // V1 texels per sample
+  const uint32_t orows = u(eo[0]) * mt_rows;
+  const uint64_t mt_xi = static_cast<uint64_t>(p_.cout) * orows * Tx;  // floats per (sample, set)
   const int64_t out_n = out.numel() / N;
   // The transformed input and the products go to two scratch buffers every Winograd conv of the recording shares,
   // in chunks of samples that keep them to ~64 MiB together (at least one sample).
   constexpr int64_t kScratchFloats = 16 << 20;
-  const int64_t per_sample = static_cast<int64_t>(n_v * 4 + mt_xi * A);
+  const int64_t per_sample = static_cast<int64_t>((n_v + n_v1) * 4 + mt_xi * S);
   int64_t chunk = std::min<int64_t>({per, N, std::max<int64_t>(1, kScratchFloats / per_sample)});
   if (chunk < std::min(per, N)) {
     VkPhysicalDeviceProperties props;
@@ -214,14 +273,15 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   }
   per = chunk;
   const vk::Tensor v = transformed ? packed : rec.scratch("conv_winograd.v", static_cast<int64_t>(n_v * 4) * per);
-  const vk::Tensor mt = rec.scratch("conv_winograd.m", static_cast<int64_t>(mt_xi * A) * per);
-  // K-block offsets in V's layout [c4][D][H][Tx]: (z, y) taps only, x is in the transform.
-  const uint32_t sv1 = L.ext[1] * Tx, sv0 = L.ext[0] * sv1;
+  const vk::Tensor mt = rec.scratch("conv_winograd.m", static_cast<int64_t>(mt_xi * S) * per);
+  // K-block offsets in a set's layout [c4][D][v_rows][Tx]: (z, y) taps, or z taps only along both axes (x and y
+  // are in the transform).
+  const uint32_t sv1 = v_rows * Tx, sv0 = L.ext[0] * sv1;
   const uint32_t c4 = L.c4;
   std::vector<uint32_t> koff(wg.k4p, 0);
   for (uint32_t kb = 0; kb < wg.taps.size() * c4; ++kb) {
     const auto& o = wg.taps[kb / c4];
-    koff[kb] = (kb % c4) * sv0 + u(o[0] + L.pad[0]) * sv1 + u(o[1] + L.pad[1]) * Tx;
+    koff[kb] = (kb % c4) * sv0 + u(o[0] + L.pad[0]) * sv1 + (two_axis ? 0u : u(o[1] + L.pad[1]) * Tx);
   }
   vk::Tensor koffs = vk::Tensor::create(ctx_, {static_cast<int64_t>(wg.k4p)}, name_ + ".winograd_koff");
   koffs.upload_words(ctx_, koff);
@@ -230,17 +290,27 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   const auto& in_pipe = ctx_.pipelines().get({"conv_winograd_input",
                                               {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
                                               sizeof(InputPush), with_matrix({A, m}, wg.t.bt), 0});
+  const vk::Pipeline* in_y_pipe = nullptr;
+  vk::Tensor v1;
+  if (two_axis) {
+    std::vector<uint32_t> spec{A};
+    append_y(spec, wg.ty, true);
+    in_y_pipe = &ctx_.pipelines().get({"conv_winograd_input_y", {vk::BindKind::kUniformTexel, vk::BindKind::kStorageTexel},
+                                       sizeof(InputYPush), spec, 0});
+    v1 = rec.scratch("conv_winograd.v1", static_cast<int64_t>(n_v1 * 4) * per);
+  }
   // The output transform folds 4 tiles per invocation, reading their products as RGBA32F texels, where a
   // channel's products are whole texels (every network layer); else one tile, R32F.
   const uint32_t quads = (static_cast<uint64_t>(orows) * Tx) % 4 == 0 ? 4u : 1u;
   std::vector<uint32_t> out_spec =
       with_matrix({static_cast<uint32_t>(p_.residual), static_cast<uint32_t>(p_.act), A, m}, wg.t.at);
   out_spec.push_back(quads);
+  append_y(out_spec, wg.ty, false);
   const auto& out_pipe = ctx_.pipelines().get(
       {"conv_winograd_output",
        {vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kUniformTexel, vk::BindKind::kStorage},
        sizeof(OutputPush), out_spec, 0});
-  const uint32_t Jz = u(eo[0]), Jy = u(eo[1]);
+  const uint32_t Jz = u(eo[0]), Jy = mt_rows;
   const uint32_t npos = Jz * Jy * Tx;
   const uint32_t tm = rows_per_tile(npos);
   const auto& gemm = conv_pipeline(tm, false);
@@ -252,25 +322,32 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   for (int64_t n0 = 0; n0 < N; n0 += per) {
     const int64_t cnt = std::min(per, N - n0);
     const vk::Region vr = v.region(transformed ? n0 * static_cast<int64_t>(n_v) * 4 : 0, cnt * static_cast<int64_t>(n_v) * 4);
-    const vk::Region mr = mt.region(0, cnt * static_cast<int64_t>(mt_xi) * A);
+    const vk::Region mr = mt.region(0, cnt * static_cast<int64_t>(mt_xi) * S);
     const vk::Region o = out.region(n0 * out_n, cnt * out_n);
     const vk::Region rr = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
     if (!transformed) {
       const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
-      InputPush ip{rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(n_v))};
+      const vk::Region xr = two_axis ? v1.region(0, cnt * static_cast<int64_t>(n_v1) * 4) : vr;
+      InputPush ip{x_rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(two_axis ? n_v1 : n_v))};
       rec.dispatch(in_pipe,
-                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
-                   &ip, sizeof ip, groups(xi_texels, 64), u(cnt), 1, name_ + ".winograd_input");
+                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(xr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                   &ip, sizeof ip, groups(static_cast<uint64_t>(x_rows) * Tx, 64), u(cnt), 1, name_ + ".winograd_input");
+      if (two_axis) {
+        InputYPush yp{u(static_cast<int64_t>(xi_texels)), Tx, v_rows, L.ext[1], L.pad[1] - u(p_.pad[1]), u(static_cast<int64_t>(n_v1))};
+        rec.dispatch(*in_y_pipe,
+                     {read_texels(xr, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                     &yp, sizeof yp, groups(xi_texels, 64), A, u(cnt), name_ + ".winograd_input_y");
+      }
     }
-    // The GEMMs: dispatch z runs over (sample, xi) of the chunk; where one sample's products exceed a storage
+    // The GEMMs: dispatch z runs over (sample, set) of the chunk; where one sample's products exceed a storage
     // binding (winograd_samples then gives chunks of one sample), over groups of g sets.
-    const uint32_t g = static_cast<uint64_t>(cnt) * mt_xi * A * 4 <= ctx_.max_bind_range()
-                           ? A : static_cast<uint32_t>(ctx_.max_bind_range() / (mt_xi * 4));
+    const uint32_t g = static_cast<uint64_t>(cnt) * mt_xi * S * 4 <= ctx_.max_bind_range()
+                           ? S : static_cast<uint32_t>(ctx_.max_bind_range() / (mt_xi * 4));
     const int64_t wset = static_cast<int64_t>(wg.k4p) * 4 * co4p_ * 4;  // floats per set
-    for (uint32_t xi0 = 0; xi0 < A; xi0 += g) {
-      const uint32_t gn = std::min(g, A - xi0);
-      const vk::Region vg = g == A ? vr : vr.sub(xi0 * xi_texels * 16, gn * xi_texels * 16);
-      const vk::Region mg = g == A ? mr : mt.region(xi0 * static_cast<int64_t>(mt_xi), gn * static_cast<int64_t>(mt_xi));
+    for (uint32_t xi0 = 0; xi0 < S; xi0 += g) {
+      const uint32_t gn = std::min(g, S - xi0);
+      const vk::Region vg = g == S ? vr : vr.sub(xi0 * xi_texels * 16, gn * xi_texels * 16);
+      const vk::Region mg = g == S ? mr : mt.region(xi0 * static_cast<int64_t>(mt_xi), gn * static_cast<int64_t>(mt_xi));
       const vk::Region wr = wg.weights.region(xi0 * wset, gn * wset);
       for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
         const uint32_t nt = std::min(tiles - t0, per_dispatch);
@@ -285,7 +362,7 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
                      &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), u(cnt) * gn, name_);
       }
     }
-    OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_};
+    OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_, u(eo[1]), mt_rows};
     rec.dispatch(out_pipe,
                  {read_texels(mr, quads == 4 ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT),
                   read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),

@@ -24,6 +24,14 @@ ConvParams conv(int dims, int ci, int co, int k, int pad, int m) {
   p.kernel = {k, k, k}, p.pad = {pad, pad, pad};
   p.algo = ConvAlgo::kWinograd;
   p.winograd_tile = m;
+  p.winograd_tile_y = 0;
+  return p;
+}
+
+// conv() with Winograd F(my, k) along y as well.
+ConvParams conv_xy(int dims, int ci, int co, int k, int pad, int m, int my) {
+  ConvParams p = conv(dims, ci, co, k, pad, m);
+  p.winograd_tile_y = my;
   return p;
 }
 
@@ -40,7 +48,7 @@ ConvWeights random_weights(std::mt19937& rng, const ConvParams& p, bool bn) {
 struct Result {
   double err = 0;
   size_t dispatches = 0;
-  int tile = 0;
+  int tile = 0, tile_y = 0;
 };
 
 Result run(vk::Context& ctx, const ConvParams& p, const vk::Shape& in, uint32_t seed, bool bn = true) {
@@ -57,6 +65,7 @@ Result run(vk::Context& ctx, const ConvParams& p, const vk::Shape& in, uint32_t 
   if (!res.empty()) rt = test::upload(ctx, oshape, res, "residual");
   Result r;
   r.tile = c.winograd_tile();
+  r.tile_y = c.winograd_tile_y();
   {
     vk::Recorder rec(ctx);
     c.record(rec, xin, out, res.empty() ? nullptr : &rt);
@@ -134,6 +143,39 @@ TEST(ConvWinograd, MatchesTheReferencePerTile) {
   }
 }
 
+// Two-axis Winograd (x and y transformed, the GEMMs over the z taps only) against the double reference: output
+// extents along y that are not whole tiles, the epilogue's residual and activations, dilation along x and stride
+// along z, 2D. fp32 error multiplies across the axes; largest seen in three runs on lavapipe (fresh seeds, AVX-512):
+// 5.6e-7, 9.6e-7, 1.5e-5, 2.7e-5 (F(4, 7) along x alone: 1.2e-5), 9.5e-7; the bounds ~3x those.
+TEST(ConvWinograd, TwoAxisMatchesTheReference) {
+  struct Case {
+    std::string name;
+    ConvParams p;
+    vk::Shape in;
+    double bound;
+  };
+  std::vector<Case> cases = {
+      {"3d k3 F(2,3) x F(4,3)", conv_xy(3, 16, 16, 3, 1, 4, 2), {2, 16, 6, 7, 21}, 2e-6},
+      {"3d k3 F(4,3) x F(4,3) 5->3", conv_xy(3, 5, 3, 3, 1, 4, 4), {1, 5, 4, 10, 9}, 3e-6},
+      {"3d k5 F(4,5) x F(6,5)", conv_xy(3, 16, 16, 5, 2, 6, 4), {1, 16, 6, 9, 24}, 5e-5},
+      {"3d k7 F(2,7) x F(4,7) conv1", conv_xy(3, 32, 16, 7, 3, 4, 2), {1, 32, 8, 9, 48}, 8e-5},
+      {"2d k3 F(4,3) x F(4,3) 16->24", conv_xy(2, 16, 24, 3, 1, 4, 4), {2, 16, 13, 30}, 3e-6},
+  };
+  cases[0].p.act = Activation::kRelu, cases[0].p.residual = Residual::kBeforeAct;
+  cases[3].p.act = Activation::kSigmoid, cases[3].p.residual = Residual::kAfterAct;
+  cases[2].p.dilation = {1, 1, 2}, cases[2].p.pad = {2, 2, 4};
+  cases[1].p.stride = {2, 1, 1};
+  for (const auto& c : cases) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(c.name + ", " + test::seed_note(seed));
+    const Result r = run(test::context(), c.p, c.in, seed);
+    EXPECT_EQ(r.tile, c.p.winograd_tile);
+    EXPECT_EQ(r.tile_y, c.p.winograd_tile_y);
+    EXPECT_EQ(r.dispatches, 5u) << "re-layout, transforms along x and y, GEMM, output transform";
+    EXPECT_LE(r.err, c.bound) << c.name;
+  }
+}
+
 // Strides and dilations along y and z (x stays stride 1), dilation along x (residue tiles: V-A's conv3 is 5^3
 // dilated by 2), an output row that is not a whole number of tiles, and a 1-tap z kernel.
 TEST(ConvWinograd, StridesAndDilations) {
@@ -198,6 +240,9 @@ TEST(ConvWinograd, SplitBatchesAndFallBackToDirect) {
   EXPECT_LE(split.err, 2e-6);
   const Result big = run(small, conv(3, 8, 8, 3, 1, 4), {1, 8, 8, 12, 40}, seed);  // one sample over the limit
   EXPECT_LE(big.err, 1e-5);
+  const Result xy = run(small, conv_xy(3, 4, 4, 3, 1, 4, 2), {6, 4, 3, 4, 16}, seed);  // V1 and V in chunks
+  EXPECT_GT(xy.dispatches, 5u);
+  EXPECT_LE(xy.err, 2e-6);
 }
 
 // One sample's products over a storage binding (64 KiB here: 3072 floats per set, 6 sets) while its output fits
@@ -209,6 +254,10 @@ TEST(ConvWinograd, ProductsOfOneSampleInGroupsOfSets) {
   const Result r = run(test::small_storage_context(), conv(3, 4, 32, 3, 1, 4), {2, 4, 2, 4, 48}, seed);
   EXPECT_GE(r.dispatches, 7u) << "per sample: two GEMM groups and the output transform, plus the re-layout";
   EXPECT_LE(r.err, 2e-6);
+  // Two-axis F(2, 3) x F(4, 3): 12 sets of 1536 floats, the GEMMs in groups of 10 + 2.
+  const Result xy = run(test::small_storage_context(), conv_xy(3, 4, 32, 3, 1, 4, 2), {2, 4, 2, 4, 48}, seed);
+  EXPECT_GE(xy.dispatches, 11u) << "per sample: two transforms, two GEMM groups, the output transform";
+  EXPECT_LE(xy.err, 2e-6);
 }
 
 TEST(ConvWinograd, RejectsLayersItCannotRun) {
@@ -221,12 +270,41 @@ TEST(ConvWinograd, RejectsLayersItCannotRun) {
   p.stride = {1, 1, 1};
   p.winograd_tile = 9;  // F(9, 3): alpha 11
   EXPECT_THROW(ops::Conv(ctx, p, w, "big tile"), Error);
+  p.winograd_tile = 4;
+  p.winograd_tile_y = 7;  // F(7, 3) along y: alpha 9, over the 8 of winograd_matrix_y.glsl
+  EXPECT_THROW(ops::Conv(ctx, p, w, "big tile along y"), Error);
+  p.winograd_tile_y = 2;
+  p.stride = {1, 2, 1};
+  EXPECT_THROW(ops::Conv(ctx, p, w, "strided along y"), Error);
+  p.stride = {1, 1, 1};
+  p.dilation = {1, 2, 1};
+  EXPECT_THROW(ops::Conv(ctx, p, w, "dilated along y"), Error);
+  p.dilation = {1, 1, 1};
+  EXPECT_EQ(ops::Conv(ctx, p, w, "along y").winograd_tile_y(), 2);
+  p.winograd_tile_y = 0;
   p.algo = ConvAlgo::kAuto;
   p.winograd_tile = 0;
   p.stride = {1, 1, 2};
   EXPECT_EQ(ops::Conv(ctx, p, w, "auto strided").winograd_tile(), 0);
   p.stride = {1, 1, 1};
   EXPECT_EQ(ops::Conv(ctx, p, w, "auto").winograd_tile(), ops::winograd_default_tile(3));
+}
+
+// kAuto transforms along y as well only for the paper's conv1 class (7^3, >= 64 -> >= 32 channels).
+TEST(ConvWinograd, AutoTransformsWide7TapConvsAlongY) {
+  auto& ctx = test::context();
+  ConvParams p = conv(3, 64, 32, 7, 3, 0);
+  p.algo = ConvAlgo::kAuto;
+  p.winograd_tile_y = -1;
+  ConvWeights w;
+  w.weight.assign(static_cast<size_t>(64) * 32 * 343, 0.01f);
+  EXPECT_EQ(ops::Conv(ctx, p, w, "paper conv1").winograd_tile_y(), 2);
+  p.cin = 32, p.cout = 16;
+  w.weight.resize(static_cast<size_t>(32) * 16 * 343);
+  EXPECT_EQ(ops::Conv(ctx, p, w, "tiny conv1").winograd_tile_y(), 0);
+  p.cin = 64, p.cout = 32, p.kernel = {5, 5, 5}, p.pad = {2, 2, 2};
+  w.weight.resize(static_cast<size_t>(64) * 32 * 125);
+  EXPECT_EQ(ops::Conv(ctx, p, w, "5^3").winograd_tile_y(), 0);
 }
 
 TEST(ConvWinograd, AlgorithmFromTheEnvironment) {

@@ -112,7 +112,7 @@ int bench_ops(const std::vector<std::string>& args) {
   std::string filter;
   bool per_dispatch = false;
   std::string algos = "both";
-  int tile = 0;
+  int tile = 0, tile_y = 0;
   for (size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--reps" && i + 1 < args.size()) reps = std::max(1, parse_int("--reps", args[++i]));
     else if (args[i] == "--conv" && i + 1 < args.size()) {
@@ -122,6 +122,9 @@ int bench_ops(const std::vector<std::string>& args) {
     } else if (args[i] == "--winograd-tile" && i + 1 < args.size()) {
       tile = parse_int("--winograd-tile", args[++i]);
       if (tile < 1) throw UsageError("bench ops: --winograd-tile must be >= 1");
+    } else if (args[i] == "--winograd-tile-y" && i + 1 < args.size()) {
+      tile_y = parse_int("--winograd-tile-y", args[++i]);
+      if (tile_y < 0) throw UsageError("bench ops: --winograd-tile-y must be >= 0");
     }
     else if (args[i] == "--filter" && i + 1 < args.size()) filter = args[++i];
     else if (args[i] == "--per-dispatch") per_dispatch = true;
@@ -144,6 +147,12 @@ int bench_ops(const std::vector<std::string>& args) {
     c.p.winograd_tile = tile ? tile : snvc::ops::winograd_default_tile(c.p.kernel[2]);
     if (c.p.winograd_tile + c.p.kernel[2] - 1 > 10) continue;  // no such F(m, r) (winograd_1d)
     c.name += " W" + std::to_string(c.p.winograd_tile);
+    c.p.winograd_tile_y = tile_y;
+    if (tile_y) {
+      // Along y as well: stride and dilation 1 along y, alpha_y <= 8 (conv_winograd.cpp).
+      if (c.p.stride[1] != 1 || c.p.dilation[1] != 1 || c.p.kernel[1] < 2 || tile_y + c.p.kernel[1] - 1 > 8) continue;
+      c.name += "xY" + std::to_string(tile_y);
+    }
     cases.push_back(c);
   }
   for (const auto& c : cases) {
@@ -586,7 +595,7 @@ int run_bench(const std::vector<std::string>& args) {
   if (args.empty() || snvc::cli::wants_help(args)) {
     std::printf(
         "usage: snvc bench ops [--reps N] [--filter TEXT] [--per-dispatch] [--conv both|direct|winograd]\n"
-        "                      [--winograd-tile M]\n"
+        "                      [--winograd-tile M] [--winograd-tile-y MY]\n"
         "       snvc bench model (--weights FILE | --preset paper|tiny) [--batch 1,4,16] [--reps N] [--per-layer]\n"
         "                        [--inputs DIR | --load-inputs DIR] [--save-inputs DIR [--no-run]] [--device D]\n"
         "                        [--json FILE]\n"
@@ -598,7 +607,8 @@ int run_bench(const std::vector<std::string>& args) {
         "--per-dispatch adds each dispatch's device time (timestamp queries) of the last run. --conv: each case\n"
         "direct, with Winograd F(m, r) along x where the layer allows it (its row named \"W m\"; GFLOP/s counted in\n"
         "the direct conv's FLOPs), or both (default); --winograd-tile M sets m (default 6 for 5 taps, else 4;\n"
-        "F(m, r) needs m + r <= 11). The networks (bench model, and every command) use Winograd where a layer\n"
+        "F(m, r) needs m + r <= 11); --winograd-tile-y MY transforms along y as well, F(MY, r_y) (\"xY MY\"; stride\n"
+        "and dilation 1 along y, MY + r_y <= 9; default 0: along x only). The networks (bench model, and every command) use Winograd where a layer\n"
         "allows it; SNVC_CONV=direct makes every conv direct.\n\n"
         "model: the whole V-A network for each batch size (default 1), after a warm-up run: time per proposal,\n"
         "median/min/max of N runs (default 3) of the recorded command buffer including uploads, GFLOP/s of its\n"

@@ -29,6 +29,9 @@ struct ConvParams {
   Residual residual = Residual::kNone;
   ConvAlgo algo = ConvAlgo::kDirect;
   int winograd_tile = 0;  // m of F(m, r) along x; 0: winograd_default_tile(kernel width)
+  // m of F(m, r) along y as well (two-axis Winograd: the GEMMs run the z taps only); 0: none, -1 (kAuto's
+  // default): winograd_default_tile_y(*this). Needs stride 1 and dilation 1 along y.
+  int winograd_tile_y = -1;
 
   // Output spatial extent for an input extent (d, h, w); throws if non-positive.
   std::array<int64_t, 3> output_extent(const std::array<int64_t, 3>& in) const;
@@ -45,6 +48,8 @@ struct ConvWeights {
 bool winograd_supported(const ConvParams& p);
 // The tile m per kernel width r (F(4, 3), F(6, 5), F(4, 7)): measured in `snvc bench ops` (docs/performance.md).
 int winograd_default_tile(int r);
+// m along y of a Winograd conv, 0 for none: see conv_winograd.cpp for the measurements behind it.
+int winograd_default_tile_y(const ConvParams& p);
 // The algorithm the network builders give their convs: SNVC_CONV=auto (unset: the same: Winograd where a layer
 // allows it) or direct (every conv direct, e.g. to compare).
 // Throws snvc::Error naming the variable for any other value.
@@ -111,6 +116,8 @@ class Conv {
   // F(m, r)'s m when this conv runs Winograd along x where it can (record falls back to direct for packed layouts
   // that are slab-major, or samples too large for its bindings), else 0.
   int winograd_tile() const { return wino_ ? wino_->t.m : 0; }
+  // m along y of a two-axis Winograd conv, else 0.
+  int winograd_tile_y() const { return wino_ ? wino_->ty.m : 0; }
   // The convolution of an input of shape `in_shape` already re-laid into `packed` with `layout` (which must cover
   // packed_layout(in_shape)).
   void record_packed(vk::Recorder& rec, const vk::Tensor& packed, const PackedLayout& layout, const vk::Shape& in_shape,
@@ -139,12 +146,17 @@ class Conv {
   uint32_t tiles_per_subgroup() const { return split_ ? 2 : 1; }
   vk::Tensor scale_shift_;
   std::vector<Part> parts_;
-  // Winograd along x: per xi, the GEMM weights over the (z, y) taps (G applied along x), K blocks as a Part's.
+  // Winograd along x (and y): per set (yi, xi), the GEMM weights over the (z, y) taps, or the z taps only
+  // (G applied along x, and along y), K blocks as a Part's.
   struct Winograd {
     Winograd1D t;
-    std::vector<std::array<int, 3>> taps;  // (z, y) input offsets before padding; x = 0
+    Winograd1D ty;  // along y; m = 0 (alpha 0): along x only
+    std::vector<std::array<int, 3>> taps;  // (z, y) input offsets before padding (y = 0 along both); x = 0
     uint32_t k4p = 0;
-    vk::Tensor weights;    // alpha sets of [k4p * 4][co4p] texels
+    vk::Tensor weights;    // sets() sets of [k4p * 4][co4p] texels, set yi * alpha + xi
+    uint32_t alpha_y() const { return ty.m ? static_cast<uint32_t>(ty.alpha) : 1u; }
+    uint32_t m_y() const { return ty.m ? static_cast<uint32_t>(ty.m) : 1u; }
+    uint32_t sets() const { return alpha_y() * static_cast<uint32_t>(t.alpha); }
     vk::Tensor unit;       // ScaleShift of the GEMMs: scale 1, shift 0
   };
   std::shared_ptr<Winograd> wino_;
