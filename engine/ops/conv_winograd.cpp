@@ -95,20 +95,13 @@ ConvAlgo conv_algo_from_env() {
   throw Error("SNVC_CONV='" + std::string(v) + "': expected auto or direct");
 }
 
-// Along y as well for 7-tap 3D convs of at least 64 input and 32 output channels (the paper's conv1): `snvc bench
-// ops --conv winograd --winograd-tile-y 0|2 --per-dispatch --filter '7^3'`, 7^3 64->32 1.48x faster with F(2, 7)
-// along y; the tiny conv1's 32->16 no faster (its transform along y costs what its GEMM saves).
-int winograd_default_tile_y(const ConvParams& p) {
-  return p.dims == 3 && p.kernel[1] == 7 && p.stride[1] == 1 && p.dilation[1] == 1 && p.cin >= 64 && p.cout >= 32 ? 2 : 0;
-}
-
 void Conv::init_winograd(const ConvWeights& w) {
   if (!winograd_supported(p_))
     throw Error(name_ + ": Winograd along x needs a forward conv with stride 1 and 2 to 8 taps along x");
   const int r = p_.kernel[2];
   auto wg = std::make_shared<Winograd>();
   wg->t = winograd_1d(p_.winograd_tile ? p_.winograd_tile : winograd_default_tile(r), r);
-  const int my = p_.winograd_tile_y < 0 ? winograd_default_tile_y(p_) : p_.winograd_tile_y;
+  const int my = p_.winograd_tile_y;
   const auto& K = p_.kernel;
   if (my > 0) {
     if (p_.stride[1] != 1 || p_.dilation[1] != 1 || K[1] < 2 || K[1] > 8)

@@ -24,7 +24,6 @@ ConvParams conv(int dims, int ci, int co, int k, int pad, int m) {
   p.kernel = {k, k, k}, p.pad = {pad, pad, pad};
   p.algo = ConvAlgo::kWinograd;
   p.winograd_tile = m;
-  p.winograd_tile_y = 0;
   return p;
 }
 
@@ -288,23 +287,6 @@ TEST(ConvWinograd, RejectsLayersItCannotRun) {
   EXPECT_EQ(ops::Conv(ctx, p, w, "auto strided").winograd_tile(), 0);
   p.stride = {1, 1, 1};
   EXPECT_EQ(ops::Conv(ctx, p, w, "auto").winograd_tile(), ops::winograd_default_tile(3));
-}
-
-// kAuto transforms along y as well only for the paper's conv1 class (7^3, >= 64 -> >= 32 channels).
-TEST(ConvWinograd, AutoTransformsWide7TapConvsAlongY) {
-  auto& ctx = test::context();
-  ConvParams p = conv(3, 64, 32, 7, 3, 0);
-  p.algo = ConvAlgo::kAuto;
-  p.winograd_tile_y = -1;
-  ConvWeights w;
-  w.weight.assign(static_cast<size_t>(64) * 32 * 343, 0.01f);
-  EXPECT_EQ(ops::Conv(ctx, p, w, "paper conv1").winograd_tile_y(), 2);
-  p.cin = 32, p.cout = 16;
-  w.weight.resize(static_cast<size_t>(32) * 16 * 343);
-  EXPECT_EQ(ops::Conv(ctx, p, w, "tiny conv1").winograd_tile_y(), 0);
-  p.cin = 64, p.cout = 32, p.kernel = {5, 5, 5}, p.pad = {2, 2, 2};
-  w.weight.resize(static_cast<size_t>(64) * 32 * 125);
-  EXPECT_EQ(ops::Conv(ctx, p, w, "5^3").winograd_tile_y(), 0);
 }
 
 TEST(ConvWinograd, AlgorithmFromTheEnvironment) {
