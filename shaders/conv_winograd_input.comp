@@ -6,7 +6,9 @@
 // output tile of M positions:
 //   V[n][xi][row][t] = sum_k BT[xi][k] * Xp[n][row][x0 + rho + DIL*(q*M + k)]   (zero past the packed row)
 // row = (c4*D + z)*H + y runs over every packed row of a sample, t = rho*Tq + q over the tiles: a conv dilated by
-// DIL along x is DIL interleaved undilated ones, residue rho in [0, DIL), Tq tiles each.
+// DIL along x is DIL interleaved undilated ones, residue rho in [0, DIL), Tq tiles each. A window of Hw rows per
+// plane from packed row ys (two-axis Winograd's chunks along y; else Hw = Hp, ys = 0): row = plane*Hw + yl reads
+// packed row plane*Hp + ys + yl.
 layout(local_size_x = 64) in;
 layout(constant_id = 0) const uint ALPHA = 6;
 layout(constant_id = 1) const uint M = 4;
@@ -21,6 +23,9 @@ layout(push_constant) uniform PC {
   uint x0;         // packed x of the first tap of output x = 0
   uint n_in;       // packed texels per sample
   uint n_v;        // transformed texels per sample (ALPHA * rows * Tx)
+  uint Hp;         // packed rows per plane
+  uint Hw;         // rows per plane of the window
+  uint ys;         // its first packed row
 } pc;
 layout(binding = 0) uniform samplerBuffer Xp;
 layout(binding = 1, rgba32f) uniform writeonly imageBuffer V;
@@ -32,7 +37,7 @@ void main() {
   const uint n = gl_GlobalInvocationID.y;
   const uint row = i / pc.Tx, t = i % pc.Tx;
   const uint xb = pc.x0 + t / pc.Tq + pc.dil * (t % pc.Tq) * M;
-  const int src = int(n * pc.n_in + row * pc.Wp + xb);
+  const int src = int(n * pc.n_in + ((row / pc.Hw) * pc.Hp + pc.ys + row % pc.Hw) * pc.Wp + xb);
   vec4 d[ALPHA];
   [[unroll]] for (uint k = 0u; k < ALPHA; k++)
     d[k] = xb + pc.dil * k < pc.Wp ? texelFetch(Xp, src + int(pc.dil * k)) : vec4(0.0);

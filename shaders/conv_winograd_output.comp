@@ -6,7 +6,7 @@
 // M_Y x M outputs, with the conv's epilogue:
 //   out[n][co][z][y][x] = act(sum_yi AT_y[jy][yi] sum_xi AT[i][xi] * Mt[n][yi*ALPHA + xi][co][r][t] * scale + shift
 //                             [+ res]) [+ res],
-//   r = z*Ty + ty, y = ty*M_Y + jy, x = rho + DIL*(q*M + i), t = rho*Tq + q
+//   r = z*Ty + ty, y = yo + ty*M_Y + jy, x = rho + DIL*(q*M + i), t = rho*Tq + q
 // (conv_winograd_input.comp: residues of a conv dilated along x). Along x only, ALPHA_Y = M_Y = 1 and Ty = Ho.
 // Outputs y >= Ho or x >= Wo are not written.
 layout(local_size_x = 64) in;
@@ -33,6 +33,7 @@ layout(push_constant) uniform PC {
   uint Co4p;   // channel blocks of ScaleShift's scale half
   uint Ho;     // output rows per plane
   uint Ty;     // tile rows per plane (Ho along x only)
+  uint yo;     // output row of tile row 0 (two-axis Winograd's chunks along y; else 0)
 } pc;
 layout(binding = 0) uniform samplerBuffer Mt;          // the products: RGBA32F view if QUADS = 4, else R32F
 layout(binding = 1) uniform samplerBuffer ScaleShift;  // RGBA32F: texel co4 = scale, texel Co4p + co4 = shift
@@ -78,7 +79,7 @@ void main() {
     const uint i = g * QUADS + e;
     if (i >= per_co) break;
     const uint r = i / pc.Tx, t = i % pc.Tx;
-    const uint z = r / pc.Ty, yb = (r % pc.Ty) * M_Y;
+    const uint z = r / pc.Ty, yb = pc.yo + (r % pc.Ty) * M_Y;
     const uint x0 = t / pc.Tq + pc.dil * (t % pc.Tq) * M;
     [[unroll]] for (uint jy = 0u; jy < M_Y; jy++) {
       if (yb + jy >= pc.Ho) break;

@@ -36,7 +36,7 @@ std::array<int64_t, 3> spatial_extent(const vk::Shape& s, int dims) {
 void ConvParams::validate() const {
   if (dims != 2 && dims != 3) throw Error("conv: dims must be 2 or 3, got " + std::to_string(dims));
   if (cin <= 0 || cout <= 0) throw Error("conv: channel counts must be positive");
-  if (winograd_tile_y < 0) throw Error("conv: winograd_tile_y must be 0 (none) or a tile size");
+  if (winograd_tile_y < -1) throw Error("conv: winograd_tile_y must be -1 (the default), 0 (none) or a tile size");
   for (int a = axis_first(dims); a < 3; ++a) {
     if (kernel[a] < 1) throw Error("conv: kernel size must be >= 1");
     if (stride[a] < 1 || dilation[a] < 1) throw Error("conv: stride and dilation must be >= 1");

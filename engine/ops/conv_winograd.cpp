@@ -34,13 +34,13 @@ using detail::tile_rows;
 namespace {
 
 struct InputPush {
-  uint32_t rows, Wp, Tx, Tq, dil, x0, n_in, n_v;
+  uint32_t rows, Wp, Tx, Tq, dil, x0, n_in, n_v, Hp, Hw, ys;
 };
 struct InputYPush {
   uint32_t per_set, Tx, Ty, Hp, y0, n_v1;
 };
 struct OutputPush {
-  uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p, Ho, Ty;
+  uint32_t rows, Tx, Tq, dil, Wo, Co, Co4p, Ho, Ty, yo;
 };
 struct PackPush {
   uint32_t C, Ca, Di, Hi, Wi, Dp, Hp, pad_d, pad_h, pad_w, Tx, Tq, dil, x0, Tg, rows, n_v;
@@ -58,6 +58,31 @@ std::vector<uint32_t> with_matrix(std::vector<uint32_t> head, const std::vector<
   head.resize(head.size() + kEntries, 0u);
   for (size_t i = 0; i < t.size(); ++i) head[head.size() - kEntries + i] = std::bit_cast<uint32_t>(static_cast<float>(t[i]));
   return head;
+}
+
+// Two-axis Winograd's chunks along y of one sample: `rows` tile rows each (the last one may reach past Ty; its
+// outputs past Ho are not written), `window` packed rows per plane transformed along x for each.
+struct YChunks {
+  int64_t rows = 0, count = 0, window = 0;
+};
+// Sizes are per sample: `planes` = c4 * Dp, `hp` packed rows per plane, `ty` tile rows, `co_d` = Cout * Do. One
+// chunk where V, V1 and the products fit kFloats and V a texel binding, else as few as do (at least 1 tile row).
+YChunks y_chunks(int64_t sets, int64_t alpha, int64_t alpha_y, int64_t m_y, int64_t planes, int64_t hp, int64_t ty,
+                 int64_t tx, int64_t co_d, int64_t lim4) {
+  // 512 MiB of scratch per chunk: the paper's conv1 in 8 chunks of 8 tile rows (each reads a 22-row window for its
+  // 16 output rows; 256 MiB in halving steps gave 32 chunks of 2, 10 rows for 4, and a slower conv1).
+  constexpr int64_t kFloats = 128 << 20;
+  const auto window = [&](int64_t rows) { return std::min(hp, (rows - 1) * m_y + alpha_y); };
+  const auto floats = [&](int64_t rows) {
+    return sets * planes * rows * tx * 4 + alpha * planes * window(rows) * tx * 4 + sets * co_d * rows * tx;
+  };
+  YChunks c;
+  c.rows = ty;
+  while (c.rows > 1 && (floats(c.rows) > kFloats || sets * planes * c.rows * tx > lim4)) --c.rows;
+  c.count = (ty + c.rows - 1) / c.rows;
+  c.rows = (ty + c.count - 1) / c.count;
+  c.window = window(c.rows);
+  return c;
 }
 
 // The y half of a transform dispatch's specialisation constants (shaders/winograd_matrix_y.glsl): alpha_y, m_y and
@@ -95,13 +120,20 @@ ConvAlgo conv_algo_from_env() {
   throw Error("SNVC_CONV='" + std::string(v) + "': expected auto or direct");
 }
 
+// Along y as well for 7-tap 3D convs of at least 64 input and 32 output channels (the paper's conv1): see
+// docs/performance.md, "two-axis Winograd"; the tiny conv1's 32 -> 16 is no faster (its transform along y costs
+// what its GEMM saves).
+int winograd_default_tile_y(const ConvParams& p) {
+  return p.dims == 3 && p.kernel[1] == 7 && p.stride[1] == 1 && p.dilation[1] == 1 && p.cin >= 64 && p.cout >= 32 ? 2 : 0;
+}
+
 void Conv::init_winograd(const ConvWeights& w) {
   if (!winograd_supported(p_))
     throw Error(name_ + ": Winograd along x needs a forward conv with stride 1 and 2 to 8 taps along x");
   const int r = p_.kernel[2];
   auto wg = std::make_shared<Winograd>();
   wg->t = winograd_1d(p_.winograd_tile ? p_.winograd_tile : winograd_default_tile(r), r);
-  const int my = p_.winograd_tile_y;
+  const int my = p_.winograd_tile_y < 0 ? winograd_default_tile_y(p_) : p_.winograd_tile_y;
   const auto& K = p_.kernel;
   if (my > 0) {
     if (p_.stride[1] != 1 || p_.dilation[1] != 1 || K[1] < 2 || K[1] > 8)
@@ -163,14 +195,19 @@ int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape,
   const int64_t Tx = dil * tiles_per_residue(eo[2], dil, m);
   const int64_t T = static_cast<int64_t>(L.texels_per_n());
   const int64_t S = wino_->sets(), my = wino_->m_y();
-  // Rows per plane of the transformed input and of the products: tile rows along both axes, else every row.
-  const int64_t ty = (eo[1] + my - 1) / my;
-  const int64_t v_rows = wino_->ty.m ? ty : L.ext[1], mt_rows = wino_->ty.m ? ty : eo[1];
-  const int64_t n_v = S * static_cast<int64_t>(L.c4) * L.ext[0] * v_rows * Tx;
-  // Two-axis: every packed row transformed along x first (V1, conv_winograd_input.comp).
-  const int64_t n_v1 = wino_->ty.m ? static_cast<int64_t>(wino_->t.alpha) * L.c4 * L.ext[0] * L.ext[1] * Tx : 1;
-  const int64_t mt_n = S * p_.cout * eo[0] * mt_rows * Tx;
   const int64_t lim4 = static_cast<int64_t>(ctx_.max_texels(16)), lim1 = static_cast<int64_t>(ctx_.max_texels(4));
+  // Rows per plane of the transformed input and of the products: tile rows along both axes (per chunk along y),
+  // else every row.
+  const int64_t planes = static_cast<int64_t>(L.c4) * L.ext[0];
+  const bool two_axis = wino_->ty.m > 0;
+  const YChunks yc = two_axis ? y_chunks(S, wino_->t.alpha, wino_->alpha_y(), my, planes, L.ext[1], (eo[1] + my - 1) / my,
+                                         Tx, p_.cout * eo[0], lim4)
+                              : YChunks{};
+  const int64_t v_rows = two_axis ? yc.rows : L.ext[1], mt_rows = two_axis ? yc.rows : eo[1];
+  const int64_t n_v = S * planes * v_rows * Tx;
+  // Two-axis: the window's packed rows transformed along x first (V1, conv_winograd_input.comp).
+  const int64_t n_v1 = two_axis ? static_cast<int64_t>(wino_->t.alpha) * planes * yc.window * Tx : 1;
+  const int64_t mt_n = S * p_.cout * eo[0] * mt_rows * Tx;
   const int64_t range = static_cast<int64_t>(ctx_.max_bind_range()) / 4;
   const int64_t mt_xi = mt_n / S;
   // The products of one sample are read as one R32F binding by the output transform, and written by the GEMMs
@@ -182,7 +219,7 @@ int64_t Conv::winograd_samples(const PackedLayout& L, const vk::Shape& in_shape,
   const uint64_t ssbo_align = std::max<uint64_t>(16, props.limits.minStorageBufferOffsetAlignment);
   const bool xi_groups = mt_n > range;
   if (xi_groups && (static_cast<uint64_t>(mt_xi) * 4) % ssbo_align != 0) return 0;
-  const int64_t fit = xi_groups ? 1 : std::min({lim4 / T, lim4 / n_v, lim4 / n_v1, lim1 / mt_n, range / mt_n,
+  const int64_t fit = xi_groups || yc.count > 1 ? 1 : std::min({lim4 / T, lim4 / n_v, lim4 / n_v1, lim1 / mt_n, range / mt_n,
                                                 std::min(lim1, range) / out_n, detail::kMaxGroups / S});
   try {
     return aligned_samples(fit, in_shape[0], {T * 4, n_v * 4, mt_n, out_n}, name_, ssbo_align);
@@ -241,13 +278,17 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
   const uint32_t dil = u(p_.dilation[2]), Tq = u(tiles_per_residue(eo[2], dil, m)), Tx = dil * Tq;
   const uint32_t S = wg.sets(), my = wg.m_y();
   const bool two_axis = wg.ty.m > 0;
-  // Rows per plane of the transformed input and of the products: tile rows along both axes, else every row.
-  const uint32_t ty = u((eo[1] + my - 1) / my);
-  const uint32_t v_rows = two_axis ? ty : L.ext[1], mt_rows = two_axis ? ty : u(eo[1]);
-  const uint32_t rows = L.c4 * L.ext[0] * v_rows;  // transformed rows per set
+  const uint32_t planes = L.c4 * L.ext[0];
+  // Rows per plane of the transformed input and of the products: tile rows along both axes (per chunk along y),
+  // else every row.
+  const YChunks yc = two_axis ? y_chunks(S, A, wg.alpha_y(), my, planes, L.ext[1], (eo[1] + my - 1) / my, Tx,
+                                         p_.cout * eo[0], static_cast<int64_t>(ctx_.max_texels(16)))
+                              : YChunks{0, 1, 0};
+  const uint32_t v_rows = two_axis ? u(yc.rows) : L.ext[1], mt_rows = two_axis ? u(yc.rows) : u(eo[1]);
+  const uint32_t rows = planes * v_rows;  // transformed rows per set
   const uint64_t T = L.texels_per_n();
   const uint64_t xi_texels = static_cast<uint64_t>(rows) * Tx, n_v = S * xi_texels;
-  const uint32_t x_rows = L.c4 * L.ext[0] * L.ext[1];  // rows transformed along x: every packed row
+  const uint32_t x_rows = planes * u(two_axis ? yc.window : L.ext[1]);  // rows transformed along x
   const uint64_t n_v1 = two_axis ? static_cast<uint64_t>(A) * x_rows * Tx : 0;  // V1 texels per sample
   const uint32_t orows = u(eo[0]) * mt_rows;
   const uint64_t mt_xi = static_cast<uint64_t>(p_.cout) * orows * Tx;  // floats per (sample, set)
@@ -318,50 +359,58 @@ void Conv::record_winograd(vk::Recorder& rec, const vk::Tensor& packed, const Pa
     const vk::Region mr = mt.region(0, cnt * static_cast<int64_t>(mt_xi) * S);
     const vk::Region o = out.region(n0 * out_n, cnt * out_n);
     const vk::Region rr = residual ? residual->region(n0 * out_n, cnt * out_n) : o;
-    if (!transformed) {
-      const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
-      const vk::Region xr = two_axis ? v1.region(0, cnt * static_cast<int64_t>(n_v1) * 4) : vr;
-      InputPush ip{x_rows, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)), u(static_cast<int64_t>(two_axis ? n_v1 : n_v))};
-      rec.dispatch(in_pipe,
-                   {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(xr, VK_FORMAT_R32G32B32A32_SFLOAT)},
-                   &ip, sizeof ip, groups(static_cast<uint64_t>(x_rows) * Tx, 64), u(cnt), 1, name_ + ".winograd_input");
-      if (two_axis) {
-        InputYPush yp{u(static_cast<int64_t>(xi_texels)), Tx, v_rows, L.ext[1], L.pad[1] - u(p_.pad[1]), u(static_cast<int64_t>(n_v1))};
-        rec.dispatch(*in_y_pipe,
-                     {read_texels(xr, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
-                     &yp, sizeof yp, groups(xi_texels, 64), A, u(cnt), name_ + ".winograd_input_y");
+    for (int64_t c = 0; c < yc.count; ++c) {  // chunks along y: two-axis only, else one
+      // Two-axis: the chunk's tile rows ty0 .. ty0 + v_rows - 1 read the packed rows ys .. ys + hw - 1 of each plane.
+      const uint32_t ty0 = u(c * yc.rows);
+      const uint32_t ys = two_axis ? L.pad[1] - u(p_.pad[1]) + ty0 * my : 0u;
+      const uint32_t hw = two_axis ? std::min(u(yc.window), L.ext[1] - ys) : L.ext[1];
+      const uint64_t n_v1c = static_cast<uint64_t>(A) * planes * hw * Tx;
+      if (!transformed) {
+        const vk::Region xp = packed.region(n0 * static_cast<int64_t>(T) * 4, cnt * static_cast<int64_t>(T) * 4);
+        const vk::Region xr = two_axis ? v1.region(0, cnt * static_cast<int64_t>(n_v1c) * 4) : vr;
+        InputPush ip{planes * hw, L.ext[2], Tx, Tq, dil, x0, u(static_cast<int64_t>(T)),
+                     u(static_cast<int64_t>(two_axis ? n_v1c : n_v)), L.ext[1], hw, ys};
+        rec.dispatch(in_pipe,
+                     {read_texels(xp, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(xr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                     &ip, sizeof ip, groups(static_cast<uint64_t>(planes) * hw * Tx, 64), u(cnt), 1, name_ + ".winograd_input");
+        if (two_axis) {
+          InputYPush yp{u(static_cast<int64_t>(xi_texels)), Tx, v_rows, hw, 0u, u(static_cast<int64_t>(n_v1c))};
+          rec.dispatch(*in_y_pipe,
+                       {read_texels(xr, VK_FORMAT_R32G32B32A32_SFLOAT), write_texels(vr, VK_FORMAT_R32G32B32A32_SFLOAT)},
+                       &yp, sizeof yp, groups(xi_texels, 64), A, u(cnt), name_ + ".winograd_input_y");
+        }
       }
-    }
-    // The GEMMs: dispatch z runs over (sample, set) of the chunk; where one sample's products exceed a storage
-    // binding (winograd_samples then gives chunks of one sample), over groups of g sets.
-    const uint32_t g = static_cast<uint64_t>(cnt) * mt_xi * S * 4 <= ctx_.max_bind_range()
-                           ? S : static_cast<uint32_t>(ctx_.max_bind_range() / (mt_xi * 4));
-    const int64_t wset = static_cast<int64_t>(wg.k4p) * 4 * co4p_ * 4;  // floats per set
-    for (uint32_t xi0 = 0; xi0 < S; xi0 += g) {
-      const uint32_t gn = std::min(g, S - xi0);
-      const vk::Region vg = g == S ? vr : vr.sub(xi0 * xi_texels * 16, gn * xi_texels * 16);
-      const vk::Region mg = g == S ? mr : mt.region(xi0 * static_cast<int64_t>(mt_xi), gn * static_cast<int64_t>(mt_xi));
-      const vk::Region wr = wg.weights.region(xi0 * wset, gn * wset);
-      for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
-        const uint32_t nt = std::min(tiles - t0, per_dispatch);
-        ConvPush cp{Tx, Jy, Jz, npos, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
-                    1, u(p_.stride[1]), u(p_.stride[0]), Tx, Jy, Jz, 1, 1, 1, 0, 0, 0};
-        cp.nxi = gn;
-        cp.wxi = wg.k4p * 4 * co4p_;
-        rec.dispatch(gemm,
-                     {read_texels(vg, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wr, VK_FORMAT_R32G32B32A32_SFLOAT),
-                      read_texels(koffs, VK_FORMAT_R32_SINT), read_texels(wg.unit, VK_FORMAT_R32G32B32A32_SFLOAT),
-                      read_texels(koffs), vk::Binding{vk::BindKind::kStorage, mg, true}},
-                     &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), u(cnt) * gn, name_);
+      // The GEMMs: dispatch z runs over (sample, set) of the chunk; where one sample's products exceed a storage
+      // binding (winograd_samples then gives chunks of one sample), over groups of g sets.
+      const uint32_t g = static_cast<uint64_t>(cnt) * mt_xi * S * 4 <= ctx_.max_bind_range()
+                             ? S : static_cast<uint32_t>(ctx_.max_bind_range() / (mt_xi * 4));
+      const int64_t wset = static_cast<int64_t>(wg.k4p) * 4 * co4p_ * 4;  // floats per set
+      for (uint32_t xi0 = 0; xi0 < S; xi0 += g) {
+        const uint32_t gn = std::min(g, S - xi0);
+        const vk::Region vg = g == S ? vr : vr.sub(xi0 * xi_texels * 16, gn * xi_texels * 16);
+        const vk::Region mg = g == S ? mr : mt.region(xi0 * static_cast<int64_t>(mt_xi), gn * static_cast<int64_t>(mt_xi));
+        const vk::Region wr = wg.weights.region(xi0 * wset, gn * wset);
+        for (uint32_t t0 = 0; t0 < tiles; t0 += per_dispatch) {
+          const uint32_t nt = std::min(tiles - t0, per_dispatch);
+          ConvPush cp{Tx, Jy, Jz, npos, tiles, t0, u(p_.cout), co4p_, wg.k4p, Tx, sv1, u(static_cast<int64_t>(xi_texels)),
+                      1, u(p_.stride[1]), u(p_.stride[0]), Tx, Jy, Jz, 1, 1, 1, 0, 0, 0};
+          cp.nxi = gn;
+          cp.wxi = wg.k4p * 4 * co4p_;
+          rec.dispatch(gemm,
+                       {read_texels(vg, VK_FORMAT_R32G32B32A32_SFLOAT), read_texels(wr, VK_FORMAT_R32G32B32A32_SFLOAT),
+                        read_texels(koffs, VK_FORMAT_R32_SINT), read_texels(wg.unit, VK_FORMAT_R32G32B32A32_SFLOAT),
+                        read_texels(koffs), vk::Binding{vk::BindKind::kStorage, mg, true}},
+                       &cp, sizeof cp, co4p_ / lanes, groups(nt, ly * tiles_per_sg), u(cnt) * gn, name_);
+        }
       }
+      OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_, u(eo[1]), mt_rows, ty0 * my};
+      rec.dispatch(out_pipe,
+                   {read_texels(mr, quads == 4 ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT),
+                    read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
+                    residual ? read_texels(rr) : read_texels(mr), vk::Binding{vk::BindKind::kStorage, o, true}},
+                   &op, sizeof op, groups(static_cast<uint64_t>(orows) * Tx / quads, 64), u(p_.cout), u(cnt),
+                   name_ + ".winograd_output");
     }
-    OutputPush op{orows, Tx, Tq, dil, u(eo[2]), u(p_.cout), co4p_, u(eo[1]), mt_rows};
-    rec.dispatch(out_pipe,
-                 {read_texels(mr, quads == 4 ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT),
-                  read_texels(scale_shift_, VK_FORMAT_R32G32B32A32_SFLOAT),
-                  residual ? read_texels(rr) : read_texels(mr), vk::Binding{vk::BindKind::kStorage, o, true}},
-                 &op, sizeof op, groups(static_cast<uint64_t>(orows) * Tx / quads, 64), u(p_.cout), u(cnt),
-                 name_ + ".winograd_output");
   }
 }
 

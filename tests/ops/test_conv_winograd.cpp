@@ -24,6 +24,7 @@ ConvParams conv(int dims, int ci, int co, int k, int pad, int m) {
   p.kernel = {k, k, k}, p.pad = {pad, pad, pad};
   p.algo = ConvAlgo::kWinograd;
   p.winograd_tile = m;
+  p.winograd_tile_y = 0;
   return p;
 }
 
@@ -242,6 +243,11 @@ TEST(ConvWinograd, SplitBatchesAndFallBackToDirect) {
   const Result xy = run(small, conv_xy(3, 4, 4, 3, 1, 4, 2), {6, 4, 3, 4, 16}, seed);  // V1 and V in chunks
   EXPECT_GT(xy.dispatches, 5u);
   EXPECT_LE(xy.err, 2e-6);
+  // Two-axis, one sample's V over a texel binding (24 sets x 5 planes x 4 tiles per tile row, 20 tile rows): in
+  // chunks of 7 tile rows along y, the last one reaching past the 39 output rows.
+  const Result ych = run(small, conv_xy(3, 4, 4, 3, 1, 4, 2), {1, 4, 3, 39, 16}, seed);
+  EXPECT_GE(ych.dispatches, 13u) << "the re-layout, then per chunk two transforms, the GEMM, the output transform";
+  EXPECT_LE(ych.err, 2e-6);
 }
 
 // One sample's products over a storage binding (64 KiB here: 3072 floats per set, 6 sets) while its output fits
@@ -287,6 +293,24 @@ TEST(ConvWinograd, RejectsLayersItCannotRun) {
   EXPECT_EQ(ops::Conv(ctx, p, w, "auto strided").winograd_tile(), 0);
   p.stride = {1, 1, 1};
   EXPECT_EQ(ops::Conv(ctx, p, w, "auto").winograd_tile(), ops::winograd_default_tile(3));
+}
+
+// kAuto (the default winograd_tile_y = -1) transforms along y as well only for the paper's conv1 class: 7-tap
+// 3D convs of >= 64 -> >= 32 channels.
+TEST(ConvWinograd, AutoTransformsWide7TapConvsAlongY) {
+  auto& ctx = test::context();
+  ConvParams p;
+  p.dims = 3, p.cin = 64, p.cout = 32, p.kernel = {7, 7, 7}, p.pad = {3, 3, 3};
+  p.algo = ConvAlgo::kAuto;
+  ConvWeights w;
+  w.weight.assign(static_cast<size_t>(64) * 32 * 343, 0.01f);
+  EXPECT_EQ(ops::Conv(ctx, p, w, "paper conv1").winograd_tile_y(), 2);
+  p.cin = 32, p.cout = 16;
+  w.weight.resize(static_cast<size_t>(32) * 16 * 343);
+  EXPECT_EQ(ops::Conv(ctx, p, w, "tiny conv1").winograd_tile_y(), 0);
+  p.cin = 64, p.cout = 32, p.kernel = {5, 5, 5}, p.pad = {2, 2, 2};
+  w.weight.resize(static_cast<size_t>(64) * 32 * 125);
+  EXPECT_EQ(ops::Conv(ctx, p, w, "5^3").winograd_tile_y(), 0);
 }
 
 TEST(ConvWinograd, AlgorithmFromTheEnvironment) {

@@ -29,9 +29,9 @@ struct ConvParams {
   Residual residual = Residual::kNone;
   ConvAlgo algo = ConvAlgo::kDirect;
   int winograd_tile = 0;  // m of F(m, r) along x; 0: winograd_default_tile(kernel width)
-  // m of F(m, r) along y as well (two-axis Winograd: the GEMMs run the z taps only); 0: none (the default: no
-  // network layer uses it yet, docs/performance.md). Needs stride 1 and dilation 1 along y.
-  int winograd_tile_y = 0;
+  // m of F(m, r) along y as well (two-axis Winograd: the GEMMs run the z taps only); 0: none; -1 (the default):
+  // winograd_default_tile_y(*this). Needs stride 1 and dilation 1 along y.
+  int winograd_tile_y = -1;
 
   // Output spatial extent for an input extent (d, h, w); throws if non-positive.
   std::array<int64_t, 3> output_extent(const std::array<int64_t, 3>& in) const;
@@ -48,6 +48,8 @@ struct ConvWeights {
 bool winograd_supported(const ConvParams& p);
 // The tile m per kernel width r (F(4, 3), F(6, 5), F(4, 7)): measured in `snvc bench ops` (docs/performance.md).
 int winograd_default_tile(int r);
+// m along y of a Winograd conv, 0 for none (measured: docs/performance.md).
+int winograd_default_tile_y(const ConvParams& p);
 // The algorithm the network builders give their convs: SNVC_CONV=auto (unset: the same: Winograd where a layer
 // allows it) or direct (every conv direct, e.g. to compare).
 // Throws snvc::Error naming the variable for any other value.
