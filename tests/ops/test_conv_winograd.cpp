@@ -77,6 +77,26 @@ Result run(vk::Context& ctx, const ConvParams& p, const vk::Shape& in, uint32_t 
   return r;
 }
 
+// One Winograd conv per case on fresh random inputs: its tiles, its dispatch count and its error bound.
+struct TileCase {
+  std::string name;
+  ConvParams p;
+  vk::Shape in;
+  double bound;
+};
+
+void expect_tiles(const std::vector<TileCase>& cases, size_t dispatches, const std::string& what) {
+  for (const auto& c : cases) {
+    const uint32_t seed = test::fresh_seed();
+    SCOPED_TRACE(c.name + ", " + test::seed_note(seed));
+    const Result r = run(test::context(), c.p, c.in, seed);
+    EXPECT_EQ(r.tile, c.p.winograd_tile);
+    EXPECT_EQ(r.tile_y, c.p.winograd_tile_y);
+    EXPECT_EQ(r.dispatches, dispatches) << what;
+    EXPECT_LE(r.err, c.bound) << c.name;
+  }
+}
+
 }  // namespace
 
 // The identity y = AT ((G g) .* (BT d)) = correlation, in double, for every supported (m, r).
@@ -114,13 +134,7 @@ TEST(Winograd1D, TransformsComputeTheCorrelation) {
 // 3.1e-6, F(4,7) 1.2e-5, 2D F(4,3) 4.8e-7 (the direct conv: ~2e-7); the bounds are ~3x those. K = 49 * 32 terms for
 // conv1's 7^3 32 -> 16.
 TEST(ConvWinograd, MatchesTheReferencePerTile) {
-  struct Case {
-    std::string name;
-    ConvParams p;
-    vk::Shape in;
-    double bound;
-  };
-  std::vector<Case> cases = {
+  std::vector<TileCase> cases = {
       {"3d k3 F(2,3)", conv(3, 16, 16, 3, 1, 2), {2, 16, 6, 7, 21}, 1e-6},
       {"3d k3 F(4,3)", conv(3, 16, 16, 3, 1, 4), {2, 16, 6, 7, 21}, 2e-6},
       {"3d k3 F(6,3) 32->32", conv(3, 32, 32, 3, 1, 6), {1, 32, 5, 6, 26}, 4e-6},
@@ -133,14 +147,7 @@ TEST(ConvWinograd, MatchesTheReferencePerTile) {
   };
   cases[1].p.act = Activation::kRelu, cases[1].p.residual = Residual::kBeforeAct;
   cases[6].p.act = Activation::kSigmoid, cases[6].p.residual = Residual::kAfterAct;
-  for (const auto& c : cases) {
-    const uint32_t seed = test::fresh_seed();
-    SCOPED_TRACE(c.name + ", " + test::seed_note(seed));
-    const Result r = run(test::context(), c.p, c.in, seed);
-    EXPECT_EQ(r.tile, c.p.winograd_tile);
-    EXPECT_EQ(r.dispatches, 3u) << "transforming re-layout, GEMM, output transform";
-    EXPECT_LE(r.err, c.bound) << c.name;
-  }
+  expect_tiles(cases, 3, "transforming re-layout, GEMM, output transform");
 }
 
 // Two-axis Winograd (x and y transformed, the GEMMs over the z taps only) against the double reference: output
@@ -148,13 +155,7 @@ TEST(ConvWinograd, MatchesTheReferencePerTile) {
 // along z, 2D. fp32 error multiplies across the axes; largest seen in three runs on lavapipe (fresh seeds, AVX-512):
 // 5.6e-7, 9.6e-7, 1.5e-5, 2.7e-5 (F(4, 7) along x alone: 1.2e-5), 9.5e-7; the bounds ~3x those.
 TEST(ConvWinograd, TwoAxisMatchesTheReference) {
-  struct Case {
-    std::string name;
-    ConvParams p;
-    vk::Shape in;
-    double bound;
-  };
-  std::vector<Case> cases = {
+  std::vector<TileCase> cases = {
       {"3d k3 F(2,3) x F(4,3)", conv_xy(3, 16, 16, 3, 1, 4, 2), {2, 16, 6, 7, 21}, 2e-6},
       {"3d k3 F(4,3) x F(4,3) 5->3", conv_xy(3, 5, 3, 3, 1, 4, 4), {1, 5, 4, 10, 9}, 3e-6},
       {"3d k5 F(4,5) x F(6,5)", conv_xy(3, 16, 16, 5, 2, 6, 4), {1, 16, 6, 9, 24}, 5e-5},
@@ -165,15 +166,7 @@ TEST(ConvWinograd, TwoAxisMatchesTheReference) {
   cases[3].p.act = Activation::kSigmoid, cases[3].p.residual = Residual::kAfterAct;
   cases[2].p.dilation = {1, 1, 2}, cases[2].p.pad = {2, 2, 4};
   cases[1].p.stride = {2, 1, 1};
-  for (const auto& c : cases) {
-    const uint32_t seed = test::fresh_seed();
-    SCOPED_TRACE(c.name + ", " + test::seed_note(seed));
-    const Result r = run(test::context(), c.p, c.in, seed);
-    EXPECT_EQ(r.tile, c.p.winograd_tile);
-    EXPECT_EQ(r.tile_y, c.p.winograd_tile_y);
-    EXPECT_EQ(r.dispatches, 5u) << "re-layout, transforms along x and y, GEMM, output transform";
-    EXPECT_LE(r.err, c.bound) << c.name;
-  }
+  expect_tiles(cases, 5, "re-layout, transforms along x and y, GEMM, output transform");
 }
 
 // Strides and dilations along y and z (x stays stride 1), dilation along x (residue tiles: V-A's conv3 is 5^3
